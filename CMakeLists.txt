@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.25)
+project(potamoi VERSION 0.1.0 LANGUAGES CXX C)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(POTAMOI_NATIVE "Optimise for this machine's CPU (-march=native); off for portable binaries" OFF)
+option(POTAMOI_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(POTAMOI_TSAN "Build with ThreadSanitizer" OFF)
+option(POTAMOI_BUILD_BENCHMARKS "Build benchmarks (Google Benchmark)" ON)
+include(CTest)
+
+set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python with Debian's torch and grpcio")
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+
+include(cmake/potamoi.cmake)
+include(cmake/dependencies.cmake)
+
+add_subdirectory(data)
+add_subdirectory(tools)
+add_subdirectory(engine)
+add_subdirectory(proto)
+add_subdirectory(server)
+add_subdirectory(client)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,162 @@
+// The engine's public face: what the daemon, the client tools and the benchmarks use.
+//
+//   auto model = potamoi::engine::LoadModel("models/potamoi-nano.safetensors", {});
+//   potamoi::engine::Engine engine(*model, {.n_threads = 2});
+//   auto prepared = engine.Prepare(input);          // any thread; decode + RVP + tokens
+//   std::vector<PreparedSample> batch = ...;
+//   auto outputs = engine.Run(batch, options);      // one instance = one thread of control
+//
+// The Model is immutable and shared by every Engine built on it; an Engine owns the
+// scratch memory for one batch at a time and its intra-op thread pool, so several engines
+// on one model run concurrently. Errors are absl::Status values; nothing here throws.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "data/rle.h"
+
+namespace potamoi::engine {
+
+class Model;        // engine/model: weights + network graph, immutable after load
+class EngineImpl;   // per-instance state
+
+enum class PixelFormat { kEncoded, kRgb8, kBgr8 };
+
+// A camera frame. For kEncoded, `bytes` holds a JPEG/PNG file; otherwise raw pixels of
+// width x height x 3 bytes, row-major. The data is borrowed for the duration of Prepare.
+struct ImageView {
+  PixelFormat format = PixelFormat::kEncoded;
+  std::span<const uint8_t> bytes;
+  int width = 0, height = 0;  // raw formats only
+};
+
+// Radar point, radar frame (x right, y down, z forward; m), compensated radial velocity
+// (m/s), power (dB). range < 0 means "absent": computed as |(x, y, z)|.
+struct RadarPoint {
+  float x = 0, y = 0, z = 0, velocity = 0, power = 0, range = -1;
+};
+
+struct Calibration {
+  std::array<double, 9> intrinsics{};        // K, row-major
+  std::array<double, 16> radar_to_camera{};  // T, row-major
+};
+
+struct GroundInput {
+  ImageView image;
+  std::span<const RadarPoint> points;
+  Calibration calibration;
+  std::string prompt;
+};
+
+enum class MaskMode { kNone, kUnion, kPerTarget };
+
+struct RunOptions {
+  float score_threshold = 0.25f;
+  float nms_iou_threshold = 0.7f;
+  int max_targets = 100;
+  MaskMode mask_mode = MaskMode::kUnion;
+};
+
+struct LoadOptions {
+  int64_t max_image_pixels = 40'000'000;  // larger inputs are InvalidArgument
+  size_t max_prompt_chars = 4096;         // longer prompts are InvalidArgument
+  size_t prompt_cache_entries = 256;      // LRU of text encodings; 0 disables it
+};
+
+struct EngineOptions {
+  int n_threads = 1;       // intra-op threads of this instance
+  int max_batch_size = 8;  // scratch is sized for this at construction
+};
+
+// Decoded, resized and normalised inputs of one sample, ready to batch. Move-only.
+struct PreparedSample {
+  int original_width = 0, original_height = 0;
+  std::vector<float> image;  // [3, H, W] normalised, model input size
+  std::vector<float> rvp;    // [3, H, W] radar map (empty for vision-only models)
+  std::vector<int32_t> token_ids;  // [L] incl. [CLS]/[SEP], unpadded
+  bool prompt_truncated = false;
+  std::string prompt;  // normalised text, the prompt-cache key
+  // Points kept after projection (inside the image, finite), in original pixels, for
+  // per-target range and velocity.
+  struct ProjectedPoint { float u, v, range, velocity; };
+  std::vector<ProjectedPoint> projected_points;
+  int points_dropped = 0;
+  double preprocess_ms = 0;
+};
+
+struct GroundedTarget {
+  std::array<float, 4> box{};  // x1, y1, x2, y2 in original pixels
+  float score = 0;
+  float range_m = 0, radial_velocity_mps = 0;  // medians over points in the mask
+  int radar_point_count = 0;
+  data::RleMask mask;  // only with MaskMode::kPerTarget
+};
+
+struct GroundOutput {
+  std::vector<GroundedTarget> targets;  // best first
+  data::RleMask mask;                   // union; empty with MaskMode::kNone
+  bool prompt_truncated = false;
+  int points_dropped = 0;
+  double preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0;
+};
+
+struct ModuleCost {
+  std::string name;
+  uint64_t parameters = 0, macs = 0;
+};
+
+struct ModelInfo {
+  std::string name, version, config_json;
+  int input_width = 0, input_height = 0, max_tokens = 0;
+  bool vision_only = false;
+  uint64_t parameters = 0, macs_per_sample = 0;
+  std::vector<ModuleCost> modules;
+};
+
+struct PromptCacheStats {
+  uint64_t hits = 0, misses = 0;
+  size_t entries = 0;
+};
+
+// Memory-maps and validates a .safetensors model exported by tools/reference/export.py.
+// NotFound / DataLoss (corrupt file) / InvalidArgument (bad config or tensor shapes).
+absl::StatusOr<std::shared_ptr<const Model>> LoadModel(const std::string& path,
+                                                       const LoadOptions& options);
+const ModelInfo& GetModelInfo(const Model& model);
+
+class Engine {
+ public:
+  Engine(std::shared_ptr<const Model> model, const EngineOptions& options);
+  ~Engine();
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  // Thread-safe (const): decode, resize, normalise, project radar, tokenise.
+  // InvalidArgument for empty/corrupt/oversized images, bad pixel buffers, empty or
+  // oversized prompts, wrong calibration.
+  absl::StatusOr<PreparedSample> Prepare(const GroundInput& input) const;
+
+  // Runs samples.size() <= max_batch_size samples as one batch and postprocesses each.
+  // Not thread-safe: one caller at a time per Engine.
+  absl::StatusOr<std::vector<GroundOutput>> Run(std::span<const PreparedSample> samples,
+                                                const RunOptions& options);
+  // As Run, with options per sample (the daemon batches requests with different options).
+  absl::StatusOr<std::vector<GroundOutput>> Run(std::span<const PreparedSample> samples,
+                                                std::span<const RunOptions> options);
+
+  const ModelInfo& info() const;
+  // Prompt cache counters, shared by all engines on the same model.
+  PromptCacheStats prompt_cache_stats() const;
+  int max_batch_size() const;
+
+ private:
+  std::unique_ptr<EngineImpl> impl_;
+};
+
+}  // namespace potamoi::engine
