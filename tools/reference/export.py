@@ -1,0 +1,71 @@
+#!/usr/bin/python3
+"""Export a Potamoi model to one potamoi-1 .safetensors file (see docs/model-format.md).
+
+  /usr/bin/python3 tools/reference/export.py --config NAME|--checkpoint CKPT [--random-init --seed S] \
+      [--tokenizer SPM.model] --out model.safetensors [--fp16] [--version V]
+
+--random-init: randomly initialised model with randomised BN statistics and layer scales
+(non-degenerate; for daemon tests). Without --tokenizer a small SentencePiece model is trained
+on the built-in waterway prompts.
+"""
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import torch  # noqa: E402
+
+from potamoi_ref.checkpoint import export_inference, load_checkpoint  # noqa: E402
+from potamoi_ref.config import load_config  # noqa: E402
+from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
+from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes  # noqa: E402
+
+
+def build_random(cfg, seed):
+    torch.manual_seed(seed)
+    return randomize_for_testing_(Potamoi(cfg), seed).eval()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--config", help="configuration name or JSON path")
+    src.add_argument("--checkpoint", help="training checkpoint (.pt) with config and model")
+    ap.add_argument("--random-init", action="store_true", help="random weights (with --config)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tokenizer", help="SentencePiece .model file")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--fp16", action="store_true", help="store float tensors as F16")
+    ap.add_argument("--version", help="model version string for the metadata")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
+
+    if a.checkpoint:
+        model, ck = load_checkpoint(a.checkpoint)
+        version = a.version or str(ck.get("version", os.path.basename(a.checkpoint)))
+    else:
+        if not a.random_init:
+            ap.error("--config needs --random-init (or use --checkpoint)")
+        model = build_random(load_config(a.config), a.seed)
+        version = a.version or f"random-seed{a.seed}"
+    cfg = model.cfg
+    if a.tokenizer:
+        with open(a.tokenizer, "rb") as f:
+            tok = f.read()
+    elif a.checkpoint and ck.get("tokenizer"):
+        tok = bytes(ck["tokenizer"])  # training checkpoints carry their tokenizer
+    elif a.random_init:
+        tok = default_tokenizer_bytes(min(cfg["text_encoder"]["vocab_size"], 1000))
+    else:
+        ap.error("--tokenizer is required: this checkpoint carries no tokenizer")
+    n_vocab = Tokenizer(tok).vocab_size
+    if n_vocab > cfg["text_encoder"]["vocab_size"]:
+        ap.error(f"tokenizer has {n_vocab} pieces but the config's vocab_size is {cfg['text_encoder']['vocab_size']}")
+    export_inference(model, a.out, tok, version, fp16=a.fp16)
+    print(f"wrote {a.out} ({os.path.getsize(a.out)} bytes, config {cfg['name']}, version {version})")
+
+
+if __name__ == "__main__":
+    main()

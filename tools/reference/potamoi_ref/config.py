@@ -1,0 +1,194 @@
+"""Model configurations as data.
+
+A configuration is a JSON object with a fixed set of keys (see SCHEMA). Files live in
+tools/reference/configs/<name>.json and are chosen by name. Unknown keys, missing keys and
+ill-typed values are rejected with a message naming the key.
+"""
+
+import copy
+import json
+import os
+
+CONFIG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs")
+
+# Each entry: key -> type tag or nested schema. Type tags: "int", "float", "bool", "str",
+# "list[int]", "list[float]", "list[str]", "list[bool]", or a tuple of allowed strings.
+SCHEMA = {
+    "name": "str",
+    "input_size": "list[int]",            # [H, W]
+    "resize": ("stretch", "letterbox"),
+    "image_mean": "list[float]",
+    "image_std": "list[float]",
+    "rvp_norm": {
+        "mode": ("none", "nonempty_standardize"),
+        "mean": "list[float]",             # per channel (range, velocity, power)
+        "std": "list[float]",
+    },
+    "max_tokens": "int",
+    "vision_only": "bool",
+    "image_encoder": {
+        "layers": "list[int]",
+        "dims": "list[int]",
+        "mlp_ratio": "float",
+        "mixers": "list[str]",             # "R" (RepMixer) or "A" (attention), per stage
+        "repcpe": "list[bool]",            # RepCPE before the stage's blocks
+        "down_patch_size": "int",
+        "down_stride": "int",
+        "repmixer_kernel": "int",
+        "cpe_kernel": "int",
+        "attn_head_dim": "int",
+        "layer_scale_init": "float",
+    },
+    "radar_encoder": {
+        "stem_dims": "list[int]",
+        "dims": "list[int]",
+        "strides": "list[int]",
+    },
+    "text_encoder": {
+        "vocab_size": "int",
+        "embedding_size": "int",
+        "hidden_size": "int",
+        "num_attention_heads": "int",
+        "intermediate_size": "int",
+        "num_hidden_layers": "int",
+        "max_position_embeddings": "int",
+        "type_vocab_size": "int",
+        "layer_norm_eps": "float",
+        "hidden_act": ("gelu_new",),
+        "pooler": "bool",
+    },
+    "mhsca": {
+        "mode": ("mhsca", "mhca"),
+        "heads": "list[int]",              # per fused stage (image stages 2, 3, 4)
+        "agent_size": "int",
+    },
+    "pan": {
+        "option": ("A",),
+        "r4": "int", "n3": "int", "r3": "int", "p2": "int", "down2": "int",
+        "p3": "int", "down3": "int", "p4": "int", "down4": "int", "p5": "int",
+        "repblock_n": "int",
+    },
+    "rec_head": {
+        "reg_max": "int",
+        "nc": "int",
+        "c2": "int",
+        "c3": "int",
+        "box_bias_init": "float",
+    },
+    "res_head": {
+        "cm_out_ch": "int",
+        "cm_bins": "list[int]",
+        "arm_out_chs": "list[int]",        # for x8, x16, x32
+        "seg_head_inter_chs": "list[int]",
+        "num_classes": "int",
+    },
+}
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _check_value(path, tag, value):
+    if isinstance(tag, tuple):
+        if value not in tag:
+            raise ConfigError(f"config key '{path}': expected one of {list(tag)}, got {value!r}")
+        return
+    scalar = {"int": int, "float": (int, float), "bool": bool, "str": str}
+    if tag.startswith("list["):
+        inner = tag[5:-1]
+        if not isinstance(value, list):
+            raise ConfigError(f"config key '{path}': expected a list of {inner}, got {value!r}")
+        for i, v in enumerate(value):
+            _check_value(f"{path}[{i}]", inner, v)
+        return
+    ok = isinstance(value, scalar[tag])
+    if tag in ("int", "float") and isinstance(value, bool):
+        ok = False
+    if not ok:
+        raise ConfigError(f"config key '{path}': expected {tag}, got {value!r}")
+
+
+def _validate(obj, schema, prefix=""):
+    if not isinstance(obj, dict):
+        raise ConfigError(f"config key '{prefix or '<root>'}': expected an object")
+    unknown = sorted(set(obj) - set(schema))
+    if unknown:
+        raise ConfigError(f"unknown config key(s) {', '.join(repr(prefix + k) for k in unknown)}; "
+                          f"allowed at this level: {sorted(schema)}")
+    missing = sorted(set(schema) - set(obj))
+    if missing:
+        raise ConfigError(f"missing config key(s) {', '.join(repr(prefix + k) for k in missing)}")
+    for k, tag in schema.items():
+        if isinstance(tag, dict):
+            _validate(obj[k], tag, prefix + k + ".")
+        else:
+            _check_value(prefix + k, tag, obj[k])
+
+
+def _check_consistency(c):
+    ie, re_, te, ms = c["image_encoder"], c["radar_encoder"], c["text_encoder"], c["mhsca"]
+    def need(cond, msg):
+        if not cond:
+            raise ConfigError(msg)
+    need(len(c["input_size"]) == 2, "config key 'input_size': expected [H, W]")
+    h, w = c["input_size"]
+    need(h % 64 == 0 and w % 64 == 0, f"config key 'input_size': H and W must be multiples of 64, got {h}x{w}")
+    for k in ("layers", "dims", "mixers", "repcpe"):
+        need(len(ie[k]) == 4, f"config key 'image_encoder.{k}': expected 4 entries")
+    need(all(m in ("R", "A") for m in ie["mixers"]), "config key 'image_encoder.mixers': entries must be 'R' or 'A'")
+    for i, m in enumerate(ie["mixers"]):
+        if m == "A":
+            need(ie["dims"][i] % ie["attn_head_dim"] == 0, "image_encoder dims must be multiples of attn_head_dim")
+    need(ie["down_stride"] == 2, "config key 'image_encoder.down_stride': only 2 is supported")
+    need(len(re_["stem_dims"]) == 2, "config key 'radar_encoder.stem_dims': expected 2 entries")
+    need(re_["dims"] == ie["dims"], "config key 'radar_encoder.dims' must equal image_encoder.dims (fusion by add)")
+    need(re_["strides"] == [1, 2, 2, 2], "config key 'radar_encoder.strides': only [1, 2, 2, 2] is supported")
+    need(te["hidden_size"] % te["num_attention_heads"] == 0, "text_encoder.hidden_size must divide by heads")
+    need(te["max_position_embeddings"] >= c["max_tokens"], "text_encoder.max_position_embeddings < max_tokens")
+    need(len(ms["heads"]) == 3, "config key 'mhsca.heads': expected 3 entries")
+    for i, hh in enumerate(ms["heads"]):
+        need(ie["dims"][i + 1] % hh == 0, f"mhsca.heads[{i}] must divide image_encoder.dims[{i + 1}]")
+    rh = c["res_head"]
+    need(len(rh["arm_out_chs"]) == 3 and len(rh["seg_head_inter_chs"]) == 3, "res_head lists need 3 entries")
+    need(len(c["image_mean"]) == 3 and len(c["image_std"]) == 3, "image_mean/image_std need 3 entries")
+    rn = c["rvp_norm"]
+    need(len(rn["mean"]) == 3 and len(rn["std"]) == 3, "rvp_norm.mean/std need 3 entries")
+
+
+def validate_config(cfg):
+    """Returns a deep copy of cfg after checking it against SCHEMA; raises ConfigError."""
+    cfg = copy.deepcopy(cfg)
+    _validate(cfg, SCHEMA)
+    _check_consistency(cfg)
+    return cfg
+
+
+def config_names():
+    return sorted(f[:-5] for f in os.listdir(CONFIG_DIR) if f.endswith(".json"))
+
+
+def load_config(name_or_path):
+    """Loads a configuration by name (configs/<name>.json) or by file path."""
+    path = name_or_path
+    if not os.path.exists(path):
+        path = os.path.join(CONFIG_DIR, name_or_path + ".json")
+    if not os.path.exists(path):
+        raise ConfigError(f"unknown config '{name_or_path}'; available: {config_names()}")
+    with open(path) as f:
+        return validate_config(json.load(f))
+
+
+def config_from_json(text):
+    return validate_config(json.loads(text))
+
+
+def config_to_json(cfg):
+    return json.dumps(cfg, sort_keys=True, separators=(",", ":"))
+
+
+def stage_hw(cfg, stage, input_hw=None):
+    """Feature size of image stage `stage` (0-based, stride 4 * 2**stage)."""
+    h, w = input_hw or cfg["input_size"]
+    s = 4 * 2 ** stage
+    return h // s, w // s

@@ -1,0 +1,85 @@
+"""Post-processing mirror of the engine (docs/model-format.md §5): anchors, DFL decode,
+sigmoid confidence, score threshold, NMS, rescaling to the original image, mask."""
+
+import cv2
+import numpy as np
+import torch
+
+LEVEL_STRIDES = (8, 16, 32, 64)
+
+
+def make_anchors(feat_hws, strides):
+    """Returns anchor centres [A, 2] (x, y in grid units) and strides [A], levels concatenated."""
+    pts, st = [], []
+    for (h, w), s in zip(feat_hws, strides):
+        ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float32) + 0.5,
+                                torch.arange(w, dtype=torch.float32) + 0.5, indexing="ij")
+        pts.append(torch.stack([xs.reshape(-1), ys.reshape(-1)], 1))
+        st.append(torch.full((h * w,), float(s)))
+    return torch.cat(pts), torch.cat(st)
+
+
+def dfl(box, reg_max):
+    """box [A, 4*reg_max] -> distances [A, 4] (l, t, r, b) in grid units."""
+    p = torch.softmax(box.reshape(-1, 4, reg_max), dim=-1)
+    return (p * torch.arange(reg_max, dtype=p.dtype)).sum(-1)
+
+
+def decode_level_outputs(rec, reg_max, input_hw):
+    """rec: list of 4 tensors [C, Hl, Wl] for one image -> boxes xyxy [A, 4] (input pixels), scores [A]."""
+    h = input_hw[0]
+    hws = [tuple(r.shape[-2:]) for r in rec]
+    strides = [h / hw[0] for hw in hws]
+    flat = torch.cat([r.reshape(r.shape[0], -1).t() for r in rec], 0)
+    anchors, st = make_anchors(hws, strides)
+    d = dfl(flat[:, : 4 * reg_max], reg_max)
+    x1y1 = (anchors - d[:, :2]) * st[:, None]
+    x2y2 = (anchors + d[:, 2:]) * st[:, None]
+    scores = torch.sigmoid(flat[:, 4 * reg_max:]).amax(1)
+    return torch.cat([x1y1, x2y2], 1), scores
+
+
+def box_iou(a, b):
+    lt = torch.maximum(a[:, None, :2], b[None, :, :2])
+    rb = torch.minimum(a[:, None, 2:], b[None, :, 2:])
+    inter = (rb - lt).clamp(min=0).prod(-1)
+    area_a = (a[:, 2:] - a[:, :2]).clamp(min=0).prod(-1)
+    area_b = (b[:, 2:] - b[:, :2]).clamp(min=0).prod(-1)
+    return inter / (area_a[:, None] + area_b[None] - inter).clamp(min=1e-12)
+
+
+def nms(boxes, scores, iou_thr):
+    """Greedy NMS; scores sorted descending (stable). Returns kept indices in that order."""
+    order = torch.sort(scores, descending=True, stable=True).indices
+    boxes = boxes[order]
+    iou = box_iou(boxes, boxes)
+    keep, removed = [], torch.zeros(len(order), dtype=torch.bool)
+    for i in range(len(order)):
+        if removed[i]:
+            continue
+        keep.append(i)
+        removed |= iou[i] > iou_thr
+    return order[torch.tensor(keep, dtype=torch.long)] if keep else order[:0]
+
+
+def decode_boxes(rec, geometry, reg_max, score_thr=0.25, iou_thr=0.7, max_det=300):
+    """rec: 4 tensors [C, Hl, Wl] (one image). Returns (boxes [K, 4] xyxy in original pixels,
+    scores [K]) as float32 numpy arrays, sorted by score."""
+    boxes, scores = decode_level_outputs(rec, reg_max, (geometry.h, geometry.w))
+    sel = scores > score_thr
+    boxes, scores = boxes[sel], scores[sel]
+    keep = nms(boxes, scores, iou_thr)[:max_det]
+    boxes, scores = boxes[keep].double().numpy(), scores[keep].numpy()
+    x1, y1 = geometry.to_orig(boxes[:, 0], boxes[:, 1])
+    x2, y2 = geometry.to_orig(boxes[:, 2], boxes[:, 3])
+    out = np.stack([np.clip(x1, 0, geometry.w0), np.clip(y1, 0, geometry.h0),
+                    np.clip(x2, 0, geometry.w0), np.clip(y2, 0, geometry.h0)], 1)
+    return out.astype(np.float32).reshape(-1, 4), scores.astype(np.float32)
+
+
+def decode_mask(seg, geometry):
+    """seg [2, H, W] logits -> uint8 mask [H0, W0] (1 = referred foreground)."""
+    m = torch.argmax(seg, dim=0).to(torch.uint8).numpy()
+    g = geometry
+    m = m[g.top:g.top + g.nh, g.left:g.left + g.nw]
+    return cv2.resize(m, (g.w0, g.h0), interpolation=cv2.INTER_NEAREST)

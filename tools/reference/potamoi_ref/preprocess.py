@@ -1,0 +1,110 @@
+"""Pre-processing mirror of the engine (docs/model-format.md §7): image normalisation, resize
+(stretch or letterbox), RVP map construction from radar points, calibration file parsing."""
+
+import math
+
+import cv2
+import numpy as np
+
+LETTERBOX_PAD = 114
+
+
+class Geometry:
+    """Maps original-image pixel coordinates to model-input coordinates and back."""
+
+    def __init__(self, orig_hw, input_hw, mode):
+        self.h0, self.w0 = orig_hw
+        self.h, self.w = input_hw
+        self.mode = mode
+        if mode == "stretch":
+            self.sx, self.sy = self.w / self.w0, self.h / self.h0
+            self.left = self.top = 0
+            self.nw, self.nh = self.w, self.h
+        elif mode == "letterbox":
+            r = min(self.h / self.h0, self.w / self.w0)
+            self.sx = self.sy = r
+            self.nw, self.nh = int(round(self.w0 * r)), int(round(self.h0 * r))
+            self.left, self.top = (self.w - self.nw) // 2, (self.h - self.nh) // 2
+        else:
+            raise ValueError(f"unknown resize mode '{mode}'")
+
+    def to_input(self, u, v):
+        return u * self.sx + self.left, v * self.sy + self.top
+
+    def to_orig(self, x, y):
+        return (x - self.left) / self.sx, (y - self.top) / self.sy
+
+
+def resize_image(rgb, input_hw, mode):
+    """rgb uint8 [H0, W0, 3] -> uint8 [H, W, 3] and its Geometry."""
+    g = Geometry(rgb.shape[:2], input_hw, mode)
+    if mode == "stretch":
+        return cv2.resize(rgb, (g.w, g.h), interpolation=cv2.INTER_LINEAR), g
+    out = np.full((g.h, g.w, 3), LETTERBOX_PAD, dtype=np.uint8)
+    out[g.top:g.top + g.nh, g.left:g.left + g.nw] = cv2.resize(rgb, (g.nw, g.nh), interpolation=cv2.INTER_LINEAR)
+    return out, g
+
+
+def normalize_image(rgb_resized, mean, std):
+    """uint8 [H, W, 3] RGB -> float32 [3, H, W] with (x/255 - mean)/std."""
+    x = rgb_resized.astype(np.float32) / np.float32(255.0)
+    x = (x - np.asarray(mean, np.float32)) / np.asarray(std, np.float32)
+    return np.ascontiguousarray(x.transpose(2, 0, 1))
+
+
+def preprocess_image(rgb, cfg):
+    """Returns (float32 [3, H, W], Geometry)."""
+    img, g = resize_image(rgb, cfg["input_size"], cfg["resize"])
+    return normalize_image(img, cfg["image_mean"], cfg["image_std"]), g
+
+
+def project_points(points, t_camera_radar, projection):
+    """points [N, >=3] (x, y, z, ...) -> (u, v, depth) arrays in original-image pixels."""
+    p = np.asarray(points, np.float64)
+    xyz1 = np.concatenate([p[:, :3], np.ones((len(p), 1))], 1)
+    xc = xyz1 @ np.asarray(t_camera_radar, np.float64).T
+    uvw = xc @ np.asarray(projection, np.float64).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u, v = uvw[:, 0] / uvw[:, 2], uvw[:, 1] / uvw[:, 2]
+    return u, v, xc[:, 2]
+
+
+def build_rvp(points, t_camera_radar, projection, orig_hw, cfg):
+    """RVP map float32 [3, H, W] (range, comp_velocity, power) from radar points.
+
+    points: [N, 5] (x, y, z, comp_velocity, power) or [N, 6] with range last. One pixel per
+    point; the smallest range wins a collision (the first point on ties); empty pixels 0.
+    """
+    h, w = cfg["input_size"]
+    g = Geometry(orig_hw, (h, w), cfg["resize"])
+    out = np.zeros((3, h, w), np.float32)
+    filled = np.zeros((h, w), bool)
+    p = np.asarray(points, np.float64).reshape(-1, np.asarray(points).shape[-1] if len(points) else 5)
+    if len(p) == 0:
+        return out
+    rng = p[:, 5] if p.shape[1] > 5 else np.sqrt((p[:, :3] ** 2).sum(1))
+    u, v, depth = project_points(p, t_camera_radar, projection)
+    best = np.full((h, w), np.inf)
+    for k in range(len(p)):
+        if not (depth[k] > 0 and 0 <= u[k] < g.w0 and 0 <= v[k] < g.h0):
+            continue
+        x, y = g.to_input(u[k], v[k])
+        col, row = min(int(math.floor(x)), w - 1), min(int(math.floor(y)), h - 1)
+        if rng[k] < best[row, col]:
+            best[row, col] = rng[k]
+            out[:, row, col] = (rng[k], p[k, 3], p[k, 4])
+            filled[row, col] = True
+    rn = cfg["rvp_norm"]
+    if rn["mode"] == "nonempty_standardize":
+        mean, std = np.asarray(rn["mean"], np.float32), np.asarray(rn["std"], np.float32)
+        out = np.where(filled[None], (out - mean[:, None, None]) / std[:, None, None], 0).astype(np.float32)
+    return out
+
+
+def parse_calib(text):
+    """WaterScenes calib file: line 0 = name + 16 floats (t_camera_radar, row-major),
+    line 1 = name + 12 floats (3x4 projection). Returns (4x4, 3x4) float64 arrays."""
+    lines = [ln.split() for ln in text.strip().splitlines() if ln.strip()]
+    t = np.array([float(x) for x in lines[0][1:17]]).reshape(4, 4)
+    pm = np.array([float(x) for x in lines[1][1:13]]).reshape(3, 4)
+    return t, pm

@@ -1,0 +1,331 @@
+"""Training loop for the reference Potamoi (docs/training.md).
+
+SGD (momentum 0.937, Nesterov), weight decay 5e-4 on conv/linear weights only, per-iteration
+cosine learning rate from --lr to --lr-min with linear warm-up over the first 3 epochs,
+joint loss with uncertainty weighting (losses.py), a checkpoint after every epoch
+(`last.pt`; `best.pt` when the validation fitness improves), exact resume, and a final
+validation evaluation with the best weights.
+
+Checkpoints are the reference's training-form format (checkpoint.load_checkpoint reads them:
+{"config", "model"}) plus the training state: "loss" (uncertainty weights), "optimizer",
+"epoch" (epoch in progress), "epoch_iter" (batches of it done), "iteration", "rng",
+"tokenizer" (SentencePiece model bytes), "args", "best_fitness", "history".
+"""
+
+import argparse
+import json
+import math
+import os
+import random
+import sys
+import time
+
+import numpy as np
+import torch
+import torch.nn as nn
+
+from . import data as D
+from .config import load_config, validate_config
+
+TOKENIZER_FILE = "tokenizer.model"
+DECAY_TYPES = (nn.Conv1d, nn.Conv2d, nn.ConvTranspose2d, nn.Linear)
+
+
+def build_parser():
+    p = argparse.ArgumentParser(description="Train the reference Potamoi on a WaterVG-format dataset.")
+    p.add_argument("--config", default="nano", help="config name (tools/reference/configs) or JSON path")
+    p.add_argument("--data", required=True, help="dataset root (docs/dataset.md)")
+    p.add_argument("--out", required=True, help="run directory (checkpoints, tokenizer, logs)")
+    p.add_argument("--epochs", type=int, default=80)
+    p.add_argument("--batch", type=int, default=16)
+    p.add_argument("--imgsz", type=int, default=None, help="square input size override (multiple of 64)")
+    p.add_argument("--lr", type=float, default=1e-3, help="initial (peak) learning rate")
+    p.add_argument("--lr-min", type=float, default=1e-5, help="final learning rate of the cosine")
+    p.add_argument("--warmup-epochs", type=float, default=3.0)
+    p.add_argument("--momentum", type=float, default=0.937)
+    p.add_argument("--weight-decay", type=float, default=5e-4)
+    p.add_argument("--clip-grad", type=float, default=10.0, help="max grad norm (0 = off)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
+    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-iters", type=int, default=0, help="stop after this many iterations in total (smoke tests)")
+    p.add_argument("--val-every", type=int, default=1, help="validate every N epochs (0 = only at the end)")
+    p.add_argument("--val-split", default="val")
+    p.add_argument("--train-split", default="train")
+    p.add_argument("--log-every", type=int, default=10, help="progress line every N iterations")
+    p.add_argument("--no-final-eval", action="store_true")
+    return p
+
+
+# ---------------------------------------------------------------------------------------
+
+def seed_everything(seed):
+    random.seed(seed)
+    np.random.seed(seed % (2 ** 32))
+    torch.manual_seed(seed)
+
+
+def rng_state():
+    return {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+
+
+def set_rng_state(s):
+    random.setstate(s["python"])
+    np.random.set_state(s["numpy"])
+    torch.set_rng_state(s["torch"])
+
+
+def make_config(args, resumed_cfg=None):
+    if resumed_cfg is not None:
+        return validate_config(resumed_cfg)
+    cfg = load_config(args.config)
+    if args.imgsz:
+        cfg["input_size"] = [int(args.imgsz), int(args.imgsz)]
+    if args.vision_only:
+        cfg["vision_only"] = True
+    return validate_config(cfg)
+
+
+def train_prompts(root, split):
+    return [D.read_annotation(root, sid)["prompt"] for sid in D.read_split(root, split)]
+
+
+def ensure_tokenizer(out_dir, root, split, cfg, log=print):
+    """Loads OUT/tokenizer.model, or trains it on the split's prompts (vocab from config)."""
+    from .tokenizer import Tokenizer, train_sentencepiece
+    path = os.path.join(out_dir, TOKENIZER_FILE)
+    if not os.path.exists(path):
+        prompts = train_prompts(root, split)
+        vocab = cfg["text_encoder"]["vocab_size"]
+        log(f"training tokenizer on {len(prompts)} prompts (vocab <= {vocab})")
+        model_bytes = train_sentencepiece(prompts, vocab)
+        with open(path + ".tmp", "wb") as f:
+            f.write(model_bytes)
+        os.replace(path + ".tmp", path)
+    tok = Tokenizer.from_file(path, cfg["max_tokens"])
+    if tok.vocab_size > cfg["text_encoder"]["vocab_size"]:
+        raise ValueError(f"{path}: {tok.vocab_size} pieces > config vocab_size {cfg['text_encoder']['vocab_size']}")
+    return tok
+
+
+def param_groups(model, extra_modules=(), weight_decay=5e-4):
+    """Conv/linear weights get weight decay; everything else (BN, biases, embeddings,
+    positional encodings, layer scales, uncertainty weights) none."""
+    decay_ids = set()
+    for m in model.modules():
+        if isinstance(m, DECAY_TYPES):
+            decay_ids.add(id(m.weight))
+    decay, no_decay, seen = [], [], set()
+    for mod in (model, *extra_modules):
+        for p in mod.parameters():
+            if not p.requires_grad or id(p) in seen:
+                continue
+            seen.add(id(p))
+            (decay if id(p) in decay_ids else no_decay).append(p)
+    return [{"params": decay, "weight_decay": weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+
+
+def lr_at(it, total, warmup, lr0, lr_min):
+    """Cosine from lr0 (it = 0) to lr_min (it = total), times a linear warm-up factor."""
+    t = min(it, total) / max(total, 1)
+    lr = lr_min + 0.5 * (lr0 - lr_min) * (1 + math.cos(math.pi * t))
+    if warmup > 0 and it < warmup:
+        lr *= (it + 1) / warmup
+    return lr
+
+
+def epoch_batches(n, batch, seed, epoch):
+    """Deterministic shuffled batches of epoch `epoch`; a trailing batch of one sample is
+    dropped (BatchNorm after global pooling needs two)."""
+    g = torch.Generator().manual_seed(seed * 100003 + epoch)
+    perm = torch.randperm(n, generator=g).tolist()
+    out = [perm[i:i + batch] for i in range(0, n, batch)]
+    if out and len(out[-1]) == 1 and n > 1:
+        out.pop()
+    return out
+
+
+def model_inputs(batch, device):
+    return (batch["image"].to(device), batch["rvp"].to(device), batch["input_ids"].to(device),
+            batch["attention_mask"].to(device))
+
+
+def fitness(metrics):
+    """Model selection score: mean of AP50-95 and mIoU (undefined values count as 0)."""
+    o = metrics["overall"]
+    return 0.5 * (o["ap50_95"] or 0.0) + 0.5 * (o["miou"] or 0.0)
+
+
+def save_training_checkpoint(path, model, loss_fn, optimizer, tok, args, **state):
+    from .checkpoint import save_checkpoint
+    tmp = path + ".tmp"
+    save_checkpoint(model, tmp, loss=loss_fn.state_dict(), optimizer=optimizer.state_dict(),
+                    rng=rng_state(), tokenizer=tok.model_bytes, args=vars(args), **state)
+    os.replace(tmp, path)
+
+
+def _fmt_time(s):
+    s = int(max(s, 0))
+    return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def train(args, log=print):
+    from .evaluate import evaluate_model
+    from .losses import PotamoiLoss
+    from .model import Potamoi
+
+    torch.set_num_threads(max(1, args.threads))
+    os.makedirs(args.out, exist_ok=True)
+    last_path = os.path.join(args.out, "last.pt")
+    best_path = os.path.join(args.out, "best.pt")
+    ck = None
+    if args.resume:
+        if not os.path.exists(last_path):
+            raise FileNotFoundError(f"--resume: {last_path} not found")
+        ck = torch.load(last_path, map_location="cpu")
+        log(f"resuming from {last_path} (epoch {ck['epoch']}, iteration {ck['iteration']})")
+        tok_path = os.path.join(args.out, TOKENIZER_FILE)
+        if not os.path.exists(tok_path) and ck.get("tokenizer"):
+            with open(tok_path, "wb") as f:
+                f.write(ck["tokenizer"])
+    else:
+        seed_everything(args.seed)
+    cfg = make_config(args, ck["config"] if ck else None)
+    if args.batch < 2:
+        raise ValueError("--batch must be at least 2 (BatchNorm after global pooling)")
+    tok = ensure_tokenizer(args.out, args.data, args.train_split, cfg, log)
+    train_ds = D.WaterVGDataset(args.data, args.train_split, cfg, tok)
+    if len(train_ds) < 2:
+        raise ValueError(f"split '{args.train_split}' has {len(train_ds)} sample(s); need at least 2")
+    val_ids = D.read_split(args.data, args.val_split) if os.path.exists(
+        os.path.join(args.data, "splits", f"{args.val_split}.txt")) else []
+    val_ds = D.WaterVGDataset(args.data, args.val_split, cfg, tok, ids=val_ids) if val_ids else None
+
+    model = Potamoi(cfg)
+    loss_fn = PotamoiLoss(cfg)
+    opt = torch.optim.SGD(param_groups(model, [loss_fn], args.weight_decay), lr=args.lr,
+                          momentum=args.momentum, nesterov=True)
+    start_epoch, start_iter, it, best, history = 0, 0, 0, -1.0, []
+    if ck:
+        model.load_state_dict(ck["model"])
+        loss_fn.load_state_dict(ck["loss"])
+        opt.load_state_dict(ck["optimizer"])
+        start_epoch, start_iter, it = ck["epoch"], ck["epoch_iter"], ck["iteration"]
+        best, history = ck.get("best_fitness", -1.0), ck.get("history", [])
+        set_rng_state(ck["rng"])
+        del ck
+    with open(os.path.join(args.out, "config.json"), "w") as f:
+        json.dump(cfg, f, indent=1)
+
+    nb = len(epoch_batches(len(train_ds), args.batch, args.seed, 0))
+    total = nb * args.epochs
+    if args.max_iters:
+        total_run = min(total, args.max_iters)
+    else:
+        total_run = total
+    warmup = min(int(round(args.warmup_epochs * nb)), total)
+    input_hw = tuple(cfg["input_size"])
+    from .assign import level_strides
+    strides = level_strides(cfg)
+    log(f"config {cfg['name']} input {input_hw[0]}x{input_hw[1]} vision_only={cfg['vision_only']}; "
+        f"train {len(train_ds)} samples, {nb} iterations/epoch, {args.epochs} epochs"
+        + (f", stopping after {args.max_iters} iterations" if args.max_iters else ""))
+
+    stopped = False
+    t_start, it_start = time.time(), it
+    epoch = start_epoch
+    for epoch in range(start_epoch, args.epochs):
+        model.train()
+        loss_fn.train()
+        batches = epoch_batches(len(train_ds), args.batch, args.seed, epoch)
+        skip = start_iter if epoch == start_epoch else 0
+        loader = torch.utils.data.DataLoader(train_ds, batch_sampler=batches[skip:], collate_fn=D.collate,
+                                             num_workers=args.workers)
+        ei = skip
+        run_loss, run_n = 0.0, 0
+        history_item = None
+        for batch in loader:
+            lr = lr_at(it, total, warmup, args.lr, args.lr_min)
+            for g in opt.param_groups:
+                g["lr"] = lr
+            out = model(*model_inputs(batch, "cpu"))
+            loss, parts = loss_fn(out["rec"], [out["seg"]] + list(out.get("seg_aux", [])), batch, input_hw, strides)
+            if not torch.isfinite(loss):
+                raise FloatingPointError(f"non-finite loss at iteration {it}: {parts}")
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            if args.clip_grad > 0:
+                torch.nn.utils.clip_grad_norm_([p for g in opt.param_groups for p in g["params"]], args.clip_grad)
+            opt.step()
+            it += 1
+            ei += 1
+            run_loss += parts["loss"]
+            run_n += 1
+            history_item = {"iteration": it, "epoch": epoch, "lr": lr, **{k: parts[k] for k in
+                            ("loss", "rec", "res", "box", "dfl", "cls", "s1", "s2")}}
+            if it % max(1, args.log_every) == 0 or ei == len(batches) or it == total_run:
+                el = time.time() - t_start
+                rate = (it - it_start) / max(el, 1e-9)
+                eta = (total_run - it) / max(rate, 1e-9)
+                log(f"epoch {epoch + 1}/{args.epochs} iter {ei}/{len(batches)} (total {it}/{total_run}) "
+                    f"loss {parts['loss']:.4f} rec {parts['rec']:.4f} (box {parts['box']:.3f} dfl {parts['dfl']:.3f} "
+                    f"cls {parts['cls']:.3f}) res {parts['res']:.4f} s {parts['s1']:+.3f}/{parts['s2']:+.3f} "
+                    f"lr {lr:.2e} {rate:.2f} it/s ETA {_fmt_time(eta)}")
+            if args.max_iters and it >= args.max_iters:
+                stopped = True
+                break
+        done_epoch = ei >= len(batches)
+        if history_item is not None:
+            history.append(dict(history_item, mean_loss=run_loss / max(run_n, 1)))
+        state = {"epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
+                 "iteration": it, "best_fitness": best, "history": history,
+                 "version": f"{cfg['name']}-{os.path.basename(os.path.normpath(args.out))}-it{it}"}
+        val_now = val_ds is not None and done_epoch and args.val_every > 0 and (epoch + 1) % args.val_every == 0
+        if val_now:
+            metrics = evaluate_model(model, val_ds, batch_size=args.batch)["metrics"]
+            f = fitness(metrics)
+            o = metrics["overall"]
+            pct = {k: ("n/a" if o[k] is None else f"{100 * o[k]:.2f}") for k in ("ap50", "ap50_95", "ar50_95", "miou")}
+            log(f"val epoch {epoch + 1}: AP50 {pct['ap50']} AP50-95 {pct['ap50_95']} "
+                f"AR50-95 {pct['ar50_95']} mIoU {pct['miou']} fitness {f:.4f}")
+            if history:
+                history[-1]["val"] = {k: o[k] for k in ("ap50", "ap50_95", "ar50_95", "miou")}
+            if f > best:
+                best = state["best_fitness"] = f
+                state["val_metrics"] = metrics["overall"]
+                save_training_checkpoint(best_path, model, loss_fn, opt, tok, args, **state)
+        save_training_checkpoint(last_path, model, loss_fn, opt, tok, args, **state)
+        log(f"saved {last_path}")
+        if stopped:
+            break
+    summary = {"iterations": it, "epoch": epoch, "last": last_path, "stopped_early": stopped,
+               "final_loss": history[-1]["loss"] if history else None}
+    if not os.path.exists(best_path) and os.path.exists(last_path):
+        import shutil
+        shutil.copyfile(last_path, best_path)
+    summary["best"] = best_path
+    if val_ds is not None and not args.no_final_eval:
+        from .checkpoint import load_checkpoint
+        bm, _ = load_checkpoint(best_path)
+        res = evaluate_model(bm, val_ds, batch_size=args.batch,
+                             pred_path=os.path.join(args.out, f"predictions_{args.val_split}.jsonl"))
+        from .metrics import format_tables, to_json
+        with open(os.path.join(args.out, f"metrics_{args.val_split}.json"), "w") as f:
+            f.write(to_json(res["metrics"]))
+        log(f"final {args.val_split} evaluation ({best_path}):\n" + format_tables(res["metrics"]))
+        summary["metrics"] = res["metrics"]["overall"]
+    with open(os.path.join(args.out, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1, default=str)
+    return summary
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        train(args, log=lambda s: print(s, flush=True))
+    except (D.DatasetError, ValueError, FileNotFoundError, FloatingPointError) as e:
+        print(f"train: error: {e}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,51 @@
+import json
+import unittest
+
+from potamoi_ref.config import ConfigError, config_names, load_config, validate_config
+
+
+class ConfigTest(unittest.TestCase):
+    def test_all_configs_load(self):
+        self.assertTrue({"sa24", "sa12", "t8", "nano", "tiny"} <= set(config_names()))
+        for n in config_names():
+            self.assertEqual(load_config(n)["name"], n)
+
+    def test_sa24_values(self):
+        c = load_config("sa24")
+        ie, te = c["image_encoder"], c["text_encoder"]
+        self.assertEqual(ie["layers"], [4, 4, 12, 4])
+        self.assertEqual(ie["dims"], [64, 128, 256, 512])
+        self.assertEqual(ie["mixers"], ["R", "R", "R", "A"])
+        self.assertEqual(c["input_size"], [640, 640])
+        self.assertEqual((te["vocab_size"], te["embedding_size"], te["hidden_size"], te["num_attention_heads"],
+                          te["intermediate_size"], te["num_hidden_layers"]), (30000, 128, 768, 12, 3072, 12))
+        self.assertEqual(c["mhsca"]["heads"], [4, 4, 8])
+        self.assertEqual(c["max_tokens"], 50)
+
+    def test_unknown_key_rejected(self):
+        c = load_config("tiny")
+        c["image_encoder"]["depth_typo"] = 3
+        with self.assertRaisesRegex(ConfigError, "unknown config key.*image_encoder.depth_typo"):
+            validate_config(c)
+
+    def test_missing_and_bad_type_rejected(self):
+        c = load_config("tiny")
+        del c["pan"]["p5"]
+        with self.assertRaisesRegex(ConfigError, "missing config key.*pan.p5"):
+            validate_config(c)
+        c = load_config("tiny")
+        c["mhsca"]["mode"] = "linear"
+        with self.assertRaisesRegex(ConfigError, "mhsca.mode"):
+            validate_config(c)
+        c = load_config("tiny")
+        c["max_tokens"] = "50"
+        with self.assertRaisesRegex(ConfigError, "max_tokens"):
+            validate_config(c)
+
+    def test_json_round_trip(self):
+        c = load_config("nano")
+        self.assertEqual(validate_config(json.loads(json.dumps(c))), c)
+
+
+if __name__ == "__main__":
+    unittest.main()

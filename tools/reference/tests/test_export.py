@@ -1,0 +1,119 @@
+import json
+import os
+import struct
+import tempfile
+import unittest
+
+import torch
+
+import export as export_cli
+from potamoi_ref.checkpoint import (export_inference, load_checkpoint, load_inference, save_checkpoint)
+from potamoi_ref.config import load_config
+from potamoi_ref.reparam import reparameterize
+from potamoi_ref.safetensors_io import SafetensorsError, load_safetensors, save_safetensors
+from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes
+from tests.util import inputs_for, max_rel_err, random_model
+
+
+def write_bytes(path, data):
+    with open(path, "wb") as f:
+        f.write(data)
+
+
+class SafetensorsTest(unittest.TestCase):
+    def test_round_trip_and_layout(self):
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "t.safetensors")
+            ts = {"a": torch.randn(3, 5), "b": torch.arange(7, dtype=torch.int64), "c": torch.ones(3, dtype=torch.uint8)}
+            save_safetensors(p, ts, {"k": "v"})
+            with open(p, "rb") as f:
+                raw = f.read()
+            (n,) = struct.unpack("<Q", raw[:8])
+            self.assertEqual((8 + n) % 8, 0)
+            header = json.loads(raw[8:8 + n])
+            self.assertEqual(header["a"], {"dtype": "F32", "shape": [3, 5], "data_offsets": [0, 60]})
+            out, meta = load_safetensors(p)
+            self.assertEqual(meta, {"k": "v"})
+            for k in ts:
+                self.assertTrue(torch.equal(out[k], ts[k]), k)
+
+    def test_corrupt_files(self):
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "bad.safetensors")
+            write_bytes(p, b"\x01\x02")
+            with self.assertRaises(SafetensorsError):
+                load_safetensors(p)
+            write_bytes(p, struct.pack("<Q", 1000) + b"{}")
+            with self.assertRaises(SafetensorsError):
+                load_safetensors(p)
+            h = json.dumps({"x": {"dtype": "F32", "shape": [4], "data_offsets": [0, 8]}}).encode()
+            write_bytes(p, struct.pack("<Q", len(h)) + h + b"\0" * 8)
+            with self.assertRaisesRegex(SafetensorsError, "'x'"):
+                load_safetensors(p)
+
+
+class ExportTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.cfg = load_config("tiny")
+        cls.model = random_model(cls.cfg).eval()
+        cls.tok = default_tokenizer_bytes(200)
+        cls.x = inputs_for(cls.cfg)
+        with torch.no_grad():
+            cls.ref = reparameterize(cls.model)(*cls.x)
+
+    def round_trip(self, fp16):
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "m.safetensors")
+            export_inference(self.model, p, self.tok, "v-test", fp16=fp16)
+            tensors, meta = load_safetensors(p)
+            self.assertEqual(meta["format"], "potamoi-1")
+            self.assertEqual(meta["name"], "tiny")
+            self.assertEqual(meta["version"], "v-test")
+            self.assertEqual(json.loads(meta["config"]), self.cfg)
+            self.assertEqual(list(tensors)[-1], "tokenizer.model")
+            floats = {t.dtype for k, t in tensors.items() if k != "tokenizer.model"}
+            self.assertEqual(floats, {torch.float16 if fp16 else torch.float32})
+            m, _, tok = load_inference(p)
+        self.assertEqual(tok, self.tok)
+        Tokenizer(tok)
+        with torch.no_grad():
+            out = m(*self.x)
+        return out
+
+    def test_f32_exact(self):
+        out = self.round_trip(False)
+        for a, b in zip(out["rec"] + [out["seg"]], self.ref["rec"] + [self.ref["seg"]]):
+            self.assertTrue(torch.equal(a, b))
+
+    def test_f16(self):
+        out = self.round_trip(True)
+        for a, b in zip(out["rec"] + [out["seg"]], self.ref["rec"] + [self.ref["seg"]]):
+            self.assertLess(max_rel_err(a, b), 2e-2)
+
+    def test_checkpoint_round_trip_and_cli(self):
+        with tempfile.TemporaryDirectory() as d:
+            ck = os.path.join(d, "ck.pt")
+            save_checkpoint(self.model, ck, version="ck-1", epoch=3)
+            m2, info = load_checkpoint(ck)
+            self.assertEqual(info["epoch"], 3)
+            for k, v in self.model.state_dict().items():
+                self.assertTrue(torch.equal(m2.state_dict()[k], v), k)
+            tok_path = os.path.join(d, "t.model")
+            write_bytes(tok_path, self.tok)
+            out = os.path.join(d, "from_ck.safetensors")
+            export_cli.main(["--checkpoint", ck, "--tokenizer", tok_path, "--out", out])
+            m3, meta, _ = load_inference(out)
+            self.assertEqual(meta["version"], "ck-1")
+            out2 = os.path.join(d, "rand.safetensors")
+            export_cli.main(["--config", "tiny", "--random-init", "--seed", "0", "--out", out2, "--fp16"])
+            _, meta2, tok2 = load_inference(out2)
+            self.assertEqual(meta2["version"], "random-seed0")
+            self.assertEqual(Tokenizer(tok2).sp.id_to_piece(2), "[CLS]")
+        with torch.no_grad():
+            o = m3(*self.x)
+        self.assertTrue(torch.equal(o["seg"], self.ref["seg"]))
+
+
+if __name__ == "__main__":
+    unittest.main()

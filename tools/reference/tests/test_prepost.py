@@ -1,0 +1,120 @@
+import unittest
+
+import numpy as np
+import torch
+
+from potamoi_ref.config import load_config
+from potamoi_ref.decode import decode_boxes, decode_mask, make_anchors, nms
+from potamoi_ref.preprocess import Geometry, build_rvp, parse_calib, preprocess_image, resize_image
+from tests.util import cfg_with
+
+IDENT_T = np.eye(4)
+
+
+def pinhole(w0, h0, f=100.0):
+    return np.array([[f, 0, w0 / 2, 0], [0, f, h0 / 2, 0], [0, 0, 1, 0]], np.float64)
+
+
+class PreprocessTest(unittest.TestCase):
+    def test_image_normalisation(self):
+        cfg = load_config("tiny")
+        rgb = np.full((50, 80, 3), (255, 0, 128), np.uint8)
+        x, g = preprocess_image(rgb, cfg)
+        self.assertEqual(x.shape, (3, 128, 128))
+        expect = (np.array([1.0, 0.0, 128 / 255]) - cfg["image_mean"]) / cfg["image_std"]
+        np.testing.assert_allclose(x[:, 10, 10], expect, rtol=1e-6)
+        self.assertEqual((g.sx, g.sy), (128 / 80, 128 / 50))
+
+    def test_letterbox_geometry(self):
+        rgb = np.zeros((50, 100, 3), np.uint8)
+        img, g = resize_image(rgb, (128, 128), "letterbox")
+        self.assertEqual((g.nw, g.nh, g.left, g.top), (128, 64, 0, 32))
+        self.assertEqual(int(img[0, 0, 0]), 114)
+        u, v = g.to_orig(*g.to_input(37.0, 12.5))
+        self.assertAlmostEqual(u, 37.0)
+        self.assertAlmostEqual(v, 12.5)
+
+    def test_rvp_projection_collisions_and_filtering(self):
+        cfg = load_config("tiny")
+        h0, w0 = 64, 256
+        pm = pinhole(w0, h0)
+        # Camera frame = radar frame here (identity extrinsic): z is depth.
+        pts = np.array([
+            [0.0, 0.0, 10.0, 1.5, 20.0],    # centre (u=128, v=32) -> col 64, row 64
+            [0.0, 0.0, 5.0, -2.0, 7.0],     # same ray, closer: wins the collision
+            [0.0, 0.0, 20.0, 9.0, 9.0],     # same ray, farther: loses
+            [0.0, 0.0, -5.0, 1.0, 1.0],     # behind the camera: dropped
+            [100.0, 0.0, 10.0, 1.0, 1.0],   # outside the image: dropped
+            [-12.7, -3.1, 10.0, 0.5, 3.0],  # u = 1, v = 1 -> col 0, row 2
+        ])
+        rvp = build_rvp(pts, IDENT_T, pm, (h0, w0), cfg)
+        np.testing.assert_allclose(rvp[:, 64, 64], [5.0, -2.0, 7.0])
+        np.testing.assert_allclose(rvp[:, 2, 0], [np.linalg.norm(pts[5, :3]), 0.5, 3.0], rtol=1e-6)
+        self.assertEqual(int((rvp[0] != 0).sum()), 2)
+        # Explicit range column takes precedence over |xyz|.
+        rvp2 = build_rvp(np.concatenate([pts[:1], [[42.0]]], 1), IDENT_T, pm, (h0, w0), cfg)
+        self.assertAlmostEqual(float(rvp2[0, 64, 64]), 42.0)
+
+    def test_rvp_nonempty_standardisation(self):
+        cfg = cfg_with("tiny", **{"rvp_norm.mode": "nonempty_standardize", "rvp_norm.mean": [10.0, 0.0, 5.0],
+                                  "rvp_norm.std": [2.0, 1.0, 5.0]})
+        pm = pinhole(128, 128)
+        rvp = build_rvp(np.array([[0.0, 0.0, 10.0, 1.0, 20.0]]), IDENT_T, pm, (128, 128), cfg)
+        np.testing.assert_allclose(rvp[:, 64, 64], [0.0, 1.0, 3.0])
+        self.assertEqual(int((rvp != 0).sum()), 2)  # empty pixels stay 0
+
+    def test_parse_calib(self):
+        t, p = parse_calib("t_camera_radar: " + " ".join(str(float(i)) for i in range(16)) +
+                           "\nP: " + " ".join(str(float(i)) for i in range(12)) + "\n")
+        self.assertEqual(t[1, 2], 6.0)
+        self.assertEqual(p[2, 3], 11.0)
+
+
+def rec_with_box(reg_max=16, hw=(128, 128)):
+    """Zero REC outputs plus one confident box at P2 cell (y=3, x=5) with distances l,t,r,b."""
+    rec = [torch.full((4 * reg_max + 1, hw[0] // s, hw[1] // s), -20.0) for s in (8, 16, 32, 64)]
+    for r in rec:
+        r[: 4 * reg_max] = 0.0
+    dist = (2, 1, 3, 4)
+    for side, d in enumerate(dist):
+        rec[0][side * reg_max + d, 3, 5] = 30.0  # one-hot bin
+    rec[0][4 * reg_max, 3, 5] = 5.0
+    rec[0][4 * reg_max, 3, 6] = 4.0  # a second, weaker copy nearby
+    for side, d in enumerate(dist):
+        rec[0][side * reg_max + d, 3, 6] = 30.0
+    return rec
+
+
+class DecodeTest(unittest.TestCase):
+    def test_anchor_order(self):
+        a, s = make_anchors([(2, 3), (1, 1)], [8, 16])
+        self.assertEqual(a[:4].tolist(), [[0.5, 0.5], [1.5, 0.5], [2.5, 0.5], [0.5, 1.5]])
+        self.assertEqual(s.tolist(), [8, 8, 8, 8, 8, 8, 16])
+
+    def test_decode_box_and_rescale(self):
+        g = Geometry((64, 256), (128, 128), "stretch")
+        boxes, scores = decode_boxes(rec_with_box(), g, 16, score_thr=0.25, iou_thr=0.5)
+        # Cell (5.5, 3.5) * 8 = (44, 28); box (44-16, 28-8, 44+24, 28+32) -> x * 2, y * 0.5.
+        np.testing.assert_allclose(boxes[0], [56.0, 10.0, 136.0, 30.0], atol=1e-3)
+        self.assertAlmostEqual(float(scores[0]), float(torch.sigmoid(torch.tensor(5.0))), places=5)
+        # The copy shifted by one cell has IoU 0.8 > 0.5 and is suppressed.
+        self.assertEqual(len(boxes), 1)
+        boxes2, _ = decode_boxes(rec_with_box(), g, 16, score_thr=0.25, iou_thr=0.9)
+        self.assertEqual(len(boxes2), 2)
+
+    def test_nms_order_and_threshold(self):
+        b = torch.tensor([[0, 0, 10, 10], [1, 0, 11, 10], [20, 20, 30, 30]], dtype=torch.float32)
+        keep = nms(b, torch.tensor([0.5, 0.9, 0.7]), 0.5)
+        self.assertEqual(keep.tolist(), [1, 2])
+
+    def test_mask_nearest_resize(self):
+        seg = torch.zeros(2, 128, 128)
+        seg[1, :, 64:] = 1.0
+        m = decode_mask(seg, Geometry((60, 200), (128, 128), "stretch"))
+        self.assertEqual(m.shape, (60, 200))
+        self.assertEqual(int(m[:, :100].max()), 0)
+        self.assertEqual(int(m[:, 100:].min()), 1)
+
+
+if __name__ == "__main__":
+    unittest.main()

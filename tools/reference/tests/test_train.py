@@ -1,0 +1,126 @@
+"""Smoke training on a 4-sample tiny dataset: finite loss, checkpoints, exact resume,
+export of the trained checkpoint, evaluation files; optimizer groups and LR schedule."""
+import json
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+import torch  # noqa: E402
+
+from potamoi_ref import train as T  # noqa: E402
+from potamoi_ref.config import load_config  # noqa: E402
+
+from test_data import write_tiny_dataset  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+def quiet(_):
+    pass
+
+
+def args_for(data, out, *extra):
+    return T.build_parser().parse_args(["--config", "tiny", "--data", data, "--out", out, "--imgsz", "64",
+                                        "--epochs", "2", "--batch", "2", "--lr", "0.01", "--threads", "1",
+                                        "--seed", "3", *extra])
+
+
+class ScheduleTest(unittest.TestCase):
+    def test_lr(self):
+        self.assertAlmostEqual(T.lr_at(0, 100, 10, 1e-3, 1e-5), 1e-3 / 10)
+        self.assertAlmostEqual(T.lr_at(9, 100, 10, 1e-3, 1e-5), 1e-5 + 0.5 * (1e-3 - 1e-5) * (1 + math.cos(math.pi * 0.09)))
+        self.assertAlmostEqual(T.lr_at(50, 100, 10, 1e-3, 1e-5), (1e-3 + 1e-5) / 2)
+        self.assertAlmostEqual(T.lr_at(100, 100, 10, 1e-3, 1e-5), 1e-5)
+
+    def test_batches(self):
+        a = T.epoch_batches(5, 2, 0, 0)
+        self.assertEqual([len(b) for b in a], [2, 2])  # trailing single sample dropped
+        self.assertEqual(a, T.epoch_batches(5, 2, 0, 0))
+        self.assertNotEqual(T.epoch_batches(50, 50, 0, 0), T.epoch_batches(50, 50, 0, 1))
+
+    def test_param_groups(self):
+        from potamoi_ref.losses import PotamoiLoss
+        from potamoi_ref.model import Potamoi
+        cfg = load_config("tiny")
+        cfg["input_size"] = [64, 64]
+        m, lf = Potamoi(cfg), PotamoiLoss(cfg)
+        g = T.param_groups(m, [lf], 5e-4)
+        decay = {id(p) for p in g[0]["params"]}
+        names = {id(p): n for n, p in m.named_parameters()}
+        self.assertTrue(all(names[i].endswith("weight") for i in decay))
+        self.assertTrue(all(p.dim() >= 2 for p in g[0]["params"]))
+        self.assertIn(id(lf.weighting.log_vars), {id(p) for p in g[1]["params"]})
+        for n, p in m.named_parameters():
+            if ".bn." in n or n.endswith(".bias"):
+                self.assertNotIn(id(p), decay, n)
+        self.assertEqual(len(g[0]["params"]) + len(g[1]["params"]), len(list(m.parameters())) + 1)
+
+
+class SmokeTrainTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.data = os.path.join(cls.tmp.name, "ds")
+        write_tiny_dataset(cls.data, n_train=4, n_val=2)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_two_iterations_then_resume_matches(self):
+        full = os.path.join(self.tmp.name, "full")
+        s = T.train(args_for(self.data, full, "--max-iters", "2", "--val-every", "0"), log=quiet)
+        self.assertEqual(s["iterations"], 2)
+        self.assertTrue(math.isfinite(s["final_loss"]))
+        for f in ("last.pt", "best.pt", "tokenizer.model", "config.json", "summary.json",
+                  "predictions_val.jsonl", "metrics_val.json"):
+            self.assertTrue(os.path.exists(os.path.join(full, f)), f)
+        with open(os.path.join(full, "metrics_val.json")) as f:
+            self.assertEqual(json.load(f)["overall"]["samples"], 2)
+
+        # Same run interrupted after one iteration, then resumed.
+        part = os.path.join(self.tmp.name, "part")
+        T.train(args_for(self.data, part, "--max-iters", "1", "--val-every", "0", "--no-final-eval"), log=quiet)
+        ck = torch.load(os.path.join(part, "last.pt"))
+        self.assertEqual((ck["epoch"], ck["epoch_iter"], ck["iteration"]), (0, 1, 1))
+        for k in ("config", "model", "loss", "optimizer", "rng", "tokenizer"):
+            self.assertIn(k, ck)
+        s2 = T.train(args_for(self.data, part, "--max-iters", "2", "--val-every", "0", "--no-final-eval",
+                              "--resume"), log=quiet)
+        self.assertEqual(s2["iterations"], 2)
+        a = torch.load(os.path.join(full, "last.pt"))
+        b = torch.load(os.path.join(part, "last.pt"))
+        self.assertEqual((b["epoch"], b["epoch_iter"]), (1, 0))
+        for k, v in a["model"].items():
+            torch.testing.assert_close(b["model"][k], v, rtol=1e-5, atol=1e-6, msg=k)
+        torch.testing.assert_close(b["loss"]["weighting.log_vars"], a["loss"]["weighting.log_vars"])
+        self.assertAlmostEqual(a["history"][-1]["loss"], b["history"][-1]["loss"], places=5)
+
+        # The checkpoint is what the reference's checkpoint/export code reads.
+        from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
+        m, _ = load_checkpoint(os.path.join(full, "best.pt"))
+        path = os.path.join(self.tmp.name, "m.safetensors")
+        export_inference(m, path, a["tokenizer"], "test")
+        im, meta, tok = load_inference(path)
+        self.assertEqual(tok, a["tokenizer"])
+        self.assertEqual(json.loads(meta["config"])["input_size"], [64, 64])
+
+    def test_vision_only_and_errors(self):
+        out = os.path.join(self.tmp.name, "vo")
+        s = T.train(args_for(self.data, out, "--max-iters", "1", "--vision-only", "--val-every", "0",
+                             "--no-final-eval"), log=quiet)
+        self.assertTrue(math.isfinite(s["final_loss"]))
+        self.assertTrue(torch.load(os.path.join(out, "last.pt"))["config"]["vision_only"])
+        with self.assertRaises(FileNotFoundError):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "none"), "--resume"), log=quiet)
+        with self.assertRaises(ValueError):
+            T.train(args_for(self.data, out, "--batch", "1"), log=quiet)
+
+
+if __name__ == "__main__":
+    unittest.main()
