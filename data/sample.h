@@ -52,14 +52,21 @@ struct RadarPoint {
   float u = -1, v = -1;  // image pixel, -1 when outside the image
   int label = -1;        // Category index, -1 = clutter
   int instance = -1;     // object instance in the frame, -1 = clutter
+
+  bool operator==(const RadarPoint&) const = default;
 };
 
 // WaterScenes calibration: radar->camera extrinsic and camera projection, row-major.
 struct Calibration {
   std::array<double, 16> t_camera_radar{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
   std::array<double, 12> projection{};  // [K | 0]
-  // Projects a radar-frame point; returns false when behind the camera.
+  // Projects a radar-frame point: uvw = P * T * [x y z 1], depth = uvw[2]. Sets *depth
+  // always and *u = uvw[0] / depth, *v = uvw[1] / depth only when depth > 0 (any output may
+  // be null). Returns false when the point is not in front of the camera (depth <= 0).
+  // Defined in calibration.cc; calibration.h has the file format and pixel helpers.
   bool Project(double x, double y, double z, double* u, double* v, double* depth) const;
+
+  bool operator==(const Calibration&) const = default;
 };
 
 // Box in original-image pixels, [x1, y1, x2, y2) with exclusive far edges.
@@ -70,6 +77,8 @@ struct Target {
   Category category = Category::kBoat;
   BoxXyxy box{};
   RleMask mask;
+
+  bool operator==(const Target&) const = default;
 };
 
 // A scene object as generated, kept in the annotation so the ground truth can be re-checked.
@@ -85,6 +94,8 @@ struct SceneObject {
   ImageRegion image_region = ImageRegion::kCenter;
   BoxXyxy box{};
   bool visible = true;
+
+  bool operator==(const SceneObject&) const = default;
 };
 
 // The structured query a synthetic prompt was rendered from. Unset filters match all.
@@ -97,6 +108,8 @@ struct Query {
   std::optional<float> max_distance_m, min_distance_m, min_speed_mps;
   Superlative superlative = Superlative::kNone;
   int count = 0;  // 0 = all matching objects; k > 0 = the k best by the superlative
+
+  bool operator==(const Query&) const = default;
 };
 
 struct Annotation {
@@ -113,6 +126,8 @@ struct Annotation {
   RleMask mask;  // union of the target masks
   std::vector<SceneObject> objects;  // empty when the source has none
   std::optional<Query> query;
+
+  bool operator==(const Annotation&) const = default;
 };
 
 struct DatasetInfo {
@@ -121,6 +136,8 @@ struct DatasetInfo {
   uint64_t seed = 0;
   int image_width = 0, image_height = 0;
   int num_samples = 0;
+
+  bool operator==(const DatasetInfo&) const = default;
 };
 
 }  // namespace potamoi::data

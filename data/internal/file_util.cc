@@ -1,0 +1,51 @@
+#include "data/internal/file_util.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <system_error>
+
+#include "data/internal/text.h"
+
+namespace potamoi::data::internal {
+
+absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    const int err = errno;
+    const std::string msg = internal::Cat(path.string(), ": ", std::strerror(err));
+    return err == ENOENT ? absl::NotFoundError(msg) : absl::InternalError(msg);
+  }
+  std::string out;
+  char buf[1 << 16];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) out.append(buf, n);
+  const bool failed = std::ferror(f) != 0;
+  std::fclose(f);
+  if (failed) return absl::InternalError(internal::Cat(path.string(), ": read error"));
+  return out;
+}
+
+absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes) {
+  std::filesystem::path tmp = path;
+  tmp += ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    return absl::InternalError(internal::Cat(tmp.string(), ": ", std::strerror(errno)));
+  }
+  const bool wrote = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  const bool closed = std::fclose(f) == 0;
+  std::error_code ec;
+  if (!wrote || !closed) {
+    std::filesystem::remove(tmp, ec);
+    return absl::InternalError(internal::Cat(tmp.string(), ": write failed"));
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    return absl::InternalError(internal::Cat(path.string(), ": rename failed: ", ec.message()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace potamoi::data::internal
