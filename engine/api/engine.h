@@ -119,16 +119,35 @@ struct ModelInfo {
   std::vector<ModuleCost> modules;
 };
 
+// Wall time of one stage of the last Run: the network's modules as the Session reports
+// them (for example "image_encoder", "pan"), plus "text" (prompt cache + text encoder for
+// cache misses) and "postprocess" (all samples).
+struct ModuleTime {
+  std::string name;
+  double ms = 0;
+};
+
 struct PromptCacheStats {
   uint64_t hits = 0, misses = 0;
   size_t entries = 0;
 };
 
 // Memory-maps and validates a .safetensors model exported by tools/reference/export.py.
-// NotFound / DataLoss (corrupt file) / InvalidArgument (bad config or tensor shapes).
+// NotFound / DataLoss (corrupt file) / InvalidArgument (bad config or tensor shapes, no or
+// unparsable tokenizer.model). The returned pointer also owns what the Engines of this
+// model share: the tokenizer, the prompt cache and `options`.
 absl::StatusOr<std::shared_ptr<const Model>> LoadModel(const std::string& path,
                                                        const LoadOptions& options);
+// The model's description. For a model from LoadModel (or one with a live Engine); other
+// models get an empty ModelInfo. The reference stays valid while the model lives.
 const ModelInfo& GetModelInfo(const Model& model);
+
+// Builds a Calibration from flat row-major arrays as they arrive over the wire:
+// intrinsics of 9 (K, 3x3) or 12 values (a 3x4 projection [K | 0]), radar_to_camera of 16
+// (4x4). InvalidArgument for any other length, non-finite values, a singular K, or a T
+// whose bottom row is not [0, 0, 0, 1] (Prepare applies the same value checks).
+absl::StatusOr<Calibration> MakeCalibration(std::span<const double> intrinsics,
+                                            std::span<const double> radar_to_camera);
 
 class Engine {
  public:
@@ -139,18 +158,32 @@ class Engine {
 
   // Thread-safe (const): decode, resize, normalise, project radar, tokenise.
   // InvalidArgument for empty/corrupt/oversized images, bad pixel buffers, empty or
-  // oversized prompts, wrong calibration.
+  // oversized prompts (more than LoadOptions::max_prompt_chars code points, or nothing
+  // left after normalisation), invalid UTF-8, wrong calibration (checked when there are
+  // points). Non-finite points are dropped and counted in points_dropped, as are points
+  // behind the camera or outside the image. FailedPrecondition when the Engine has no
+  // usable model.
   absl::StatusOr<PreparedSample> Prepare(const GroundInput& input) const;
 
   // Runs samples.size() <= max_batch_size samples as one batch and postprocesses each.
-  // Not thread-safe: one caller at a time per Engine.
+  // Not thread-safe: one caller at a time per Engine. An empty span gives an empty result.
+  // InvalidArgument for more than max_batch_size samples, a sample whose tensors do not
+  // match the model (size, token ids), or non-finite / out-of-range RunOptions.
+  // Text features come from the model's prompt cache (key: the normalised prompt) or are
+  // computed per prompt; the batch's text is padded to its longest prompt with a mask.
+  // Per-target radar statistics use the union mask restricted to the target's box (also
+  // with MaskMode::kNone, where the mask is computed but not returned).
   absl::StatusOr<std::vector<GroundOutput>> Run(std::span<const PreparedSample> samples,
                                                 const RunOptions& options);
-  // As Run, with options per sample (the daemon batches requests with different options).
+  // As Run, with options per sample (the daemon batches requests with different options);
+  // options.size() must be samples.size() (or 1, applied to all).
   absl::StatusOr<std::vector<GroundOutput>> Run(std::span<const PreparedSample> samples,
                                                 std::span<const RunOptions> options);
 
   const ModelInfo& info() const;
+  // Per-stage wall times of the last successful Run, in execution order (empty before).
+  // Not thread-safe: call from the thread that calls Run.
+  std::vector<ModuleTime> last_run_times() const;
   // Prompt cache counters, shared by all engines on the same model.
   PromptCacheStats prompt_cache_stats() const;
   int max_batch_size() const;

@@ -1,0 +1,3 @@
+# engine_base: status macros, checks, the intra-op thread pool.
+potamoi_cc_library(NAME engine_base SRCS thread_pool.cc
+  PUBLIC_DEPS absl::status absl::statusor absl::function_ref absl::base Threads::Threads)

@@ -1,0 +1,90 @@
+// ModelConfig: the model configuration stored as JSON in a model file's metadata
+// (key "config"), parsed and validated. The schema mirrors
+// tools/reference/potamoi_ref/config.py (SCHEMA and _check_consistency): every key is
+// required, unknown keys are InvalidArgument naming the key, and values are type-checked.
+// One ModelConfig describes every configuration (tiny, nano, t8, sa12, sa24, mhca,
+// vision_only); the network is built from it with no per-configuration code.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "nlohmann/json.hpp"
+
+namespace potamoi::engine {
+
+struct ImageEncoderConfig {
+  std::vector<int> layers;   // blocks per stage (4)
+  std::vector<int> dims;     // channels per stage (4)
+  float mlp_ratio = 4;
+  std::vector<char> mixers;  // 'R' (RepMixer) or 'A' (attention) per stage
+  std::vector<bool> repcpe;  // RepCPE before the stage's blocks
+  int down_patch_size = 7, down_stride = 2, repmixer_kernel = 3, cpe_kernel = 7;
+  int attn_head_dim = 32;
+  float layer_scale_init = 1e-5f;
+};
+
+struct RadarEncoderConfig {
+  std::vector<int> stem_dims;  // 2
+  std::vector<int> dims;       // 4 (= image dims)
+  std::vector<int> strides;    // [1, 2, 2, 2]
+};
+
+struct TextEncoderConfig {
+  int vocab_size = 0, embedding_size = 0, hidden_size = 0, num_attention_heads = 0;
+  int intermediate_size = 0, num_hidden_layers = 0, max_position_embeddings = 0;
+  int type_vocab_size = 0;
+  float layer_norm_eps = 1e-12f;
+  std::string hidden_act;  // "gelu_new"
+  bool pooler = false;
+};
+
+struct MhscaConfig {
+  std::string mode;        // "mhsca" or "mhca"
+  std::vector<int> heads;  // per fused stage (image stages 2, 3, 4)
+  int agent_size = 7;
+};
+
+struct PanConfig {
+  std::string option;  // "A"
+  int r4 = 0, n3 = 0, r3 = 0, p2 = 0, down2 = 0, p3 = 0, down3 = 0, p4 = 0, down4 = 0, p5 = 0;
+  int repblock_n = 1;
+};
+
+struct RecHeadConfig {
+  int reg_max = 16, nc = 1, c2 = 0, c3 = 0;
+  float box_bias_init = 1;
+};
+
+struct ResHeadConfig {
+  int cm_out_ch = 0;
+  std::vector<int> cm_bins, arm_out_chs, seg_head_inter_chs;
+  int num_classes = 2;
+};
+
+struct ModelConfig {
+  std::string name;
+  int input_h = 0, input_w = 0;
+  std::string resize;
+  std::array<float, 3> image_mean{}, image_std{};
+  std::string rvp_norm_mode;
+  std::array<float, 3> rvp_mean{}, rvp_std{};
+  int max_tokens = 0;
+  bool vision_only = false;
+  ImageEncoderConfig image;
+  RadarEncoderConfig radar;
+  TextEncoderConfig text;
+  MhscaConfig mhsca;
+  PanConfig pan;
+  RecHeadConfig rec;
+  ResHeadConfig res;
+};
+
+// InvalidArgument naming the key for unknown / missing / ill-typed keys and for
+// inconsistent values.
+absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j);
+absl::StatusOr<ModelConfig> ParseModelConfig(const std::string& json_text);
+
+}  // namespace potamoi::engine

@@ -1,0 +1,214 @@
+// Bad input never crashes the engine: every case returns a status (or drops and counts
+// the bad radar points). Uses the reference fixture model (generated at test time).
+#include <cmath>
+#include <limits>
+
+#include "engine/api/engine.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgcodecs.hpp"
+#include "tests/engine/api_test_util.h"
+
+namespace potamoi::engine {
+namespace {
+
+using ::potamoi::engine::testing::Fixtures;
+using ::potamoi::engine::testing::ReadFile;
+
+constexpr auto kInvalid = absl::StatusCode::kInvalidArgument;
+
+class ApiBadInput : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fx_ = new Fixtures();
+    if (!fx_->ok()) return;
+    png_ = new std::string(ReadFile(fx_->path("image0.png")));
+  }
+  static void TearDownTestSuite() {
+    delete png_;
+    delete fx_;
+  }
+  void SetUp() override {
+    ASSERT_TRUE(fx_->ok()) << "tools/reference/fixtures.py failed";
+    auto m = LoadModel(fx_->path("model.safetensors"), {.max_image_pixels = 1'000'000,
+                                                         .max_prompt_chars = 4096});
+    ASSERT_TRUE(m.ok()) << m.status();
+    model_ = *m;
+    engine_ = std::make_unique<Engine>(model_, EngineOptions{.n_threads = 1, .max_batch_size = 2});
+  }
+  GroundInput Good() const {
+    GroundInput in;
+    in.image = {PixelFormat::kEncoded, {reinterpret_cast<const uint8_t*>(png_->data()), png_->size()}};
+    in.points = points_;
+    in.calibration = *MakeCalibration(std::vector<double>{86.4, 0, 96, 0, 86.4, 54, 0, 0, 1},
+                                      std::vector<double>{0, -1, 0, 0.1, 0, 0, -1, 0.3, 1, 0, 0, -0.2,
+                                                          0, 0, 0, 1});
+    in.prompt = "the red buoy on the left";
+    return in;
+  }
+  absl::StatusCode PrepareCode(const GroundInput& in) { return engine_->Prepare(in).status().code(); }
+
+  static inline Fixtures* fx_ = nullptr;
+  static inline std::string* png_ = nullptr;
+  std::shared_ptr<const Model> model_;
+  std::unique_ptr<Engine> engine_;
+  std::vector<RadarPoint> points_ = {{20, 1, 0.5f, 1, 10, -1}, {30, -2, 0, -1, 12, -1}};
+};
+
+TEST_F(ApiBadInput, GoodInputRuns) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->points_dropped, 0);
+  auto out = engine_->Run({&*s, 1}, RunOptions{});
+  ASSERT_TRUE(out.ok()) << out.status();
+}
+
+TEST_F(ApiBadInput, Prompts) {
+  GroundInput in = Good();
+  in.prompt = "";
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.prompt = " \t\n ";
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.prompt = std::string(10000, 'x');
+  EXPECT_EQ(PrepareCode(in), kInvalid);  // over max_prompt_chars (4096)
+  in.prompt = "bad \xff utf-8";
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.prompt = std::string("nul\0inside", 10);
+  EXPECT_TRUE(engine_->Prepare(in).ok());
+}
+
+TEST_F(ApiBadInput, LongPromptWithLargerCapIsTruncated) {
+  auto m = LoadModel(fx_->path("model.safetensors"), {.max_prompt_chars = 20000});
+  ASSERT_TRUE(m.ok());
+  Engine engine(*m, {});
+  GroundInput in = Good();
+  std::string words;
+  while (words.size() < 10000) words += "the red boat ";
+  in.prompt = words.substr(0, 10000);
+  auto s = engine.Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_TRUE(s->prompt_truncated);
+  EXPECT_EQ(static_cast<int>(s->token_ids.size()), engine.info().max_tokens);
+  auto out = engine.Run({&*s, 1}, RunOptions{});
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_TRUE((*out)[0].prompt_truncated);
+}
+
+TEST_F(ApiBadInput, NonFinitePointsAreDroppedAndCounted) {
+  GroundInput in = Good();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  std::vector<RadarPoint> pts = points_;
+  pts.push_back({nan, 0, 0, 0, 0, -1});
+  pts.push_back({10, inf, 0, 0, 0, -1});
+  pts.push_back({10, 0, 0, nan, 0, -1});
+  pts.push_back({10, 0, 0, 0, -inf, -1});
+  pts.push_back({10, 0, 0, 0, 0, nan});
+  pts.push_back({-10, 0, 0, 0, 0, -1});  // behind the camera
+  in.points = pts;
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->points_dropped, 6);
+  EXPECT_EQ(s->projected_points.size(), 2u);
+  for (float v : s->rvp) ASSERT_TRUE(std::isfinite(v));
+  auto out = engine_->Run({&*s, 1}, RunOptions{.mask_mode = MaskMode::kPerTarget});
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ((*out)[0].points_dropped, 6);
+}
+
+TEST_F(ApiBadInput, Calibration) {
+  GroundInput in = Good();
+  in.calibration.intrinsics[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in = Good();
+  in.calibration.radar_to_camera[7] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in = Good();
+  in.calibration.intrinsics = {};  // all zero (a default Calibration): singular
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in = Good();
+  in.calibration.radar_to_camera[15] = 0;  // not a 4x4 rigid transform
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  // Without points the calibration is not used, so it is not checked.
+  in.points = {};
+  EXPECT_TRUE(engine_->Prepare(in).ok());
+  // Wrong shapes arrive through MakeCalibration.
+  EXPECT_EQ(MakeCalibration(std::vector<double>(4, 1), std::vector<double>(16, 0)).status().code(), kInvalid);
+  EXPECT_EQ(MakeCalibration(std::vector<double>(9, 1), std::vector<double>(9, 0)).status().code(), kInvalid);
+  EXPECT_EQ(MakeCalibration({}, {}).status().code(), kInvalid);
+}
+
+TEST_F(ApiBadInput, Images) {
+  GroundInput in = Good();
+  in.image = {PixelFormat::kEncoded, {}};
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  const std::string junk(1000, '\x42');
+  in.image.bytes = {reinterpret_cast<const uint8_t*>(junk.data()), junk.size()};
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.image.bytes = {reinterpret_cast<const uint8_t*>(png_->data()), png_->size() / 3};
+  EXPECT_EQ(PrepareCode(in), kInvalid);  // truncated PNG
+  std::vector<uint8_t> big;
+  cv::imencode(".png", cv::Mat(1001, 1000, CV_8UC3, cv::Scalar(1, 2, 3)), big);
+  in.image.bytes = big;
+  EXPECT_EQ(PrepareCode(in), kInvalid);  // over max_image_pixels (1,000,000)
+  std::vector<uint8_t> raw(30 * 20 * 3, 9);
+  in.image = {PixelFormat::kRgb8, raw, 30, 20};
+  EXPECT_TRUE(engine_->Prepare(in).ok());
+  in.image = {PixelFormat::kBgr8, raw, 31, 20};
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.image = {PixelFormat::kRgb8, {}, 0, 0};
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.image = {static_cast<PixelFormat>(42), raw, 30, 20};
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+}
+
+TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok());
+  std::vector<PreparedSample> three(3);
+  EXPECT_EQ(engine_->Run(three, RunOptions{}).status().code(), kInvalid);  // > max_batch_size
+  auto empty = engine_->Run({}, RunOptions{});
+  ASSERT_TRUE(empty.ok());
+  EXPECT_TRUE(empty->empty());
+  const PreparedSample& good = *s;
+  for (RunOptions o : {RunOptions{.score_threshold = std::nanf("")}, RunOptions{.score_threshold = 2},
+                       RunOptions{.nms_iou_threshold = -1}, RunOptions{.max_targets = -1}}) {
+    EXPECT_EQ(engine_->Run({&good, 1}, o).status().code(), kInvalid);
+  }
+  std::vector<RunOptions> two(2);
+  EXPECT_EQ(engine_->Run({&good, 1}, two).status().code(), kInvalid);
+  PreparedSample bad = good;
+  bad.image.resize(10);
+  EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  bad = good;
+  bad.rvp.clear();
+  EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  bad = good;
+  bad.token_ids = {2, 99999, 3};
+  EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  bad = good;
+  bad.token_ids.assign(500, 5);
+  EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  bad = good;
+  bad.original_width = 0;
+  EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  // Still usable afterwards; max_targets 0 gives no targets.
+  auto out = engine_->Run({&good, 1}, RunOptions{.max_targets = 0});
+  ASSERT_TRUE(out.ok());
+  EXPECT_TRUE((*out)[0].targets.empty());
+}
+
+TEST(ApiModel, LoadErrorsAndNullModel) {
+  EXPECT_EQ(LoadModel("/nonexistent/model.safetensors", {}).status().code(), absl::StatusCode::kNotFound);
+  ::potamoi::engine::testing::TempDir dir("badmodel");
+  const std::string path = dir.path() + "/junk.safetensors";
+  std::ofstream(path) << "this is not a safetensors file at all";
+  const auto code = LoadModel(path, {}).status().code();
+  EXPECT_TRUE(code == absl::StatusCode::kDataLoss || code == kInvalid) << code;
+  Engine engine(nullptr, {});
+  EXPECT_EQ(engine.Prepare(GroundInput{}).status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(engine.Run({}, RunOptions{}).status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(engine.info().input_width, 0);
+}
+
+}  // namespace
+}  // namespace potamoi::engine

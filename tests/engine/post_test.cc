@@ -1,0 +1,236 @@
+// engine/post against the reference's decode.py on the fixture's head outputs, plus RLE
+// and per-target statistics.
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "data/rle.h"
+#include "engine/post/box_decode.h"
+#include "engine/post/mask_decode.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgproc.hpp"
+#include "tests/engine/api_test_util.h"
+
+namespace potamoi::engine::post {
+namespace {
+
+using ::potamoi::engine::testing::Fixtures;
+
+class PostFixture : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { fx_ = new Fixtures(); }
+  static void TearDownTestSuite() { delete fx_; }
+  void SetUp() override { ASSERT_TRUE(fx_->ok()) << "tools/reference/fixtures.py failed"; }
+
+  static pre::ResizeGeometry Geometry(int b) {
+    pre::PreprocessConfig c;
+    c.input_h = c.input_w = 128;  // the `tiny` config
+    const auto hw = fx_->index["decode"][b]["orig_hw"];
+    return pre::ComputeGeometry(c, hw[1].get<int>(), hw[0].get<int>());
+  }
+  static inline Fixtures* fx_ = nullptr;
+};
+
+TEST_F(PostFixture, BoxesMatchReference) {
+  std::vector<std::vector<float>> rec(4);
+  for (int l = 0; l < 4; ++l) rec[l] = fx_->outputs.Values<float>("rec" + std::to_string(l));
+  BoxDecoder decoder;
+  for (int b = 0; b < 2; ++b) {
+    std::vector<LevelView> levels;
+    for (int l = 0; l < 4; ++l) {
+      const auto& s = fx_->outputs.Get("rec" + std::to_string(l)).shape;
+      const int64_t per = s[1] * s[2] * s[3];
+      levels.push_back({rec[l].data() + b * per, static_cast<int>(s[1]), static_cast<int>(s[2]),
+                        static_cast<int>(s[3])});
+    }
+    const auto& p = fx_->index["decode"][b];
+    BoxDecodeOptions options{p["score_thr"].get<float>(), p["iou_thr"].get<float>(),
+                             p["max_det"].get<int>()};
+    std::vector<Detection> dets;
+    decoder.Decode(levels, 16, Geometry(b), options, &dets);
+    const auto ref = fx_->outputs.Values<float>("decode" + std::to_string(b) + ".boxes");
+    const auto ref_scores = fx_->outputs.Values<float>("decode" + std::to_string(b) + ".scores");
+    ASSERT_EQ(dets.size() * 4, ref.size()) << "sample " << b;
+    ASSERT_GT(dets.size(), 0u);
+    for (size_t i = 0; i < dets.size(); ++i) {
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_NEAR(dets[i].box[k], ref[i * 4 + k], 1e-4 * (1 + std::abs(ref[i * 4 + k])))
+            << "sample " << b << " box " << i << " coord " << k;
+      }
+      EXPECT_NEAR(dets[i].score, ref_scores[i], 1e-6) << "sample " << b << " box " << i;
+    }
+  }
+}
+
+TEST_F(PostFixture, UnionMaskMatchesReference) {
+  const auto seg = fx_->outputs.Values<float>("seg");
+  const auto& s = fx_->outputs.Get("seg").shape;
+  MaskDecoder masks;
+  for (int b = 0; b < 2; ++b) {
+    masks.DecodeUnion(seg.data() + b * s[1] * s[2] * s[3], static_cast<int>(s[1]), Geometry(b));
+    const auto ref = fx_->outputs.Values<uint8_t>("decode" + std::to_string(b) + ".mask");
+    const std::vector<uint8_t> m = masks.RowMajor();
+    ASSERT_EQ(m.size(), ref.size());
+    int64_t diff = 0, fg = 0;
+    for (size_t i = 0; i < ref.size(); ++i) {
+      diff += m[i] != ref[i];
+      fg += ref[i] != 0;
+    }
+    EXPECT_EQ(diff, 0) << "sample " << b;
+    EXPECT_GT(fg, 0) << "sample " << b;
+    EXPECT_EQ(masks.UnionRle(), data::EncodeMask(ref.data(), masks.height(), masks.width()))
+        << "sample " << b;
+  }
+}
+
+// Per-target RLE = data::EncodeMask of the union with everything outside the box cleared.
+TEST(MaskDecoder, TargetRleIsUnionInsideBox) {
+  std::mt19937 rng(7);
+  pre::PreprocessConfig c;
+  c.input_h = c.input_w = 16;
+  const pre::ResizeGeometry g = pre::ComputeGeometry(c, 23, 17);
+  std::vector<float> seg(2 * 16 * 16);
+  for (auto& v : seg) v = std::uniform_real_distribution<float>(-1, 1)(rng);
+  MaskDecoder masks;
+  masks.DecodeUnion(seg.data(), 2, g);
+  const std::vector<uint8_t> u = masks.RowMajor();
+  const int w = masks.width(), h = masks.height();
+  EXPECT_EQ(masks.UnionRle(), data::EncodeMask(u.data(), h, w));
+  const std::vector<std::array<float, 4>> boxes = {
+      {0, 0, 23, 17}, {2.4f, 3.6f, 10.5f, 12.49f}, {-5, -5, 100, 100}, {5, 5, 5, 9}, {22.6f, 0, 23, 17},
+      {0, 16.7f, 23, 17}, {7, 7, 3, 3}};
+  for (const auto& box : boxes) {
+    const auto p = MaskDecoder::BoxPixels(box, w, h);
+    std::vector<uint8_t> ref(h * w, 0);
+    for (int y = p[1]; y < p[3]; ++y) {
+      for (int x = p[0]; x < p[2]; ++x) ref[y * w + x] = u[y * w + x];
+    }
+    EXPECT_EQ(masks.TargetRle(box), data::EncodeMask(ref.data(), h, w))
+        << box[0] << "," << box[1] << "," << box[2] << "," << box[3];
+  }
+}
+
+// The replicated-run mask equals cv::resize(INTER_NEAREST) of the argmax, for up- and
+// downscales and letterbox crops, all-background and all-foreground included.
+TEST(MaskDecoder, MatchesOpenCvNearestResize) {
+  std::mt19937 rng(3);
+  const std::vector<std::array<int, 2>> origs = {{1920, 1080}, {1280, 720}, {23, 17}, {64, 64},
+                                                 {640, 480},   {7, 300},    {1000, 999}, {3, 2}};
+  for (const auto mode : {pre::ResizeMode::kStretch, pre::ResizeMode::kLetterbox}) {
+    for (const int in : {64, 128, 256, 640}) {
+      for (const auto& o : origs) {
+        pre::PreprocessConfig c;
+        c.input_h = c.input_w = in;
+        c.resize = mode;
+        const pre::ResizeGeometry g = pre::ComputeGeometry(c, o[0], o[1]);
+        std::vector<float> seg(2 * in * in);
+        // Blobs: runs of several pixels, so run merging across columns is exercised.
+        for (int y = 0; y < in; ++y) {
+          for (int x = 0; x < in; ++x) {
+            seg[in * in + y * in + x] = std::sin(x * 0.37f + (rng() % 3)) * std::cos(y * 0.21f);
+          }
+        }
+        MaskDecoder masks;
+        masks.DecodeUnion(seg.data(), 2, g);
+        cv::Mat arg(in, in, CV_8UC1);
+        for (int i = 0; i < in * in; ++i) arg.data[i] = seg[in * in + i] > seg[i] ? 1 : 0;
+        cv::Mat want;
+        cv::resize(arg(cv::Rect(g.pad_x, g.pad_y, g.content_w, g.content_h)), want,
+                   cv::Size(o[0], o[1]), 0, 0, cv::INTER_NEAREST);
+        const std::vector<uint8_t> got = masks.RowMajor();
+        ASSERT_EQ(got.size(), want.total());
+        EXPECT_EQ(std::memcmp(got.data(), want.data, got.size()), 0)
+            << in << " -> " << o[0] << "x" << o[1] << " mode " << static_cast<int>(mode);
+        EXPECT_EQ(masks.UnionRle(), data::EncodeMask(want.data, o[1], o[0]))
+            << in << " -> " << o[0] << "x" << o[1];
+      }
+    }
+  }
+  // All background and all foreground.
+  pre::PreprocessConfig c;
+  c.input_h = c.input_w = 8;
+  const pre::ResizeGeometry g = pre::ComputeGeometry(c, 13, 9);
+  std::vector<float> seg(2 * 64, 0.0f);  // ties: background
+  MaskDecoder masks;
+  masks.DecodeUnion(seg.data(), 2, g);
+  EXPECT_EQ(masks.UnionRle().counts, (std::vector<uint32_t>{13 * 9}));
+  std::fill(seg.begin() + 64, seg.end(), 1.0f);
+  masks.DecodeUnion(seg.data(), 2, g);
+  EXPECT_EQ(masks.UnionRle().counts, (std::vector<uint32_t>{0, 13 * 9}));
+}
+
+TEST(MaskDecoder, TargetRadarTakesMedianInsideMask) {
+  pre::PreprocessConfig c;
+  c.input_h = c.input_w = 8;
+  const pre::ResizeGeometry g = pre::ComputeGeometry(c, 8, 8);
+  std::vector<float> seg(2 * 64, 0);
+  for (int y = 2; y < 6; ++y) {
+    for (int x = 2; x < 6; ++x) seg[64 + y * 8 + x] = 1;  // foreground square
+  }
+  MaskDecoder masks;
+  masks.DecodeUnion(seg.data(), 2, g);
+  std::vector<PreparedSample::ProjectedPoint> pts = {
+      {2.5f, 2.5f, 10, -1}, {3.9f, 5.9f, 20, -3}, {4.0f, 4.0f, 40, 5}, {5.2f, 3.3f, 30, 1},
+      {1.5f, 2.5f, 99, 99},   // outside the mask
+      {6.5f, 6.5f, 99, 99}};  // outside
+  TargetRadar r = masks.TargetRadarStats({0, 0, 8, 8}, pts);
+  EXPECT_EQ(r.count, 4);
+  EXPECT_FLOAT_EQ(r.median_range_m, 25);      // (20 + 30) / 2
+  EXPECT_FLOAT_EQ(r.median_velocity_mps, 0);  // (-1 + 1) / 2
+  r = masks.TargetRadarStats({2, 2, 4, 4}, pts);
+  EXPECT_EQ(r.count, 1);
+  EXPECT_FLOAT_EQ(r.median_range_m, 10);
+  r = masks.TargetRadarStats({6, 6, 8, 8}, pts);
+  EXPECT_EQ(r.count, 0);
+  EXPECT_EQ(r.median_range_m, 0);
+}
+
+TEST(BoxDecoder, NmsSuppressesOverlapsStably) {
+  BoxDecoder d;
+  std::vector<Detection> dets = {{{0, 0, 10, 10}, 0.5f}, {{1, 1, 10, 10}, 0.9f},
+                                 {{20, 20, 30, 30}, 0.5f}, {{0, 0, 10, 10}, 0.5f}};
+  std::vector<int> keep;
+  d.Nms(dets, 0.7f, 100, &keep);
+  EXPECT_EQ(keep, (std::vector<int>{1, 2}));
+  d.Nms(dets, 0.99f, 100, &keep);
+  EXPECT_EQ(keep, (std::vector<int>{1, 0, 2}));  // equal scores keep input order
+  d.Nms(dets, 0.99f, 1, &keep);
+  EXPECT_EQ(keep, (std::vector<int>{1}));
+  d.Nms({}, 0.7f, 10, &keep);
+  EXPECT_TRUE(keep.empty());
+}
+
+TEST(BoxDecoder, DecodesOneAnchor) {
+  // One 1x1 level of stride 8: distances 1, 2, 3, 4 bins via one-hot-ish logits.
+  const int reg_max = 16;
+  std::vector<float> level(4 * reg_max + 1, -50.0f);
+  for (int s = 0; s < 4; ++s) level[s * reg_max + s + 1] = 50.0f;
+  level[4 * reg_max] = 3.0f;  // sigmoid 0.9526
+  pre::PreprocessConfig c;
+  c.input_h = c.input_w = 8;
+  BoxDecoder d;
+  std::vector<Detection> out;
+  const LevelView lv{level.data(), 4 * reg_max + 1, 1, 1};
+  d.Decode({&lv, 1}, reg_max, pre::ComputeGeometry(c, 16, 8), {0.5f, 0.7f, 10}, &out);
+  ASSERT_EQ(out.size(), 1u);
+  // anchor (0.5, 0.5) * 8 = (4, 4); x1 = (0.5 - 1) * 8 = -4 -> clipped 0; y1 = (0.5 - 2) * 8 < 0;
+  // x2 = (0.5 + 3) * 8 = 28 -> x 2 = 56 -> clipped to 16; y2 = (0.5 + 4) * 8 = 36 -> 8.
+  EXPECT_FLOAT_EQ(out[0].box[0], 0);
+  EXPECT_FLOAT_EQ(out[0].box[2], 16);
+  EXPECT_FLOAT_EQ(out[0].box[3], 8);
+  EXPECT_NEAR(out[0].score, 1 / (1 + std::exp(-3.0)), 1e-6);
+  d.Decode({&lv, 1}, reg_max, pre::ComputeGeometry(c, 16, 8), {0.96f, 0.7f, 10}, &out);
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(Median, MatchesNumpy) {
+  std::vector<float> v = {3, 1, 2};
+  EXPECT_EQ(Median(&v), 2);
+  v = {4, 1, 3, 2};
+  EXPECT_EQ(Median(&v), 2.5);
+  v = {};
+  EXPECT_EQ(Median(&v), 0);
+}
+
+}  // namespace
+}  // namespace potamoi::engine::post
