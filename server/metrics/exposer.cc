@@ -1,0 +1,133 @@
+#include "server/metrics/exposer.h"
+
+#include <arpa/inet.h>
+#include <civetweb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "server/metrics/text_serializer.h"
+
+namespace potamoi::server::metrics {
+namespace {
+
+// civetweb wants one mg_init_library per process before mg_start.
+void InitCivetweb() {
+  static std::once_flag once;
+  std::call_once(once, [] { mg_init_library(0); });
+}
+
+void Reply(mg_connection* conn, int code, const char* reason, const std::string& body,
+           const char* content_type, bool head_only = false) {
+  mg_printf(conn,
+            "HTTP/1.1 %d %s\r\nContent-Type: %s\r\nContent-Length: %zu\r\n"
+            "Connection: close\r\n\r\n",
+            code, reason, content_type, body.size());
+  if (!head_only) mg_write(conn, body.data(), body.size());
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind_address,
+                                                         int num_threads) {
+  InitCivetweb();
+  const std::string threads = std::to_string(num_threads < 1 ? 1 : num_threads);
+  const char* options[] = {"listening_ports", bind_address.c_str(), "num_threads", threads.c_str(),
+                           "request_timeout_ms", "10000", nullptr};
+  std::unique_ptr<Exposer> exposer(new Exposer());
+  mg_callbacks callbacks;
+  std::memset(&callbacks, 0, sizeof(callbacks));
+  exposer->ctx_ = mg_start(&callbacks, exposer.get(), options);
+  if (exposer->ctx_ == nullptr) {
+    return absl::UnavailableError(
+        absl::StrCat("metrics: cannot listen on '", bind_address, "' (in use or invalid)"));
+  }
+  return exposer;
+}
+
+Exposer::~Exposer() {
+  if (ctx_ == nullptr) return;
+  // civetweb's accept loop polls with a fixed 2 s timeout and notices the stop flag only
+  // then, or on a new connection. Knock on our own ports until mg_stop returns, so
+  // shutdown takes milliseconds instead of up to 2 s.
+  const std::vector<int> ports = GetListeningPorts();
+  std::atomic<bool> stopped{false};
+  std::thread knocker([&] {
+    while (!stopped.load()) {
+      for (int port : ports) {
+        const int fd = socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in addr{};
+        addr.sin_family = AF_INET;
+        addr.sin_port = htons(static_cast<uint16_t>(port));
+        addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+        close(fd);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  mg_stop(ctx_);
+  stopped.store(true);
+  knocker.join();
+}
+
+void Exposer::RegisterCollectable(const std::weak_ptr<Collectable>& collectable,
+                                  const std::string& uri) {
+  bool first = false;
+  {
+    absl::MutexLock lock(&mu_);
+    auto& list = collectables_[uri];
+    first = list.empty();
+    list.push_back(collectable);
+  }
+  if (first) mg_set_request_handler(ctx_, uri.c_str(), &Exposer::Handle, this);
+}
+
+std::vector<int> Exposer::GetListeningPorts() const {
+  mg_server_port ports[8];
+  const int n = mg_get_server_ports(ctx_, 8, ports);
+  std::vector<int> out;
+  for (int i = 0; i < n; ++i) out.push_back(ports[i].port);
+  return out;
+}
+
+int Exposer::Handle(mg_connection* conn, void* self) {
+  const mg_request_info* info = mg_get_request_info(conn);
+  return static_cast<Exposer*>(self)->Serve(conn, info->local_uri ? info->local_uri : "");
+}
+
+int Exposer::Serve(mg_connection* conn, const std::string& uri) {
+  const mg_request_info* info = mg_get_request_info(conn);
+  if (std::strcmp(info->request_method, "GET") != 0 &&
+      std::strcmp(info->request_method, "HEAD") != 0) {
+    Reply(conn, 405, "Method Not Allowed", "only GET\n", "text/plain");
+    return 405;
+  }
+  std::vector<std::shared_ptr<Collectable>> live;
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = collectables_.find(uri);
+    if (it != collectables_.end()) {
+      for (const auto& weak : it->second) {
+        if (auto c = weak.lock()) live.push_back(std::move(c));
+      }
+    }
+  }
+  std::vector<MetricFamily> families;
+  for (const auto& c : live) {
+    std::vector<MetricFamily> f = c->Collect();
+    families.insert(families.end(), std::make_move_iterator(f.begin()),
+                    std::make_move_iterator(f.end()));
+  }
+  Reply(conn, 200, "OK", TextSerializer().Serialize(families), kTextContentType,
+        std::strcmp(info->request_method, "HEAD") == 0);
+  return 200;
+}
+
+}  // namespace potamoi::server::metrics

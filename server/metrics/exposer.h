@@ -1,0 +1,56 @@
+// HTTP endpoint for scrapes, on civetweb. Mirrors prometheus-cpp's Exposer
+// (RegisterCollectable with a weak_ptr and a URI) but is created through a factory that
+// returns a status instead of throwing.
+//
+//   auto exposer = Exposer::Create("127.0.0.1:9464");      // "127.0.0.1:0": any free port
+//   (*exposer)->RegisterCollectable(metrics);              // shared_ptr<Collectable>
+//   int port = (*exposer)->GetListeningPorts().at(0);
+//
+// Each GET of a registered URI collects every live collectable registered on it (expired
+// weak_ptrs are skipped) and answers 200 with the text format (text_serializer.h); any
+// other method answers 405. Thread-safety: all methods are thread-safe; requests are
+// served on civetweb's own threads.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "server/metrics/registry.h"
+
+struct mg_context;
+struct mg_connection;
+
+namespace potamoi::server::metrics {
+
+class Exposer {
+ public:
+  // `bind_address` is civetweb's listening_ports syntax: "host:port" (IPv6 as
+  // "[::1]:port"); port 0 picks a free port. Unavailable when the address cannot be bound.
+  static absl::StatusOr<std::unique_ptr<Exposer>> Create(const std::string& bind_address,
+                                                         int num_threads = 2);
+  ~Exposer();  // stops the server and waits for running handlers
+  Exposer(const Exposer&) = delete;
+  Exposer& operator=(const Exposer&) = delete;
+
+  void RegisterCollectable(const std::weak_ptr<Collectable>& collectable,
+                           const std::string& uri = "/metrics");
+  // The bound ports, in listening order.
+  std::vector<int> GetListeningPorts() const;
+
+ private:
+  Exposer() = default;
+  static int Handle(mg_connection* conn, void* self);
+  int Serve(mg_connection* conn, const std::string& uri);
+
+  mg_context* ctx_ = nullptr;
+  mutable absl::Mutex mu_;
+  std::map<std::string, std::vector<std::weak_ptr<Collectable>>> collectables_
+      ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace potamoi::server::metrics

@@ -1,0 +1,233 @@
+#include "server/service/proto_conversion.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "data/rle.h"
+
+namespace potamoi::server {
+namespace {
+
+absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::ImageView* out) {
+  switch (image.data_case()) {
+    case v1::Image::kEncoded:
+      if (image.encoded().empty()) return absl::InvalidArgumentError("image.encoded is empty");
+      out->format = engine::PixelFormat::kEncoded;
+      out->bytes = {reinterpret_cast<const uint8_t*>(image.encoded().data()),
+                    image.encoded().size()};
+      return absl::OkStatus();
+    case v1::Image::kRaw: {
+      const v1::RawImage& raw = image.raw();
+      if (raw.width() == 0 || raw.height() == 0) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "image.raw: width and height must be > 0, got %d x %d", raw.width(), raw.height()));
+      }
+      const int64_t pixels = int64_t{raw.width()} * raw.height();
+      if (pixels > limits.max_image_pixels) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "image.raw: %d x %d = %d pixels exceeds the limit of %d", raw.width(), raw.height(),
+            pixels, limits.max_image_pixels));
+      }
+      if (raw.format() == v1::PIXEL_FORMAT_RGB8) {
+        out->format = engine::PixelFormat::kRgb8;
+      } else if (raw.format() == v1::PIXEL_FORMAT_BGR8) {
+        out->format = engine::PixelFormat::kBgr8;
+      } else {
+        return absl::InvalidArgumentError(
+            "image.raw.format: expected PIXEL_FORMAT_RGB8 or PIXEL_FORMAT_BGR8, got "
+            "PIXEL_FORMAT_UNSPECIFIED");
+      }
+      const int64_t expected = pixels * 3;
+      if (static_cast<int64_t>(raw.pixels().size()) != expected) {
+        return absl::InvalidArgumentError(
+            absl::StrFormat("image.raw.pixels: expected %d * %d * 3 = %d bytes, got %d",
+                            raw.width(), raw.height(), expected, raw.pixels().size()));
+      }
+      out->bytes = {reinterpret_cast<const uint8_t*>(raw.pixels().data()), raw.pixels().size()};
+      out->width = static_cast<int>(raw.width());
+      out->height = static_cast<int>(raw.height());
+      return absl::OkStatus();
+    }
+    case v1::Image::DATA_NOT_SET: break;
+  }
+  return absl::InvalidArgumentError("image: set either image.encoded or image.raw");
+}
+
+absl::Status ToPoints(const v1::RadarPoints& radar, std::vector<engine::RadarPoint>* out) {
+  const int stride = radar.has_range() ? 6 : 5;
+  const int n = radar.packed_size();
+  if (n % stride != 0) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "radar.packed: %d floats is not a multiple of %d (x, y, z, v, p%s)", n, stride,
+        radar.has_range() ? ", range" : ""));
+  }
+  out->resize(n / stride);
+  for (int i = 0, p = 0; i < n; i += stride, ++p) {
+    engine::RadarPoint& pt = (*out)[p];
+    pt.x = radar.packed(i);
+    pt.y = radar.packed(i + 1);
+    pt.z = radar.packed(i + 2);
+    pt.velocity = radar.packed(i + 3);
+    pt.power = radar.packed(i + 4);
+    pt.range = radar.has_range() ? radar.packed(i + 5) : -1.0f;
+  }
+  return absl::OkStatus();
+}
+
+template <size_t N, typename Repeated>
+absl::Status CopyMatrix(const Repeated& values, const std::string& field,
+                        std::array<double, N>* out) {
+  if (static_cast<size_t>(values.size()) != N) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: expected %d values, got %d", field, N, values.size()));
+  }
+  for (size_t i = 0; i < N; ++i) {
+    if (!std::isfinite(values[i])) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s[%d] is not finite", field, i));
+    }
+    (*out)[i] = values[i];
+  }
+  return absl::OkStatus();
+}
+
+bool Given(const v1::Calibration& c) {
+  return c.intrinsics_size() > 0 || c.radar_to_camera_size() > 0;
+}
+
+absl::Status ToCalibration(const v1::Calibration& c, const std::string& field,
+                           engine::Calibration* out) {
+  if (absl::Status s = CopyMatrix<9>(c.intrinsics(), field + ".intrinsics", &out->intrinsics);
+      !s.ok())
+    return s;
+  return CopyMatrix<16>(c.radar_to_camera(), field + ".radar_to_camera", &out->radar_to_camera);
+}
+
+}  // namespace
+
+absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field) {
+  if (!Given(calibration)) return absl::OkStatus();
+  engine::Calibration unused;
+  return ToCalibration(calibration, field, &unused);
+}
+
+size_t Utf8Length(const std::string& text) {
+  size_t n = 0;
+  for (unsigned char c : text) {
+    if ((c & 0xC0) != 0x80) ++n;  // count every byte that is not a continuation byte
+  }
+  return n;
+}
+
+absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
+                           const v1::Calibration& calibration, const std::string& prompt,
+                           const InputLimits& limits, EngineInput* out) {
+  if (absl::Status s = ToImage(image, limits, &out->input.image); !s.ok()) return s;
+  if (absl::Status s = ToPoints(radar, &out->points); !s.ok()) return s;
+  if (Given(calibration)) {
+    if (absl::Status s = ToCalibration(calibration, "calibration", &out->input.calibration); !s.ok())
+      return s;
+  } else if (!out->points.empty()) {
+    return absl::InvalidArgumentError(
+        "calibration: required when radar points are given (intrinsics: 9 values, "
+        "radar_to_camera: 16 values)");
+  }
+  if (prompt.find_first_not_of(" \t\r\n") == std::string::npos) {
+    return absl::InvalidArgumentError("prompt: must contain some text, got an empty prompt");
+  }
+  const size_t chars = Utf8Length(prompt);
+  if (chars > limits.max_prompt_chars) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "prompt: %d characters exceeds the limit of %d", chars, limits.max_prompt_chars));
+  }
+  out->input.points = out->points;
+  out->input.prompt = prompt;
+  return absl::OkStatus();
+}
+
+absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
+  engine::RunOptions r;
+  if (o.score_threshold() < 0 || o.score_threshold() >= 1 || std::isnan(o.score_threshold())) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "options.score_threshold: expected 0 (default) or a value in (0, 1), got %g",
+        o.score_threshold()));
+  }
+  if (o.nms_iou_threshold() < 0 || o.nms_iou_threshold() > 1 || std::isnan(o.nms_iou_threshold())) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "options.nms_iou_threshold: expected 0 (default) or a value in (0, 1], got %g",
+        o.nms_iou_threshold()));
+  }
+  if (o.score_threshold() > 0) r.score_threshold = o.score_threshold();
+  if (o.nms_iou_threshold() > 0) r.nms_iou_threshold = o.nms_iou_threshold();
+  if (o.max_targets() > 0) r.max_targets = static_cast<int>(std::min<uint32_t>(o.max_targets(), 10000));
+  switch (o.mask_output()) {
+    case v1::MASK_OUTPUT_NONE: r.mask_mode = engine::MaskMode::kNone; break;
+    case v1::MASK_OUTPUT_PER_TARGET: r.mask_mode = engine::MaskMode::kPerTarget; break;
+    default: r.mask_mode = engine::MaskMode::kUnion; break;
+  }
+  return r;
+}
+
+namespace {
+
+void FillRle(const data::RleMask& m, v1::RleMask* out) {
+  out->set_height(static_cast<uint32_t>(m.height));
+  out->set_width(static_cast<uint32_t>(m.width));
+  out->set_counts(data::CompressCounts(m.counts));
+}
+
+}  // namespace
+
+void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
+                  double energy_joules, const std::string& model_version,
+                  const std::string& request_id, v1::GroundResponse* response) {
+  for (const engine::GroundedTarget& g : output.targets) {
+    v1::Target* target = response->add_targets();
+    v1::Box* box = target->mutable_box();
+    box->set_x1(g.box[0]);
+    box->set_y1(g.box[1]);
+    box->set_x2(g.box[2]);
+    box->set_y2(g.box[3]);
+    target->set_score(g.score);
+    target->set_radar_point_count(static_cast<uint32_t>(g.radar_point_count));
+    if (g.radar_point_count > 0) {
+      target->set_range_m(g.range_m);
+      target->set_radial_velocity_mps(g.radial_velocity_mps);
+    }
+    if (!g.mask.empty()) FillRle(g.mask, target->mutable_mask());
+  }
+  if (!output.mask.empty()) FillRle(output.mask, response->mutable_mask());
+  v1::Timings* timings = response->mutable_timings();
+  timings->set_queue_ms(t.queue_ms);
+  timings->set_preprocess_ms(t.preprocess_ms);
+  timings->set_inference_ms(t.inference_ms);
+  timings->set_postprocess_ms(t.postprocess_ms);
+  timings->set_batch_size(static_cast<uint32_t>(t.batch_size));
+  timings->set_total_ms(t.total_ms);
+  response->set_energy_joules(energy_joules);
+  response->set_prompt_truncated(output.prompt_truncated);
+  response->set_model_version(model_version);
+  response->set_radar_points_dropped(static_cast<uint32_t>(output.points_dropped));
+  response->set_request_id(request_id);
+}
+
+void FillModelInfo(const engine::ModelInfo& info, int max_batch_size, v1::ModelInfo* out) {
+  out->set_name(info.name);
+  out->set_version(info.version);
+  out->set_config_json(info.config_json);
+  out->set_input_width(static_cast<uint32_t>(info.input_width));
+  out->set_input_height(static_cast<uint32_t>(info.input_height));
+  out->set_parameters(info.parameters);
+  out->set_macs_per_sample(info.macs_per_sample);
+  out->set_max_tokens(static_cast<uint32_t>(info.max_tokens));
+  out->set_vision_only(info.vision_only);
+  for (const engine::ModuleCost& m : info.modules) {
+    v1::ModuleCost* cost = out->add_modules();
+    cost->set_name(m.name);
+    cost->set_parameters(m.parameters);
+    cost->set_macs(m.macs);
+  }
+  out->set_max_batch_size(static_cast<uint32_t>(max_batch_size));
+}
+
+}  // namespace potamoi::server

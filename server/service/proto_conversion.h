@@ -1,0 +1,62 @@
+// potamoi.v1 messages <-> engine types, and the request checks that are cheap enough to
+// run on the gRPC thread before any queueing. Messages say which field is wrong and show
+// expected vs. got, e.g. "image.raw.pixels: expected 640 * 480 * 3 = 921600 bytes, got 1000".
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "engine/api/engine.h"
+#include "potamoi/v1/grounding.pb.h"
+
+namespace potamoi::server {
+
+struct InputLimits {
+  int64_t max_image_pixels = 40'000'000;
+  size_t max_prompt_chars = 4096;
+};
+
+// The engine's view of a request. `input.image.bytes` borrows from the proto Image it was
+// built from (which must outlive Prepare); the radar points are owned here.
+struct EngineInput {
+  std::vector<engine::RadarPoint> points;
+  engine::GroundInput input;
+  EngineInput() = default;
+  EngineInput(const EngineInput&) = delete;  // input.points points into `points`
+  EngineInput& operator=(const EngineInput&) = delete;
+};
+
+// Validates and converts. InvalidArgument naming the field for: no image, empty encoded
+// bytes, raw image with zero or mismatched size or unspecified format, more pixels than
+// allowed, radar floats not a multiple of 5 (6 with has_range), non-finite calibration,
+// calibration of the wrong size when radar points are given, an empty or over-long prompt.
+absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
+                           const v1::Calibration& calibration, const std::string& prompt,
+                           const InputLimits& limits, EngineInput* out);
+
+// A calibration that is either empty or complete: 9 finite intrinsics and 16 finite
+// radar_to_camera values. InvalidArgument naming `field` (e.g. "calibration") otherwise.
+absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field);
+
+// Defaults for zero fields (0.25 score, 0.7 IoU, 100 targets, union mask).
+// InvalidArgument for thresholds outside [0, 1].
+absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& options);
+
+// Number of UTF-8 code points (invalid bytes count one each).
+size_t Utf8Length(const std::string& text);
+
+struct ResponseTimings {
+  double queue_ms = 0, preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0, total_ms = 0;
+  int batch_size = 0;
+};
+
+void FillResponse(const engine::GroundOutput& output, const ResponseTimings& timings,
+                  double energy_joules, const std::string& model_version,
+                  const std::string& request_id, v1::GroundResponse* response);
+
+void FillModelInfo(const engine::ModelInfo& info, int max_batch_size, v1::ModelInfo* out);
+
+}  // namespace potamoi::server

@@ -1,0 +1,342 @@
+#include "server/service/stream_reactor.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "server/service/inference_service.h"
+#include "server/service/status_conversion.h"
+#include "spdlog/spdlog.h"
+
+namespace potamoi::server {
+namespace {
+
+using metrics::Method;
+
+}  // namespace
+
+StreamReactor::StreamReactor(GroundingService* service, grpc::CallbackServerContext* context)
+    : service_(service), context_(context), arrival_(service->clock().Now()) {}
+
+StreamReactor::~StreamReactor() = default;
+
+void StreamReactor::Start() {
+  service_->metrics().in_flight(Method::kGroundStream).Increment();
+  Actions actions;
+  absl::Status admitted = service_->Admit(*context_);
+  if (admitted.ok() && !service_->RegisterStream(this)) {
+    admitted = absl::UnavailableError("server is shutting down");
+  }
+  registered_ = admitted.ok();
+  {
+    absl::MutexLock lock(&mu_);
+    if (!admitted.ok()) FinishLocked(actions, admitted);
+  }
+  if (admitted.ok()) StartRead(&incoming_);
+  Run(actions);
+  Unref();
+}
+
+void StreamReactor::OnReadDone(bool ok) {
+  if (!ok) {  // the client half-closed, or the call is over
+    Actions actions;
+    {
+      absl::MutexLock lock(&mu_);
+      read_done_ = true;
+      PumpLocked(actions);
+    }
+    Run(actions);
+    return;
+  }
+  bool configured = false;
+  {
+    absl::MutexLock lock(&mu_);
+    configured = configured_;
+  }
+  if (!configured) {
+    if (!incoming_.has_config()) {
+      Actions actions;
+      {
+        absl::MutexLock lock(&mu_);
+        FinishLocked(actions, absl::InvalidArgumentError(
+                                  "GroundStream: the first message must carry `config`"));
+      }
+      Run(actions);
+      return;
+    }
+    HandleConfig(incoming_.config());
+  } else if (incoming_.has_frame()) {
+    auto frame = std::make_unique<v1::Frame>();
+    frame->Swap(incoming_.mutable_frame());
+    HandleFrame(std::move(frame));
+  } else {
+    Actions actions;
+    {
+      absl::MutexLock lock(&mu_);
+      FinishLocked(actions, absl::InvalidArgumentError(
+                                incoming_.has_config()
+                                    ? "GroundStream: `config` is allowed only in the first message"
+                                    : "GroundStream: message carries neither config nor frame"));
+    }
+    Run(actions);
+    return;
+  }
+  incoming_.Clear();
+  absl::MutexLock lock(&mu_);
+  if (finished_) return;
+  if (slots_.size() >= kMaxPendingSlots) {
+    read_paused_ = true;  // OnWriteDone resumes
+  } else {
+    StartRead(&incoming_);
+  }
+}
+
+void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
+  Actions actions;
+  absl::StatusOr<engine::RunOptions> run_options = ToRunOptions(config.options());
+  absl::Status status = run_options.status();
+  if (status.ok()) status = CheckCalibration(config.calibration(), "config.calibration");
+  if (status.ok() && config.drop_policy() != v1::DROP_POLICY_UNSPECIFIED &&
+      config.drop_policy() != v1::DROP_POLICY_LATEST_ONLY &&
+      config.drop_policy() != v1::DROP_POLICY_QUEUE) {
+    status = absl::InvalidArgumentError(
+        absl::StrCat("config.drop_policy: unknown value ", config.drop_policy()));
+  }
+  {
+    absl::MutexLock lock(&mu_);
+    if (!status.ok()) {
+      FinishLocked(actions, status);
+    } else {
+      configured_ = true;
+      prompt_ = config.prompt();
+      calibration_ = config.calibration();
+      run_options_ = *run_options;
+      policy_ = config.drop_policy() == v1::DROP_POLICY_QUEUE ? v1::DROP_POLICY_QUEUE
+                                                              : v1::DROP_POLICY_LATEST_ONLY;
+      const ServiceOptions& o = service_->options();
+      max_queued_ = config.max_queued_frames() == 0
+                        ? o.default_max_queued_frames
+                        : std::min(config.max_queued_frames(), o.max_queued_frames_limit);
+      stream_id_ = config.stream_id().empty() ? service_->NextRequestId("s") : config.stream_id();
+      spdlog::debug("rid={} stream opened: policy {}, max_queued_frames {}", stream_id_,
+                    v1::DropPolicy_Name(policy_), max_queued_);
+    }
+  }
+  Run(actions);
+}
+
+void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
+  auto owned = std::make_unique<Slot>();
+  Slot* slot = owned.get();
+  slot->sequence = frame->sequence();
+  slot->capture_time_us = frame->capture_time_us();
+  slot->arrival = service_->clock().Now();
+  Actions actions;
+  JobSpec spec;
+  bool submit = false;
+  {
+    absl::MutexLock lock(&mu_);
+    slots_.push_back(std::move(owned));
+    if (shutting_down_) {
+      AnswerLocked(slot, absl::UnavailableError("server is shutting down"));
+    } else if (have_sequence_ && slot->sequence <= last_sequence_) {
+      AnswerLocked(slot, absl::InvalidArgumentError(absl::StrFormat(
+                             "frame.sequence: must increase within a stream, got %d after %d",
+                             slot->sequence, last_sequence_)));
+    } else {
+      have_sequence_ = true;
+      last_sequence_ = slot->sequence;
+      if (!frame->prompt().empty()) prompt_ = frame->prompt();
+      slot->frame = std::move(frame);
+      slot->input = std::make_unique<EngineInput>();
+      absl::Status valid =
+          ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_, prompt_,
+                        service_->options().limits, slot->input.get());
+      const auto waiting = [&] {
+        return std::count_if(slots_.begin(), slots_.end(), [](const auto& s) {
+          return s->state == Slot::State::kWaiting && !s->superseded;
+        }) - 1;  // minus this frame
+      };
+      if (!valid.ok()) {
+        AnswerLocked(slot, valid);
+      } else if (policy_ == v1::DROP_POLICY_QUEUE && waiting() >= static_cast<long>(max_queued_)) {
+        service_->metrics().stream_frames_dropped_queue_full().Increment();
+        AnswerLocked(slot, absl::ResourceExhaustedError(absl::StrFormat(
+                               "stream queue is full: %d frames waiting (max_queued_frames %d)",
+                               max_queued_, max_queued_)));
+      } else {
+        if (policy_ == v1::DROP_POLICY_LATEST_ONLY) {
+          for (auto& s : slots_) {
+            if (s.get() == slot || s->state != Slot::State::kWaiting || s->superseded) continue;
+            s->superseded = true;
+            s->superseded_by = slot->sequence;
+            if (s->control) actions.cancel.push_back(s->control);
+          }
+          actions.cancel_status = absl::CancelledError(
+              absl::StrCat("superseded by frame ", slot->sequence));
+        }
+        submit = true;
+        ++refs_;
+        spec.priority = batcher::Priority::kStream;
+        spec.deadline = DeadlineOf(*context_);
+        spec.request_id = absl::StrCat(stream_id_, "/", slot->sequence);
+        spec.run_options = run_options_;
+        InferencePipeline* pipeline = service_->pipeline();
+        spec.prepare = [pipeline, slot] { return pipeline->backend().Prepare(slot->input->input); };
+        spec.on_start = [this, slot] {
+          absl::MutexLock lock(&mu_);
+          if (slot->state == Slot::State::kWaiting) slot->state = Slot::State::kRunning;
+        };
+        spec.done = [this, slot](absl::StatusOr<JobResult> r) { OnFrameDone(slot, std::move(r)); };
+      }
+    }
+    PumpLocked(actions);
+  }
+  Run(actions);
+  if (submit) {
+    std::shared_ptr<JobControl> control = service_->pipeline()->Submit(std::move(spec));
+    absl::MutexLock lock(&mu_);
+    slot->control = std::move(control);
+  }
+}
+
+void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {
+  const double total_ms = absl::ToDoubleMilliseconds(service_->clock().Now() - slot->arrival);
+  Actions actions;
+  {
+    absl::MutexLock lock(&mu_);
+    if (result.ok()) {
+      v1::StreamResponse& a = slot->answer;
+      a.set_sequence(slot->sequence);
+      a.set_capture_time_us(slot->capture_time_us);
+      a.set_status_code(0);
+      ResponseTimings t{result->queue_ms,     result->preprocess_ms, result->inference_ms,
+                        result->postprocess_ms, total_ms,            result->batch_size};
+      FillResponse(result->output, t, result->energy_joules, service_->model_version(),
+                   absl::StrCat(stream_id_, "/", slot->sequence), a.mutable_result());
+      slot->state = Slot::State::kReady;
+      CountFrameLocked(a);
+    } else {
+      AnswerLocked(slot, result.status());
+    }
+    service_->metrics().request_duration(Method::kGroundStream).Observe(total_ms * 1e-3);
+    slot->input.reset();  // release the frame's bytes early
+    slot->frame.reset();
+    PumpLocked(actions);
+  }
+  Run(actions);
+  Unref();
+}
+
+void StreamReactor::AnswerLocked(Slot* slot, const absl::Status& status) {
+  v1::StreamResponse& a = slot->answer;
+  a.set_sequence(slot->sequence);
+  a.set_capture_time_us(slot->capture_time_us);
+  if (slot->superseded && status.code() == absl::StatusCode::kCancelled) {
+    a.set_dropped(true);
+    a.set_superseded_by(slot->superseded_by);
+    service_->metrics().stream_frames_dropped_superseded().Increment();
+  }
+  a.set_status_code(static_cast<int32_t>(status.code()));
+  a.set_status_message(std::string(status.message()));
+  slot->state = Slot::State::kReady;
+  if (!status.ok() && !a.dropped()) {
+    spdlog::debug("rid={}/{} frame answered {}", stream_id_, slot->sequence, status.ToString());
+  }
+  CountFrameLocked(a);
+}
+
+void StreamReactor::CountFrameLocked(const v1::StreamResponse& answer) {
+  service_->metrics().StreamFrames(answer.status_code()).Increment();
+}
+
+void StreamReactor::PumpLocked(Actions& actions) {
+  if (finished_) return;
+  if (!writing_ && !slots_.empty() && slots_.front()->state == Slot::State::kReady) {
+    outgoing_ = std::move(slots_.front()->answer);
+    slots_.pop_front();
+    writing_ = true;
+    // Under mu_, as gRPC's route_guide callback example does: reactions never run
+    // inline from StartWrite/Finish, so this cannot re-enter.
+    StartWrite(&outgoing_);
+    return;
+  }
+  if (writing_ || !slots_.empty()) return;
+  if (read_done_) {
+    FinishLocked(actions, absl::OkStatus());
+  } else if (shutting_down_) {
+    FinishLocked(actions, absl::UnavailableError("server is shutting down"));
+  }
+}
+
+void StreamReactor::FinishLocked(Actions&, absl::Status status) {
+  if (finished_) return;
+  finished_ = true;
+  service_->metrics().Requests(Method::kGroundStream, static_cast<int>(status.code())).Increment();
+  if (!status.ok()) spdlog::debug("rid={} stream finished: {}", stream_id_, status.ToString());
+  Finish(ToGrpcStatus(status));
+}
+
+void StreamReactor::Run(Actions& actions) {
+  // Cancel may end a job synchronously, whose completion takes mu_: never under mu_.
+  for (auto& c : actions.cancel) c->Cancel(actions.cancel_status);
+}
+
+void StreamReactor::OnWriteDone(bool ok) {
+  Actions actions;
+  {
+    absl::MutexLock lock(&mu_);
+    writing_ = false;
+    if (!ok) {
+      FinishLocked(actions, absl::CancelledError("GroundStream: writing an answer failed"));
+    } else {
+      if (read_paused_ && !finished_ && slots_.size() < kMaxPendingSlots) {
+        read_paused_ = false;
+        StartRead(&incoming_);
+      }
+      PumpLocked(actions);
+    }
+  }
+  Run(actions);
+}
+
+void StreamReactor::BeginShutdown() {
+  Actions actions;
+  {
+    absl::MutexLock lock(&mu_);
+    shutting_down_ = true;
+    PumpLocked(actions);
+  }
+  Run(actions);
+}
+
+void StreamReactor::OnCancel() {
+  Actions actions;
+  {
+    absl::MutexLock lock(&mu_);
+    for (auto& s : slots_) {
+      if (s->state == Slot::State::kWaiting && s->control) actions.cancel.push_back(s->control);
+    }
+    actions.cancel_status = absl::CancelledError("stream cancelled by the client");
+    FinishLocked(actions, absl::CancelledError("stream cancelled by the client"));
+  }
+  Run(actions);
+}
+
+void StreamReactor::OnDone() {
+  if (registered_) service_->UnregisterStream(this);
+  service_->metrics().in_flight(Method::kGroundStream).Decrement();
+  Unref();
+}
+
+void StreamReactor::Unref() {
+  bool last = false;
+  {
+    absl::MutexLock lock(&mu_);
+    last = --refs_ == 0;
+  }
+  if (last) delete this;
+}
+
+}  // namespace potamoi::server

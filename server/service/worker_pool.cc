@@ -1,0 +1,59 @@
+#include "server/service/worker_pool.h"
+
+#include <exception>
+#include <utility>
+
+#include "spdlog/spdlog.h"
+
+namespace potamoi::server {
+
+WorkerPool::WorkerPool(int threads, size_t max_queued) : max_queued_(max_queued) {
+  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { Worker(); });
+}
+
+WorkerPool::~WorkerPool() { Stop(); }
+
+bool WorkerPool::TrySubmit(std::function<void()> task) {
+  absl::MutexLock lock(&mu_);
+  if (stopping_ || tasks_.size() >= max_queued_) return false;
+  tasks_.push_back(std::move(task));
+  return true;
+}
+
+void WorkerPool::Stop() {
+  {
+    absl::MutexLock lock(&mu_);
+    stopping_ = true;
+  }
+  for (auto& t : threads_) {
+    if (t.joinable()) t.join();
+  }
+}
+
+size_t WorkerPool::queue_depth() const {
+  absl::MutexLock lock(&mu_);
+  return tasks_.size();
+}
+
+void WorkerPool::Worker() {
+  auto ready = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return stopping_ || !tasks_.empty(); };
+  while (true) {
+    std::function<void()> task;
+    {
+      absl::MutexLock lock(&mu_);
+      mu_.Await(absl::Condition(&ready));
+      if (tasks_.empty()) return;  // stopping and drained
+      task = std::move(tasks_.front());
+      tasks_.pop_front();
+    }
+    try {
+      task();
+    } catch (const std::exception& e) {
+      spdlog::error("worker pool: task threw: {}", e.what());
+    } catch (...) {
+      spdlog::error("worker pool: task threw a non-exception");
+    }
+  }
+}
+
+}  // namespace potamoi::server

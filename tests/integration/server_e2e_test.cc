@@ -1,0 +1,525 @@
+// The daemon stack over loopback gRPC with the fake backend: unary and stream answers,
+// ordering and drop policies, batching under concurrency, overload, deadlines,
+// cancellation, bad inputs, auth, health, drain, and /metrics agreeing with what was sent.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/integration/server_harness.h"
+
+namespace potamoi::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using Code = grpc::StatusCode;
+
+TEST(ServerE2E, UnaryGroundAnswersWithTimings) {
+  InProcessServer s;
+  grpc::ClientContext ctx;
+  v1::GroundRequest req = RawRequest(64, 48);
+  req.set_request_id("req-42");
+  v1::GroundResponse resp;
+  grpc::Status status = s.stub().Ground(&ctx, req, &resp);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(resp.request_id(), "req-42");
+  EXPECT_EQ(resp.model_version(), "fake-1");
+  ASSERT_EQ(resp.targets_size(), 1);
+  EXPECT_FLOAT_EQ(resp.targets(0).box().x2(), 48);
+  EXPECT_EQ(resp.mask().height(), 48u);
+  EXPECT_EQ(resp.timings().batch_size(), 1u);
+  EXPECT_GT(resp.timings().total_ms(), 0);
+  EXPECT_GE(resp.timings().total_ms(), resp.timings().inference_ms());
+  EXPECT_GT(resp.energy_joules(), 0) << "cpu_model attributes energy to the batch";
+}
+
+TEST(ServerE2E, GetModelInfo) {
+  HarnessOptions o;
+  o.config.max_batch_size = 6;
+  o.config.max_queue_size = 16;
+  InProcessServer s(o);
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(s.stub().GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info).ok());
+  EXPECT_EQ(info.name(), "fake");
+  EXPECT_EQ(info.max_batch_size(), 6u);
+  EXPECT_EQ(info.macs_per_sample(), 2'000'000'000u);
+  EXPECT_EQ(info.modules_size(), 2);
+}
+
+TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
+  HarnessOptions o;
+  o.config.max_image_pixels = 10'000;
+  InProcessServer s(o);
+  struct Case {
+    const char* name;
+    std::function<void(v1::GroundRequest&)> mutate;
+    const char* message;
+  };
+  const std::vector<Case> cases = {
+      {"no image", [](auto& r) { r.clear_image(); }, "set either image.encoded or image.raw"},
+      {"short pixels", [](auto& r) { r.mutable_image()->mutable_raw()->set_pixels("abc"); },
+       "expected 32 * 24 * 3 = 2304 bytes, got 3"},
+      {"no format",
+       [](auto& r) { r.mutable_image()->mutable_raw()->set_format(v1::PIXEL_FORMAT_UNSPECIFIED); },
+       "image.raw.format"},
+      {"corrupt encoded", [](auto& r) { r.mutable_image()->set_encoded("definitely not a png"); },
+       "not a PNG or JPEG"},
+      {"empty prompt", [](auto& r) { r.set_prompt("  "); }, "prompt"},
+      {"too many pixels", [](auto& r) { r = RawRequest(200, 100); }, "exceeds the limit of 10000"},
+      {"radar stride",
+       [](auto& r) {
+         for (int i = 0; i < 7; ++i) r.mutable_radar()->add_packed(1);
+       },
+       "not a multiple of 5"},
+      {"radar without calibration",
+       [](auto& r) {
+         for (int i = 0; i < 5; ++i) r.mutable_radar()->add_packed(1);
+       },
+       "calibration: required"},
+      {"bad threshold", [](auto& r) { r.mutable_options()->set_score_threshold(1.5); },
+       "options.score_threshold"},
+  };
+  for (const Case& c : cases) {
+    v1::GroundRequest req = RawRequest();
+    c.mutate(req);
+    grpc::ClientContext ctx;
+    v1::GroundResponse resp;
+    grpc::Status status = s.stub().Ground(&ctx, req, &resp);
+    EXPECT_EQ(status.error_code(), Code::INVALID_ARGUMENT) << c.name;
+    EXPECT_THAT(status.error_message(), HasSubstr(c.message)) << c.name;
+  }
+  const std::string scrape = s.Scrape();
+  EXPECT_EQ(MetricValue(scrape, "potamoi_requests_total{code=\"INVALID_ARGUMENT\",method=\"Ground\"}"),
+            cases.size());
+}
+
+TEST(ServerE2E, MessagesAboveFourMebibytesAreAccepted) {
+  InProcessServer s;
+  grpc::ClientContext ctx;
+  v1::GroundResponse resp;
+  v1::GroundRequest req = RawRequest(1600, 1200);  // 5.76 MB of pixels
+  grpc::Status status = s.stub().Ground(&ctx, req, &resp);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+}
+
+TEST(ServerE2E, BatchesFormUnderConcurrency) {
+  HarnessOptions o;
+  o.config.max_batch_size = 8;
+  o.config.max_queue_delay_us = 1000;
+  InProcessServer s(o);
+  s.backend().Hold();
+  AsyncGround first;
+  first.request = RawRequest();
+  first.Start(s.stub());
+  s.backend().AwaitBatchesStarted(1);  // the only instance is now busy
+  std::vector<std::unique_ptr<AsyncGround>> calls;
+  for (int i = 0; i < 6; ++i) {
+    calls.push_back(std::make_unique<AsyncGround>());
+    calls.back()->request = RawRequest();
+    calls.back()->Start(s.stub());
+  }
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 7; }));
+  s.backend().Release();
+  ASSERT_TRUE(first.Wait());
+  EXPECT_EQ(first.response.timings().batch_size(), 1u);
+  for (auto& c : calls) {
+    ASSERT_TRUE(c->Wait());
+    EXPECT_TRUE(c->status.ok()) << c->status.error_message();
+    EXPECT_EQ(c->response.timings().batch_size(), 6u) << "queued while the instance was busy";
+  }
+  const std::string scrape = s.Scrape();
+  EXPECT_EQ(MetricValue(scrape, "potamoi_batch_size_count"), 2);
+  EXPECT_EQ(MetricValue(scrape, "potamoi_batch_size_sum"), 7);
+  EXPECT_EQ(MetricValue(scrape, "potamoi_batch_size_bucket{le=\"4\"}"), 1);
+  EXPECT_EQ(MetricValue(scrape, "potamoi_batch_size_bucket{le=\"6\"}"), 2);
+}
+
+TEST(ServerE2E, OverloadAnswersResourceExhaustedAndServerStaysUp) {
+  HarnessOptions o;
+  o.config.max_batch_size = 2;
+  o.config.max_queue_size = 4;
+  o.config.prep_queue_size = 2;
+  o.config.prep_threads = 1;
+  InProcessServer s(o);
+  s.backend().Hold();
+  std::vector<std::unique_ptr<AsyncGround>> calls;
+  for (int i = 0; i < 40; ++i) {
+    calls.push_back(std::make_unique<AsyncGround>());
+    calls.back()->request = RawRequest();
+    calls.back()->Start(s.stub());
+  }
+  // Everything that can be refused has been refused before the backend moves.
+  ASSERT_TRUE(WaitFor([&] {
+    int answered = 0;
+    for (auto& c : calls) answered += c->answers.load();
+    return answered + static_cast<int>(s.pipeline().InFlightCount()) == 40;
+  }));
+  s.backend().Release();
+  std::map<Code, int> codes;
+  for (auto& c : calls) {
+    ASSERT_TRUE(c->Wait());
+    codes[c->status.error_code()]++;
+    EXPECT_EQ(c->answers.load(), 1) << "exactly one answer";
+    if (c->status.error_code() == Code::RESOURCE_EXHAUSTED) {
+      EXPECT_THAT(c->status.error_message(), HasSubstr("queue is full"));
+    }
+  }
+  EXPECT_GT(codes[Code::RESOURCE_EXHAUSTED], 0);
+  EXPECT_GT(codes[Code::OK], 0);
+  EXPECT_EQ(codes[Code::OK] + codes[Code::RESOURCE_EXHAUSTED], 40);
+  grpc::ClientContext ctx;
+  v1::GroundResponse resp;
+  EXPECT_TRUE(s.stub().Ground(&ctx, RawRequest(), &resp).ok()) << "still serving";
+  const std::string scrape = s.Scrape();
+  EXPECT_EQ(MetricValue(scrape, "potamoi_requests_total{code=\"RESOURCE_EXHAUSTED\",method=\"Ground\"}"),
+            codes[Code::RESOURCE_EXHAUSTED]);
+}
+
+TEST(ServerE2E, DeadlineHonouredWhileQueued) {
+  InProcessServer s;
+  s.backend().Hold();
+  AsyncGround blocker;
+  blocker.request = RawRequest();
+  blocker.Start(s.stub());
+  s.backend().AwaitBatchesStarted(1);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(150));
+  v1::GroundResponse resp;
+  grpc::Status status = s.stub().Ground(&ctx, RawRequest(), &resp);
+  EXPECT_EQ(status.error_code(), Code::DEADLINE_EXCEEDED);
+  ASSERT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(),
+                       "potamoi_requests_total{code=\"DEADLINE_EXCEEDED\",method=\"Ground\"}") == 1;
+  })) << "the server answered DEADLINE_EXCEEDED and the request left the queue";
+  EXPECT_EQ(s.pipeline().InFlightCount(), 1u);
+  s.backend().Release();
+  ASSERT_TRUE(blocker.Wait());
+  EXPECT_TRUE(blocker.status.ok());
+  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_batch_size_count"), 1) << "the expired one never ran";
+}
+
+TEST(ServerE2E, ShedsRequestThatCannotMeetItsDeadline) {
+  HarnessOptions o;
+  o.backend.batch_ms = 1500;
+  InProcessServer s(o);
+  {
+    grpc::ClientContext ctx;
+    v1::GroundResponse resp;
+    ASSERT_TRUE(s.stub().Ground(&ctx, RawRequest(), &resp).ok());  // measures ~1.5 s
+  }
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(600));
+  v1::GroundResponse resp;
+  const absl::Time start = absl::Now();
+  grpc::Status status = s.stub().Ground(&ctx, RawRequest(), &resp);
+  EXPECT_EQ(status.error_code(), Code::DEADLINE_EXCEEDED);
+  EXPECT_THAT(status.error_message(), HasSubstr("cannot finish before its deadline"));
+  EXPECT_LT(absl::Now() - start, absl::Milliseconds(500)) << "shed at once, not at the deadline";
+  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_batch_size_count"), 1) << "it never ran";
+}
+
+TEST(ServerE2E, CancelledRequestLeavesTheQueue) {
+  InProcessServer s;
+  s.backend().Hold();
+  AsyncGround blocker, cancelled;
+  blocker.request = RawRequest();
+  blocker.Start(s.stub());
+  s.backend().AwaitBatchesStarted(1);
+  cancelled.request = RawRequest();
+  cancelled.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 2; }));
+  cancelled.context.TryCancel();
+  ASSERT_TRUE(cancelled.Wait());
+  EXPECT_EQ(cancelled.status.error_code(), Code::CANCELLED);
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 1; }));
+  s.backend().Release();
+  ASSERT_TRUE(blocker.Wait());
+  const std::string scrape = s.Scrape();
+  EXPECT_EQ(MetricValue(scrape, "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}"), 1);
+  EXPECT_EQ(MetricValue(scrape, "potamoi_batch_size_count"), 1);
+}
+
+// --- streams
+
+class StreamClient {
+ public:
+  explicit StreamClient(v1::Grounding::Stub& stub) : rw_(stub.GroundStream(&ctx_)) {}
+  bool Config(v1::DropPolicy policy, uint32_t max_queued = 0, const std::string& prompt = "boat") {
+    v1::StreamRequest r;
+    r.mutable_config()->set_prompt(prompt);
+    r.mutable_config()->set_drop_policy(policy);
+    r.mutable_config()->set_max_queued_frames(max_queued);
+    return rw_->Write(r);
+  }
+  bool Send(const v1::Frame& f) {
+    v1::StreamRequest r;
+    *r.mutable_frame() = f;
+    return rw_->Write(r);
+  }
+  std::vector<v1::StreamResponse> CloseAndReadAll() {
+    rw_->WritesDone();
+    std::vector<v1::StreamResponse> out;
+    v1::StreamResponse r;
+    while (rw_->Read(&r)) out.push_back(r);
+    status_ = rw_->Finish();
+    return out;
+  }
+  const grpc::Status& status() const { return status_; }
+
+ private:
+  grpc::ClientContext ctx_;
+  std::unique_ptr<grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>> rw_;
+  grpc::Status status_;
+};
+
+TEST(ServerE2E, StreamAnswersEveryFrameInOrder) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 64));
+  for (uint64_t seq = 1; seq <= 30; ++seq) ASSERT_TRUE(c.Send(RawFrame(seq * 10)));
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 30u);
+  for (size_t i = 0; i < answers.size(); ++i) {
+    EXPECT_EQ(answers[i].sequence(), (i + 1) * 10) << "answer " << i;
+    EXPECT_EQ(answers[i].capture_time_us(), RawFrame((i + 1) * 10).capture_time_us()) << i;
+    EXPECT_EQ(answers[i].status_code(), 0) << i;
+    EXPECT_FALSE(answers[i].dropped()) << i;
+    EXPECT_EQ(answers[i].result().targets_size(), 1) << i;
+  }
+}
+
+TEST(ServerE2E, StreamLatestOnlyDropsStaleFramesAndSaysWhich) {
+  InProcessServer s;
+  s.backend().Hold();
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  s.backend().AwaitBatchesStarted(1);  // frame 1 runs
+  for (uint64_t seq : {2, 3, 4}) ASSERT_TRUE(c.Send(RawFrame(seq)));
+  ASSERT_TRUE(WaitFor([&] { return s.metrics().stream_frames_dropped_superseded().Value() == 2; }));
+  s.backend().Release();
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 4u);
+  EXPECT_EQ(answers[0].sequence(), 1u);
+  EXPECT_FALSE(answers[0].dropped());
+  EXPECT_EQ(answers[1].sequence(), 2u);
+  EXPECT_TRUE(answers[1].dropped());
+  EXPECT_EQ(answers[1].superseded_by(), 3u);
+  EXPECT_EQ(answers[2].sequence(), 3u);
+  EXPECT_TRUE(answers[2].dropped());
+  EXPECT_EQ(answers[2].superseded_by(), 4u);
+  EXPECT_EQ(answers[3].sequence(), 4u);
+  EXPECT_FALSE(answers[3].dropped());
+  EXPECT_EQ(answers[3].status_code(), 0);
+}
+
+TEST(ServerE2E, StreamQueuePolicyBoundsWaitingFrames) {
+  InProcessServer s;
+  s.backend().Hold();
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 2));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  s.backend().AwaitBatchesStarted(1);
+  for (uint64_t seq : {2, 3, 4}) ASSERT_TRUE(c.Send(RawFrame(seq)));
+  ASSERT_TRUE(WaitFor([&] { return s.metrics().stream_frames_dropped_queue_full().Value() == 1; }));
+  s.backend().Release();
+  auto answers = c.CloseAndReadAll();
+  ASSERT_EQ(answers.size(), 4u);
+  EXPECT_EQ(answers[0].status_code(), 0);
+  EXPECT_EQ(answers[1].status_code(), 0);
+  EXPECT_EQ(answers[2].status_code(), 0);
+  EXPECT_EQ(answers[3].status_code(), static_cast<int>(Code::RESOURCE_EXHAUSTED));
+  EXPECT_EQ(answers[3].sequence(), 4u);
+  EXPECT_THAT(answers[3].status_message(), HasSubstr("stream queue is full"));
+}
+
+TEST(ServerE2E, StreamBadFrameGetsItsOwnErrorAndStreamGoesOn) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 16));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  v1::Frame corrupt = RawFrame(2);
+  corrupt.mutable_image()->set_encoded("garbage");
+  ASSERT_TRUE(c.Send(corrupt));
+  ASSERT_TRUE(c.Send(RawFrame(3)));
+  ASSERT_TRUE(c.Send(RawFrame(3)));  // not increasing
+  v1::Frame new_prompt = RawFrame(4);
+  new_prompt.set_prompt("the kayak");
+  ASSERT_TRUE(c.Send(new_prompt));
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok());
+  ASSERT_EQ(answers.size(), 5u);
+  EXPECT_EQ(answers[0].status_code(), 0);
+  EXPECT_EQ(answers[1].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[1].status_message(), HasSubstr("not a PNG or JPEG"));
+  EXPECT_EQ(answers[2].status_code(), 0);
+  EXPECT_EQ(answers[3].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[3].status_message(), HasSubstr("must increase"));
+  EXPECT_EQ(answers[4].status_code(), 0);
+  EXPECT_EQ(answers[4].sequence(), 4u);
+}
+
+TEST(ServerE2E, StreamMustStartWithConfig) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  auto answers = c.CloseAndReadAll();
+  EXPECT_TRUE(answers.empty());
+  EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("first message must carry `config`"));
+}
+
+TEST(ServerE2E, StreamFramesGoAheadOfQueuedBulkCalls) {
+  HarnessOptions o;
+  o.config.max_batch_size = 1;
+  o.config.max_queue_size = 16;
+  o.config.stream_priority_boost_ms = 60'000;  // no aging within this test
+  InProcessServer s(o);
+  s.backend().Hold();
+  AsyncGround blocker;
+  blocker.request = RawRequest();
+  blocker.Start(s.stub());
+  s.backend().AwaitBatchesStarted(1);
+  std::vector<std::unique_ptr<AsyncGround>> bulk;
+  for (int i = 0; i < 3; ++i) {
+    bulk.push_back(std::make_unique<AsyncGround>());
+    bulk.back()->request = RawRequest();
+    bulk.back()->Start(s.stub());
+  }
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 4; }));
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 4));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 5; }));
+  s.backend().Release();
+  auto answers = c.CloseAndReadAll();
+  ASSERT_EQ(answers.size(), 1u);
+  for (auto& b : bulk) ASSERT_TRUE(b->Wait());
+  // The frame arrived last but ran right after the blocker: it waited less than every
+  // bulk call that was queued before it.
+  const double frame_queue_ms = answers[0].result().timings().queue_ms();
+  for (auto& b : bulk) EXPECT_LT(frame_queue_ms, b->response.timings().queue_ms());
+}
+
+// --- security, health, drain
+
+TEST(ServerE2E, BearerTokenIsRequiredWhenConfigured) {
+  HarnessOptions o;
+  o.config.auth_token = "s3cret";
+  InProcessServer s(o);
+  {
+    grpc::ClientContext ctx;
+    v1::GroundResponse resp;
+    grpc::Status st = s.stub().Ground(&ctx, RawRequest(), &resp);
+    EXPECT_EQ(st.error_code(), Code::UNAUTHENTICATED);
+  }
+  {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("authorization", "Bearer wrong");
+    v1::ModelInfo info;
+    EXPECT_EQ(s.stub().GetModelInfo(&ctx, {}, &info).error_code(), Code::UNAUTHENTICATED);
+  }
+  grpc::ClientContext ctx;
+  ctx.AddMetadata("authorization", "Bearer s3cret");
+  v1::GroundResponse resp;
+  EXPECT_TRUE(s.stub().Ground(&ctx, RawRequest(), &resp).ok());
+  EXPECT_EQ(HealthStatus(s.NewChannel()), 1) << "health stays open for probes";
+}
+
+TEST(ServerE2E, NotServingUntilModelIsReady) {
+  HarnessOptions o;
+  o.ready = false;
+  InProcessServer s(o);
+  EXPECT_EQ(HealthStatus(s.NewChannel()), 2);
+  grpc::ClientContext ctx;
+  v1::GroundResponse resp;
+  grpc::Status st = s.stub().Ground(&ctx, RawRequest(), &resp);
+  EXPECT_EQ(st.error_code(), Code::FAILED_PRECONDITION);
+  EXPECT_THAT(st.error_message(), HasSubstr("model not loaded"));
+  s.MakeReady();
+  EXPECT_EQ(HealthStatus(s.NewChannel()), 1);
+  grpc::ClientContext ctx2;
+  EXPECT_TRUE(s.stub().Ground(&ctx2, RawRequest(), &resp).ok());
+}
+
+TEST(ServerE2E, ShutdownDrainsInFlightRequests) {
+  auto s = std::make_unique<InProcessServer>();
+  s->backend().Hold();
+  std::vector<std::unique_ptr<AsyncGround>> calls;
+  for (int i = 0; i < 5; ++i) {
+    calls.push_back(std::make_unique<AsyncGround>());
+    calls.back()->request = RawRequest();
+    calls.back()->Start(s->stub());
+  }
+  ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 5; }));
+  StreamClient stream(s->stub());
+  ASSERT_TRUE(stream.Config(v1::DROP_POLICY_QUEUE, 8));
+  ASSERT_TRUE(stream.Send(RawFrame(1)));
+  ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 6; }));
+  std::thread stopper([&] { s->Shutdown(absl::Seconds(10)); });  // releases the backend
+  for (auto& c : calls) {
+    ASSERT_TRUE(c->Wait());
+    EXPECT_TRUE(c->status.ok()) << "in-flight work finishes: " << c->status.error_message();
+  }
+  auto answers = stream.CloseAndReadAll();
+  ASSERT_EQ(answers.size(), 1u) << "the pending frame is answered";
+  EXPECT_EQ(answers[0].status_code(), 0);
+  stopper.join();
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  v1::GroundResponse resp;
+  EXPECT_FALSE(s->stub().Ground(&ctx, RawRequest(), &resp).ok()) << "no longer accepting";
+}
+
+TEST(ServerE2E, MetricsAgreeWithRequestsSent) {
+  InProcessServer s;
+  constexpr int kOk = 7, kBad = 3, kFrames = 5;
+  for (int i = 0; i < kOk; ++i) {
+    grpc::ClientContext ctx;
+    v1::GroundResponse resp;
+    ASSERT_TRUE(s.stub().Ground(&ctx, RawRequest(), &resp).ok());
+  }
+  for (int i = 0; i < kBad; ++i) {
+    grpc::ClientContext ctx;
+    v1::GroundResponse resp;
+    v1::GroundRequest req = RawRequest();
+    req.clear_prompt();
+    ASSERT_EQ(s.stub().Ground(&ctx, req, &resp).error_code(), Code::INVALID_ARGUMENT);
+  }
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 16));
+  for (int i = 1; i <= kFrames; ++i) ASSERT_TRUE(c.Send(RawFrame(i)));
+  ASSERT_EQ(c.CloseAndReadAll().size(), static_cast<size_t>(kFrames));
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(s.stub().GetModelInfo(&ctx, {}, &info).ok());
+
+  const std::string m = s.Scrape();
+  EXPECT_EQ(MetricValue(m, "potamoi_requests_total{code=\"OK\",method=\"Ground\"}"), kOk);
+  EXPECT_EQ(MetricValue(m, "potamoi_requests_total{code=\"INVALID_ARGUMENT\",method=\"Ground\"}"),
+            kBad);
+  EXPECT_EQ(MetricValue(m, "potamoi_requests_total{code=\"OK\",method=\"GroundStream\"}"), 1);
+  EXPECT_EQ(MetricValue(m, "potamoi_requests_total{code=\"OK\",method=\"GetModelInfo\"}"), 1);
+  EXPECT_EQ(MetricValue(m, "potamoi_stream_frames_total{code=\"OK\"}"), kFrames);
+  EXPECT_EQ(MetricValue(m, "potamoi_request_duration_seconds_count{method=\"Ground\"}"),
+            kOk + kBad);
+  EXPECT_EQ(MetricValue(m, "potamoi_batch_size_sum"), kOk + kFrames);
+  EXPECT_EQ(MetricValue(m, "potamoi_queue_duration_seconds_count"), kOk + kFrames);
+  EXPECT_EQ(MetricValue(m, "potamoi_preprocess_duration_seconds_count"), kOk + kFrames);
+  EXPECT_EQ(MetricValue(m, "potamoi_inference_energy_joules_count"), kOk + kFrames);
+  EXPECT_EQ(MetricValue(m, "potamoi_requests_in_flight{method=\"Ground\"}"), 0);
+  EXPECT_TRUE(WaitFor([&] {  // OnDone runs just after the client sees the status
+    return MetricValue(s.Scrape(), "potamoi_requests_in_flight{method=\"GroundStream\"}") == 0;
+  }));
+  EXPECT_EQ(MetricValue(m, "potamoi_prompt_cache_misses_total"), 2) << "two distinct prompts";
+  EXPECT_EQ(MetricValue(m, "potamoi_prompt_cache_hits_total"), kOk + kFrames - 2);
+  EXPECT_GT(MetricValue(m, "potamoi_process_resident_memory_bytes"), -1);
+}
+
+}  // namespace
+}  // namespace potamoi::testing

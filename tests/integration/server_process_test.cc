@@ -1,0 +1,271 @@
+// The daemon binaries as subprocesses on loopback: health, SIGTERM drain and exit code,
+// a real Prometheus server scraping /metrics (skipped if Debian's `prometheus` binary is
+// missing), and potamoi-server with the real engine on a tiny model exported by
+// tools/reference/export.py (skipped until the engine and the exporter exist).
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/integration/server_harness.h"
+
+namespace potamoi::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Env(const char* name) {
+  const char* v = std::getenv(name);
+  return v == nullptr ? "" : v;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A child process with stdout+stderr in a log file; killed (SIGKILL) if still running at
+// destruction.
+class Process {
+ public:
+  Process(const std::vector<std::string>& argv, const std::string& log) : log_(log) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      dup2(fd, 1);
+      dup2(fd, 2);
+      std::vector<char*> args;
+      for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      args.push_back(nullptr);
+      execv(args[0], args.data());
+      _exit(127);
+    }
+  }
+  ~Process() {
+    if (pid_ > 0 && !exit_code_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  void Signal(int sig) { kill(pid_, sig); }
+  // The exit code (or 128 + signal) once it ends within `timeout`; nullopt if not.
+  std::optional<int> Wait(absl::Duration timeout) {
+    WaitFor(
+        [&] {
+          int status = 0;
+          if (waitpid(pid_, &status, WNOHANG) == pid_) {
+            exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+          }
+          return exit_code_.has_value();
+        },
+        timeout);
+    return exit_code_;
+  }
+  std::string log() const { return ReadFile(log_); }
+  // The number after `prefix` in the log, waiting for it to appear.
+  int LoggedPort(const std::string& prefix, absl::Duration timeout = absl::Seconds(60)) {
+    int port = 0;
+    const std::regex re(prefix + " ([0-9]+)");
+    WaitFor(
+        [&] {
+          std::smatch m;
+          const std::string text = log();
+          if (std::regex_search(text, m, re)) port = std::stoi(m[1]);
+          return port > 0 || Wait(absl::ZeroDuration()).has_value();
+        },
+        timeout);
+    return port;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  std::string log_;
+  std::optional<int> exit_code_;
+};
+
+std::string TempDir(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  socklen_t len = sizeof(addr);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+std::shared_ptr<grpc::Channel> Channel(int port) {
+  return grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
+                             grpc::InsecureChannelCredentials());
+}
+
+struct Daemon {
+  std::unique_ptr<Process> process;
+  int grpc_port = 0, metrics_port = 0;
+};
+
+Daemon StartDaemon(const std::string& binary, const std::string& model,
+                   const std::vector<std::string>& extra, const std::string& dir) {
+  std::vector<std::string> argv = {binary, "--listen", "127.0.0.1:0", "--metrics-listen",
+                                   "127.0.0.1:0", "--model", model};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  Daemon d;
+  d.process = std::make_unique<Process>(argv, dir + "/daemon.log");
+  d.metrics_port = d.process->LoggedPort("metrics listening on port");
+  d.grpc_port = d.process->LoggedPort("grpc listening on port");
+  return d;
+}
+
+TEST(ServerProcess, HelpAndBadModelExitCodes) {
+  const std::string bin = Env("POTAMOI_SERVER_FAKE");
+  ASSERT_FALSE(bin.empty());
+  const std::string dir = TempDir("process-exit");
+  Process help({bin, "--help"}, dir + "/help.log");
+  EXPECT_EQ(help.Wait(absl::Seconds(30)), 0);
+  EXPECT_THAT(help.log(), ::testing::HasSubstr("POTAMOI_MAX_RECEIVE_MESSAGE_BYTES"));
+  Process bad({bin, "--listen", "127.0.0.1:0", "--metrics-listen", "", "--model", "bogus"},
+              dir + "/bad.log");
+  EXPECT_EQ(bad.Wait(absl::Seconds(30)), 1);
+  EXPECT_THAT(bad.log(), ::testing::HasSubstr("--model must be"));
+}
+
+TEST(ServerProcess, HealthServingThenSigtermDrainsAndExitsZero) {
+  const std::string dir = TempDir("process-drain");
+  Daemon d = StartDaemon(Env("POTAMOI_SERVER_FAKE"), "fake:batch_ms=400",
+                         {"--shutdown-grace-ms", "10000", "--max-batch-size", "2"}, dir);
+  ASSERT_GT(d.grpc_port, 0) << d.process->log();
+  ASSERT_TRUE(WaitFor([&] { return HealthStatus(Channel(d.grpc_port)) == 1; }));
+  auto stub = v1::Grounding::NewStub(Channel(d.grpc_port));
+  std::vector<std::unique_ptr<AsyncGround>> calls;
+  for (int i = 0; i < 4; ++i) {
+    calls.push_back(std::make_unique<AsyncGround>());
+    calls.back()->request = RawRequest();
+    calls.back()->Start(*stub);
+  }
+  ASSERT_TRUE(WaitFor([&] {
+    auto r = HttpGet(d.metrics_port, "/metrics");
+    return r.ok() && MetricValue(r->body, "potamoi_requests_in_flight{method=\"Ground\"}") == 4;
+  }));
+  d.process->Signal(SIGTERM);
+  for (auto& c : calls) {
+    ASSERT_TRUE(c->Wait());
+    EXPECT_TRUE(c->status.ok()) << "drained, not dropped: " << c->status.error_message();
+  }
+  EXPECT_EQ(d.process->Wait(absl::Seconds(15)), 0) << d.process->log();
+  EXPECT_THAT(d.process->log(), ::testing::HasSubstr("shut down cleanly"));
+}
+
+TEST(ServerProcess, PrometheusScrapesTheDaemon) {
+  const std::string prometheus = Env("POTAMOI_PROMETHEUS");
+  if (prometheus.empty()) GTEST_SKIP() << "prometheus binary not installed";
+  const std::string dir = TempDir("process-prometheus");
+  Daemon d = StartDaemon(Env("POTAMOI_SERVER_FAKE"), "fake", {}, dir);
+  ASSERT_GT(d.metrics_port, 0) << d.process->log();
+  std::ofstream(dir + "/prometheus.yml")
+      << "global:\n  scrape_interval: 1s\n  evaluation_interval: 1s\n"
+      << "scrape_configs:\n  - job_name: potamoi\n    static_configs:\n"
+      << "      - targets: ['127.0.0.1:" << d.metrics_port << "']\n";
+  const int web_port = FreePort();
+  Process prom({prometheus, "--config.file=" + dir + "/prometheus.yml",
+                "--storage.tsdb.path=" + dir + "/data",
+                "--web.listen-address=127.0.0.1:" + std::to_string(web_port)},
+               dir + "/prometheus.log");
+  auto query = [&](const std::string& q) -> std::string {
+    auto r = HttpGet(web_port, "/api/v1/query?query=" + q);
+    return r.ok() && r->status == 200 ? r->body : "";
+  };
+  // The answer looks like {"status":"success","data":{"resultType":"vector","result":
+  // [{"metric":{...},"value":[1700000000.123,"1"]}]}}
+  const std::regex one(R"("value":\[[0-9.]+,"1"\])");
+  EXPECT_TRUE(WaitFor([&] { return std::regex_search(query("up"), one); }, absl::Seconds(60)))
+      << "up != 1; prometheus log:\n" << prom.log();
+  EXPECT_TRUE(WaitFor([&] { return std::regex_search(query("potamoi_model_ready"), one); },
+                      absl::Seconds(30)));
+  const std::string macs = query("potamoi_model_macs_per_sample");
+  EXPECT_THAT(macs, ::testing::HasSubstr("\"2000000000\""));
+  prom.Signal(SIGTERM);
+  prom.Wait(absl::Seconds(20));
+  d.process->Signal(SIGTERM);
+  EXPECT_EQ(d.process->Wait(absl::Seconds(15)), 0);
+}
+
+TEST(ServerProcess, RealEngineOnTinyModel) {
+  const std::string bin = Env("POTAMOI_SERVER");
+  if (bin.empty()) GTEST_SKIP() << "potamoi-server not built yet (no engine target)";
+  const std::string source = Env("POTAMOI_SOURCE_DIR");
+  const std::string dir = TempDir("process-engine");
+  const std::string model = dir + "/tiny.safetensors";
+  const std::string export_cmd = "/usr/bin/python3 " + source +
+                                 "/tools/reference/export.py --config tiny --random-init "
+                                 "--seed 1 --out " + model + " > " + dir + "/export.log 2>&1";
+  if (std::system(export_cmd.c_str()) != 0 || !fs::exists(model)) {
+    GTEST_SKIP() << "tools/reference/export.py could not export the tiny model:\n"
+                 << ReadFile(dir + "/export.log");
+  }
+  Daemon d = StartDaemon(bin, model, {"--max-batch-size", "4", "--max-queue-size", "16"}, dir);
+  ASSERT_GT(d.grpc_port, 0) << d.process->log();
+  bool exited = false;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        exited = d.process->Wait(absl::ZeroDuration()).has_value();
+        return exited || HealthStatus(Channel(d.grpc_port)) == 1;
+      },
+      absl::Seconds(120)));
+  ASSERT_FALSE(exited) << "potamoi-server died while loading the model:\n" << d.process->log();
+  auto stub = v1::Grounding::NewStub(Channel(d.grpc_port));
+  {
+    grpc::ClientContext ctx;
+    v1::ModelInfo info;
+    ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+    EXPECT_GT(info.macs_per_sample(), 0u);
+    EXPECT_EQ(info.max_batch_size(), 4u);
+  }
+  std::vector<std::unique_ptr<AsyncGround>> calls;
+  for (int i = 0; i < 6; ++i) {
+    calls.push_back(std::make_unique<AsyncGround>());
+    calls.back()->request = RawRequest(96, 64, "the ship on the left");
+    calls.back()->Start(*stub);
+  }
+  uint32_t largest_batch = 0;
+  for (auto& c : calls) {
+    ASSERT_TRUE(c->Wait(absl::Seconds(120)));
+    ASSERT_TRUE(c->status.ok()) << c->status.error_message();
+    largest_batch = std::max(largest_batch, c->response.timings().batch_size());
+    EXPECT_EQ(c->response.mask().width(), 96u);
+  }
+  EXPECT_GE(largest_batch, 1u);
+  grpc::ClientContext ctx;
+  v1::GroundRequest bad = RawRequest();
+  bad.mutable_image()->set_encoded("not an image");
+  v1::GroundResponse resp;
+  EXPECT_EQ(stub->Ground(&ctx, bad, &resp).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  d.process->Signal(SIGTERM);
+  EXPECT_EQ(d.process->Wait(absl::Seconds(30)), 0) << d.process->log();
+}
+
+}  // namespace
+}  // namespace potamoi::testing

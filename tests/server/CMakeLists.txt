@@ -1,0 +1,17 @@
+find_program(POTAMOI_PROMTOOL promtool)
+if(NOT POTAMOI_PROMTOOL)
+  set(POTAMOI_PROMTOOL "")
+endif()
+
+# Unit tests of the daemon's parts (label "server"). The batcher tests need only
+# std + absl; the service-level tests run a real gRPC server on loopback and live in
+# tests/integration/.
+potamoi_cc_test(NAME server_batcher_test SRCS dynamic_batcher_test.cc request_queue_test.cc
+  DEPS potamoi::server_batcher LABELS server TIMEOUT 120)
+potamoi_cc_test(NAME server_metrics_test SRCS registry_test.cc exposer_test.cc
+  DEPS potamoi::server_metrics LABELS server TIMEOUT 120
+  ENV "POTAMOI_PROMTOOL=${POTAMOI_PROMTOOL}")
+potamoi_cc_test(NAME server_power_test SRCS power_monitor_test.cc
+  DEPS potamoi::server_power LABELS server TIMEOUT 120)
+potamoi_cc_test(NAME server_config_test SRCS server_config_test.cc
+  DEPS potamoi::server_config LABELS server TIMEOUT 120)

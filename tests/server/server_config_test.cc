@@ -1,0 +1,117 @@
+// Flags, POTAMOI_* environment and the config file, with their precedence, validation,
+// and the JSON log format.
+#include "server/config/server_config.h"
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "server/config/logging.h"
+
+namespace potamoi::server {
+namespace {
+
+using ::testing::HasSubstr;
+
+ParseResult Parse(std::vector<std::string> args, std::map<std::string, std::string> env = {}) {
+  args.insert(args.begin(), "potamoi-server");
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  return ParseServerConfig(static_cast<int>(argv.size()), argv.data(), env);
+}
+
+std::string WriteFile(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(ServerConfig, Defaults) {
+  ParseResult r = Parse({});
+  ASSERT_TRUE(r.config.has_value());
+  EXPECT_EQ(r.config->listen, "127.0.0.1:50051");
+  EXPECT_EQ(r.config->max_receive_message_bytes, 64 << 20);
+  EXPECT_EQ(r.config->max_batch_size, 8);
+  EXPECT_TRUE(r.config->warmup);
+}
+
+TEST(ServerConfig, FlagsEnvironmentAndFilePrecedence) {
+  const std::string file = WriteFile("potamoi.toml",
+                                     "max-batch-size = 4\n"
+                                     "instances = 3\n"
+                                     "log-format = \"json\"\n"
+                                     "max-queue-delay-us = 500\n");
+  ParseResult r = Parse({"--config", file, "--max-batch-size", "16"},
+                        {{"POTAMOI_MAX_BATCH_SIZE", "2"}, {"POTAMOI_INSTANCES", "5"}});
+  ASSERT_TRUE(r.config.has_value());
+  EXPECT_EQ(r.config->max_batch_size, 16) << "the flag beats env and file";
+  EXPECT_EQ(r.config->instances, 5) << "env beats the file";
+  EXPECT_EQ(r.config->log_format, "json") << "the file beats the default";
+  EXPECT_EQ(r.config->max_queue_delay_us, 500);
+  EXPECT_EQ(r.config->config_file, file);
+}
+
+TEST(ServerConfig, ConfigFileFromEnvironment) {
+  const std::string file = WriteFile("env.toml", "prep-threads = 7\n");
+  ParseResult r = Parse({}, {{"POTAMOI_CONFIG", file}});
+  ASSERT_TRUE(r.config.has_value());
+  EXPECT_EQ(r.config->prep_threads, 7);
+}
+
+TEST(ServerConfig, BooleanFlagsFromEnvironmentAndNegation) {
+  ParseResult env = Parse({}, {{"POTAMOI_WARMUP", "false"}});
+  ASSERT_TRUE(env.config.has_value());
+  EXPECT_FALSE(env.config->warmup);
+  ParseResult flag = Parse({"--no-warmup"});
+  ASSERT_TRUE(flag.config.has_value());
+  EXPECT_FALSE(flag.config->warmup);
+}
+
+TEST(ServerConfig, RejectsBadValues) {
+  EXPECT_NE(Parse({"--max-batch-size", "0"}).exit_code, 0);
+  EXPECT_NE(Parse({"--log-format", "xml"}).exit_code, 0);
+  EXPECT_NE(Parse({"--no-such-flag"}).exit_code, 0);
+  EXPECT_NE(Parse({"--tls-cert", "a.pem"}).exit_code, 0) << "cert without key";
+  EXPECT_NE(Parse({"--max-queue-size", "2", "--max-batch-size", "4"}).exit_code, 0);
+  EXPECT_FALSE(Parse({"--max-batch-size", "0"}).config.has_value());
+}
+
+TEST(ServerConfig, HelpExitsZeroAndListsEnvironment) {
+  ::testing::internal::CaptureStdout();
+  ParseResult r = Parse({"--help"});
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  EXPECT_FALSE(r.config.has_value());
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_THAT(out, HasSubstr("--max-queue-delay-us"));
+  EXPECT_THAT(out, HasSubstr("POTAMOI_MAX_QUEUE_DELAY_US"));
+  EXPECT_THAT(out, HasSubstr("--keepalive-time-ms"));
+  EXPECT_THAT(out, HasSubstr("--tls-client-ca"));
+  EXPECT_THAT(out, HasSubstr("Precedence"));
+}
+
+TEST(ServerConfig, ReadsTokenFile) {
+  const std::string file = WriteFile("token", "  s3cret\n");
+  ParseResult r = Parse({"--auth-token-file", file});
+  ASSERT_TRUE(r.config.has_value());
+  EXPECT_EQ(r.config->auth_token, "s3cret");
+  EXPECT_THAT(Describe(*r.config), ::testing::Not(HasSubstr("s3cret")));
+  EXPECT_NE(Parse({"--auth-token-file", "/nonexistent/token"}).exit_code, 0);
+}
+
+TEST(Logging, JsonLinesCarryRequestIds) {
+  const std::string line =
+      FormatJsonLogLine("warning", "rid=g-7 frame \"3\" failed\n", 1'700'000'000'123'000, 42);
+  EXPECT_EQ(line,
+            "{\"ts\":\"2023-11-14T22:13:20.123Z\",\"level\":\"warning\",\"thread\":42,"
+            "\"request_id\":\"g-7\",\"msg\":\"frame \\\"3\\\" failed\\n\"}\n");
+  EXPECT_THAT(FormatJsonLogLine("info", "plain", 0, 1), HasSubstr("\"msg\":\"plain\""));
+  EXPECT_TRUE(SetupLogging("json", "debug").ok());
+  EXPECT_FALSE(SetupLogging("xml", "info").ok());
+  EXPECT_FALSE(SetupLogging("text", "loud").ok());
+}
+
+}  // namespace
+}  // namespace potamoi::server
