@@ -1,0 +1,266 @@
+// GroundStream load: closed loop (N streams, one frame in flight on each) and open loop
+// (S streams, each sending frames at its share of the rate from a writer thread while a
+// reader thread collects the answers).
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "client/bench/drivers.h"
+
+namespace potamoi::client::bench::internal {
+namespace {
+
+using StreamRw = grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>;
+
+int64_t UnixMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// One GroundStream call. Open() sends the config; the context is cancellable from any
+// thread through Cancel().
+class StreamSession {
+ public:
+  explicit StreamSession(rpc::Connection& conn) {
+    // A stream lives as long as the level: token only, no per-call deadline.
+    conn.ConfigureContext(&ctx_, std::chrono::system_clock::time_point::max());
+    rw_ = conn.NextStub()->GroundStream(&ctx_);
+  }
+  bool Open(const v1::StreamConfig& config) {
+    v1::StreamRequest req;
+    *req.mutable_config() = config;
+    return rw_->Write(req);
+  }
+  bool Send(const v1::Frame& frame, uint64_t sequence) {
+    v1::StreamRequest req;
+    *req.mutable_frame() = frame;
+    req.mutable_frame()->set_sequence(sequence);
+    req.mutable_frame()->set_capture_time_us(UnixMicros());
+    return rw_->Write(req);
+  }
+  bool Receive(v1::StreamResponse* resp) { return rw_->Read(resp); }
+  void WritesDone() { rw_->WritesDone(); }
+  grpc::Status Finish() { return rw_->Finish(); }
+  void Cancel() { ctx_.TryCancel(); }
+
+ private:
+  grpc::ClientContext ctx_;
+  std::unique_ptr<StreamRw> rw_;
+};
+
+void FillFromStream(const v1::StreamResponse& r, RequestRecord* rec) {
+  rec->status_code = r.status_code();
+  rec->dropped = r.dropped();
+  if (r.status_code() == 0 && !r.dropped()) FillFromResponse(r.result(), rec);
+}
+
+// Shared stop/cancel logic: Stop waits up to drain_s for the outstanding frames, then
+// cancels every live session and joins.
+class StreamDriverBase : public Driver {
+ protected:
+  using Driver::Driver;
+
+  void Register(StreamSession* s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    live_.push_back(s);
+  }
+  void Unregister(StreamSession* s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::erase(live_, s);
+  }
+  void StopAndJoin() {
+    stop_ = true;
+    cv_.notify_all();
+    const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(options_.drain_s));
+    while (outstanding_.load() > 0 && Clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      for (StreamSession* s : live_) s->Cancel();
+    }
+    for (auto& t : threads_) t.join();
+  }
+  // Sleeps until `t` or Stop, whichever is first; false on Stop.
+  bool SleepUntil(Clock::time_point t) {
+    std::unique_lock<std::mutex> lock(mu_);
+    return !cv_.wait_until(lock, t, [this] { return stop_.load(); });
+  }
+  const v1::Frame& FrameAt(uint64_t i) const {
+    return workload_.frames[i % workload_.frames.size()];
+  }
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<StreamSession*> live_ ABSL_GUARDED_BY(mu_);
+  std::vector<std::thread> threads_;
+};
+
+class ClosedStreamDriver : public StreamDriverBase {
+ public:
+  ClosedStreamDriver(rpc::Connection& conn, const Workload& w, const LevelSpec& spec,
+                     const LoadOptions& o, Recorder& rec)
+      : StreamDriverBase(conn, w, o, rec), streams_(spec.concurrency) {}
+
+  void Start() override {
+    for (int i = 0; i < streams_; ++i) threads_.emplace_back([this, i] { Work(i); });
+  }
+  void Stop() override { StopAndJoin(); }
+
+ private:
+  void Work(int worker) {
+    uint64_t frame_index = static_cast<uint64_t>(worker);
+    while (!stop_.load() && !budget_.spent()) {
+      StreamSession session(conn_);
+      Register(&session);
+      bool broken = !session.Open(workload_.stream_config);
+      bool in_flight = false;  // `rec` was sent and not answered
+      RequestRecord rec;
+      uint64_t sequence = 1;
+      while (!broken && !stop_.load() && budget_.TryTake()) {
+        rec = RequestRecord{};
+        rec.scheduled = rec.sent = Clock::now();
+        ++outstanding_;
+        ++sent_;
+        in_flight = true;
+        v1::StreamResponse resp;
+        if (!session.Send(FrameAt(frame_index++), sequence++) || !session.Receive(&resp)) {
+          broken = true;
+          break;
+        }
+        rec.done = Clock::now();
+        FillFromStream(resp, &rec);
+        recorder_.Add(rec);
+        in_flight = false;
+        --outstanding_;
+      }
+      if (!broken) session.WritesDone();
+      Unregister(&session);
+      const grpc::Status st = session.Finish();
+      if (!broken) continue;
+      // The frame in flight (or, when none, the stream itself) failed with the stream's
+      // status; retry with a new stream after a pause.
+      if (!in_flight) rec.scheduled = rec.sent = Clock::now();
+      rec.done = Clock::now();
+      rec.status_code = st.ok() ? grpc::StatusCode::UNKNOWN : st.error_code();
+      recorder_.Add(rec);
+      if (in_flight) --outstanding_;
+      if (!SleepUntil(Clock::now() + std::chrono::milliseconds(100))) return;
+    }
+  }
+
+  const int streams_;
+};
+
+class OpenStreamDriver : public StreamDriverBase {
+ public:
+  OpenStreamDriver(rpc::Connection& conn, const Workload& w, const LevelSpec& spec,
+                   const LoadOptions& o, Recorder& rec)
+      : StreamDriverBase(conn, w, o, rec), spec_(spec) {}
+
+  void Start() override {
+    const int streams = std::max(1, spec_.concurrency);
+    for (int i = 0; i < streams; ++i) {
+      // RunLevel has validated rate and arrivals.
+      auto schedule =
+          ArrivalSchedule::Create(spec_.arrivals, spec_.rate / streams, options_.seed + i);
+      threads_.emplace_back([this, i, s = *std::move(schedule)]() mutable { Work(i, s); });
+    }
+  }
+  void Stop() override { StopAndJoin(); }
+
+ private:
+  struct Pending {
+    std::mutex mu;
+    std::map<uint64_t, RequestRecord> by_sequence ABSL_GUARDED_BY(mu);
+  };
+
+  void Work(int stream, ArrivalSchedule& schedule) {
+    StreamSession session(conn_);
+    Register(&session);
+    Pending pending;
+    const size_t max_pending =
+        static_cast<size_t>(std::max(1, options_.max_inflight / std::max(1, spec_.concurrency)));
+    std::thread reader([&] { Read(session, pending); });
+    const Clock::time_point t0 = Clock::now();
+    uint64_t sequence = 1, frame_index = static_cast<uint64_t>(stream);
+    bool ok = session.Open(workload_.stream_config);
+    while (ok && !stop_.load()) {
+      const auto scheduled = t0 + std::chrono::duration_cast<Clock::duration>(
+                                      std::chrono::duration<double>(schedule.Next()));
+      if (!SleepUntil(scheduled)) break;
+      while (!stop_.load() && PendingCount(pending) >= max_pending) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+      if (stop_.load() || !budget_.TryTake()) break;
+      RequestRecord rec;
+      rec.scheduled = scheduled;
+      rec.sent = Clock::now();
+      if (rec.sent - scheduled > std::chrono::milliseconds(1)) ++late_;
+      {
+        std::lock_guard<std::mutex> lock(pending.mu);
+        pending.by_sequence[sequence] = rec;
+      }
+      ++outstanding_;
+      ++sent_;
+      ok = session.Send(FrameAt(frame_index++), sequence++);
+    }
+    if (ok) session.WritesDone();
+    reader.join();  // ends when the server closes the stream or Stop cancels it
+    Unregister(&session);
+    const grpc::Status st = session.Finish();
+    // Frames never answered fail with the stream's status.
+    std::lock_guard<std::mutex> lock(pending.mu);
+    for (auto& [seq, rec] : pending.by_sequence) {
+      rec.done = Clock::now();
+      rec.status_code = st.ok() ? grpc::StatusCode::CANCELLED : st.error_code();
+      recorder_.Add(rec);
+      --outstanding_;
+    }
+  }
+
+  void Read(StreamSession& session, Pending& pending) {
+    v1::StreamResponse resp;
+    while (session.Receive(&resp)) {
+      const Clock::time_point done = Clock::now();
+      std::lock_guard<std::mutex> lock(pending.mu);
+      auto it = pending.by_sequence.find(resp.sequence());
+      if (it == pending.by_sequence.end()) continue;  // not ours (should not happen)
+      RequestRecord rec = it->second;
+      pending.by_sequence.erase(it);
+      rec.done = done;
+      FillFromStream(resp, &rec);
+      recorder_.Add(rec);
+      --outstanding_;
+    }
+  }
+
+  static size_t PendingCount(Pending& p) {
+    std::lock_guard<std::mutex> lock(p.mu);
+    return p.by_sequence.size();
+  }
+
+  const LevelSpec spec_;
+};
+
+}  // namespace
+
+std::unique_ptr<Driver> MakeClosedStreamDriver(rpc::Connection& conn, const Workload& w,
+                                               const LevelSpec& spec, const LoadOptions& o,
+                                               Recorder& rec) {
+  return std::make_unique<ClosedStreamDriver>(conn, w, spec, o, rec);
+}
+
+std::unique_ptr<Driver> MakeOpenStreamDriver(rpc::Connection& conn, const Workload& w,
+                                             const LevelSpec& spec, const LoadOptions& o,
+                                             Recorder& rec) {
+  return std::make_unique<OpenStreamDriver>(conn, w, spec, o, rec);
+}
+
+}  // namespace potamoi::client::bench::internal

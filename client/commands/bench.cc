@@ -1,0 +1,207 @@
+// `potamoi-client bench`: a load test. Closed-loop concurrency sweeps or open-loop fixed
+// rates, unary or stream; warm-up, measurement windows until stable, bounded by time and
+// request count; a table on stdout and optional CSV / JSON / PNG plot files.
+#include <fstream>
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "client/bench/load_generator.h"
+#include "client/bench/report.h"
+#include "client/commands/command.h"
+#include "client/commands/input_source.h"
+#include "client/internal/status_macros.h"
+#include "client/output/overlay.h"
+#include "client/output/progress.h"
+#include "client/rpc/inputs.h"
+
+namespace potamoi::client {
+namespace {
+
+class BenchCommand : public Command {
+ public:
+  CLI::App* Register(CLI::App& app) override {
+    CLI::App* cmd = app.add_subcommand("bench", "load test: throughput, latency, goodput, energy");
+    cmd->add_option("--concurrency,-c", concurrency_,
+                    "closed-loop levels: start:end:step (1:16:2) or a list (1,2,4,8)")
+        ->capture_default_str();
+    cmd->add_option("--rate,-r", rate_,
+                    "open-loop levels in requests/s (a value, list or start:end:step); "
+                    "replaces --concurrency");
+    cmd->add_option("--arrivals", arrivals_, "open-loop arrival process")
+        ->check(CLI::IsMember({"constant", "poisson"}))
+        ->capture_default_str();
+    cmd->add_option("--mode", mode_, "unary Ground or GroundStream")
+        ->check(CLI::IsMember({"unary", "stream"}))
+        ->capture_default_str();
+    cmd->add_option("--streams", streams_, "open-loop stream mode: streams sharing the rate")
+        ->check(CLI::Range(1, 256))
+        ->capture_default_str();
+    cmd->add_option("--drop-policy", drop_policy_, "stream mode drop policy")
+        ->check(CLI::IsMember({"latest", "queue"}))
+        ->capture_default_str();
+    cmd->add_option("--max-queued", max_queued_, "stream queue bound (0 = server default)");
+    cmd->add_option("--warmup-s", load_.warmup_s, "warm-up per level")->capture_default_str();
+    cmd->add_option("--window-s", load_.window_s, "measurement window")->capture_default_str();
+    cmd->add_option("--stability-pct", load_.stability_pct,
+                    "windows agree when throughput and p50 are within this percent")
+        ->capture_default_str();
+    cmd->add_option("--stable-windows", load_.stable_windows, "windows that must agree")
+        ->check(CLI::Range(1, 100))
+        ->capture_default_str();
+    cmd->add_option("--max-windows", load_.max_windows, "measurement windows per level at most")
+        ->check(CLI::Range(1, 1000))
+        ->capture_default_str();
+    cmd->add_option("--max-duration-s", load_.max_duration_s, "per level, warm-up included")
+        ->check(CLI::Range(0.1, 3600.0))
+        ->capture_default_str();
+    cmd->add_option("--max-requests", load_.max_requests, "per level, warm-up included (0 = no bound)")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--max-inflight", load_.max_inflight, "open loop: outstanding requests at most")
+        ->check(CLI::Range(1, 100000))
+        ->capture_default_str();
+    cmd->add_option("--seed", load_.seed, "Poisson arrivals seed")->capture_default_str();
+    cmd->add_option("--slo-ms", load_.slo_ms, "goodput counts answers within this latency");
+    cmd->add_option("--csv", csv_, "write every figure per level as CSV");
+    cmd->add_option("--json", json_, "write the results as JSON");
+    cmd->add_option("--plot", plot_, "write a latency-throughput plot (PNG)");
+    cmd->add_flag("--no-progress", no_progress_, "no progress bar even on a terminal");
+    AddInputFlags(cmd, &inputs_);
+    AddGroundOptionFlags(cmd, &flags_);
+    cmd->footer(
+        "Examples:\n"
+        "  potamoi-client bench --dataset data/synth -c 1:16:2 --slo-ms 200 --plot bench.png\n"
+        "  potamoi-client bench --synthetic 8 --rate 5,10,20 --arrivals poisson --csv b.csv\n"
+        "  potamoi-client bench --dataset data/synth --mode stream -c 1,4 --drop-policy queue");
+    return cmd;
+  }
+
+  absl::Status Run(const GlobalOptions& global) override {
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<bench::LevelSpec> levels, Levels());
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(LoadedInputs loaded, LoadInputs(inputs_, mode_ == "stream"));
+    const std::vector<rpc::FrameInput>& inputs = loaded.frames;
+    inputs_description_ = loaded.description;
+    load_.streaming = mode_ == "stream";
+    const bench::Workload workload = BuildWorkload(inputs);
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(
+        std::unique_ptr<rpc::Connection> conn,
+        Connect(global, global.connection.connect_timeout_ms));
+    PrintHeader(*conn);
+
+    output::ProgressBar bar(!no_progress_ && output::ProgressBar().enabled());
+    std::vector<bench::LevelResult> results;
+    for (size_t i = 0; i < levels.size(); ++i) {
+      auto progress = [&](double f, const std::string& text) {
+        bar.Update((i + f) / levels.size(), absl::StrCat("level ", i + 1, "/", levels.size(), "  ", text));
+      };
+      POTAMOI_CLIENT_ASSIGN_OR_RETURN(bench::LevelResult r,
+                                      bench::RunLevel(*conn, workload, levels[i], load_, progress));
+      results.push_back(std::move(r));
+    }
+    bar.Finish();
+    std::cout << bench::SummaryTable(results, load_.slo_ms).ToMarkdown();
+    return WriteFiles(results);
+  }
+
+ private:
+  absl::StatusOr<std::vector<bench::LevelSpec>> Levels() const {
+    std::vector<bench::LevelSpec> levels;
+    if (!rate_.empty()) {
+      POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<double> rates, bench::ParseSweep(rate_, 1e-6));
+      for (double r : rates) levels.push_back(bench::LevelSpec::Open(r, arrivals_, streams_));
+    } else {
+      POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<double> cs, bench::ParseSweep(concurrency_, 1));
+      for (double c : cs) {
+        if (c != static_cast<int>(c) || c > 1024) {
+          return absl::InvalidArgumentError(absl::StrCat("concurrency must be an integer in [1, 1024], got ", c));
+        }
+        levels.push_back(bench::LevelSpec::Closed(static_cast<int>(c)));
+      }
+    }
+    if (levels.size() > 64) return absl::InvalidArgumentError("more than 64 levels");
+    return levels;
+  }
+
+  bench::Workload BuildWorkload(const std::vector<rpc::FrameInput>& inputs) const {
+    bench::Workload w;
+    const v1::GroundOptions options = ToGroundOptions(flags_);
+    for (const rpc::FrameInput& in : inputs) {
+      if (load_.streaming) {
+        w.frames.push_back(rpc::BuildFrame(in, 0, 0, /*with_prompt=*/false));
+      } else {
+        w.requests.push_back(rpc::BuildGroundRequest(in, options));
+      }
+    }
+    if (load_.streaming) {
+      v1::StreamConfig& c = w.stream_config;
+      c.set_prompt(inputs.front().prompt);
+      if (inputs.front().has_calibration) {
+        rpc::FillCalibration(inputs.front().calibration, c.mutable_calibration());
+      }
+      *c.mutable_options() = options;
+      c.set_drop_policy(drop_policy_ == "queue" ? v1::DROP_POLICY_QUEUE : v1::DROP_POLICY_LATEST_ONLY);
+      c.set_max_queued_frames(max_queued_);
+      c.set_stream_id("potamoi-client-bench");
+    }
+    return w;
+  }
+
+  void PrintHeader(rpc::Connection& conn) {
+    v1::ModelInfo info;
+    grpc::ClientContext ctx;
+    conn.ConfigureContext(&ctx, std::chrono::system_clock::now() + std::chrono::seconds(5));
+    const bool have_info = conn.stub(0)->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info).ok();
+    model_ = have_info ? absl::StrCat(info.name(), " ", info.version()) : "unknown";
+    std::cout << "bench: " << absl::StrJoin(conn.options().targets, ", ") << "  model " << model_;
+    if (have_info) std::cout << " (" << info.input_width() << "x" << info.input_height()
+                             << ", max batch " << info.max_batch_size() << ")";
+    std::cout << "\n  inputs: " << inputs_description_ << "\n  mode: " << mode_
+              << (rate_.empty() ? "  closed loop" : absl::StrCat("  open loop, ", arrivals_, " arrivals"))
+              << "  warm-up " << load_.warmup_s << " s, windows " << load_.window_s << " s until "
+              << load_.stable_windows << " within " << load_.stability_pct << "% (max "
+              << load_.max_windows << "), level bound " << load_.max_duration_s << " s";
+    if (load_.max_requests > 0) std::cout << " / " << load_.max_requests << " requests";
+    std::cout << "\n\n";
+  }
+
+  absl::Status WriteFiles(const std::vector<bench::LevelResult>& results) const {
+    if (!csv_.empty()) {
+      std::ofstream out(csv_);
+      out << bench::FullTable(results).ToCsv();
+      if (!out) return absl::InternalError(absl::StrCat(csv_, ": cannot write"));
+    }
+    if (!json_.empty()) {
+      nlohmann::ordered_json config = {
+          {"model", model_},          {"mode", mode_},
+          {"inputs", inputs_description_},
+          {"warmup_s", load_.warmup_s}, {"window_s", load_.window_s},
+          {"stability_pct", load_.stability_pct}, {"stable_windows", load_.stable_windows},
+          {"max_windows", load_.max_windows}, {"max_duration_s", load_.max_duration_s},
+          {"max_requests", load_.max_requests}, {"slo_ms", load_.slo_ms}};
+      std::ofstream out(json_);
+      out << bench::ResultsToJson(results, config).dump(2) << "\n";
+      if (!out) return absl::InternalError(absl::StrCat(json_, ": cannot write"));
+    }
+    if (!plot_.empty()) {
+      POTAMOI_CLIENT_RETURN_IF_ERROR(output::WritePng(
+          plot_, bench::LatencyThroughputPlot(results, absl::StrCat("potamoi bench: ", model_, ", ", mode_))));
+    }
+    return absl::OkStatus();
+  }
+
+  std::string concurrency_ = "1", rate_, mode_ = "unary", drop_policy_ = "latest";
+  std::string csv_, json_, plot_, model_, inputs_description_;
+  std::string arrivals_ = "constant";
+  int streams_ = 1;
+  unsigned max_queued_ = 0;
+  bool no_progress_ = false;
+  bench::LoadOptions load_;
+  InputFlags inputs_;
+  GroundOptionFlags flags_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeBenchCommand() { return std::make_unique<BenchCommand>(); }
+
+}  // namespace potamoi::client

@@ -1,0 +1,53 @@
+#include "client/commands/command.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "client/internal/status_macros.h"
+
+namespace potamoi::client {
+
+void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
+  app->add_option("--score-threshold", flags->score_threshold,
+                  "minimum box score in (0, 1); 0 = server default (0.25)")
+      ->check(CLI::Range(0.0f, 1.0f));
+  app->add_option("--max-targets", flags->max_targets, "at most this many targets; 0 = server default");
+  app->add_option("--mask-output", flags->mask_output, "masks to return")
+      ->check(CLI::IsMember({"none", "union", "per-target"}));
+  app->add_option("--nms-iou", flags->nms_iou, "NMS IoU threshold; 0 = server default (0.7)")
+      ->check(CLI::Range(0.0f, 1.0f));
+}
+
+v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
+  v1::GroundOptions o;
+  o.set_score_threshold(flags.score_threshold);
+  o.set_max_targets(flags.max_targets);
+  o.set_nms_iou_threshold(flags.nms_iou);
+  if (flags.mask_output == "none") {
+    o.set_mask_output(v1::MASK_OUTPUT_NONE);
+  } else if (flags.mask_output == "per-target") {
+    o.set_mask_output(v1::MASK_OUTPUT_PER_TARGET);
+  } else {
+    o.set_mask_output(v1::MASK_OUTPUT_UNION);
+  }
+  return o;
+}
+
+absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global,
+                                                         int wait_ms) {
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> c,
+                                  rpc::Connection::Create(global.connection));
+  if (wait_ms > 0 && !c->WaitForReady(std::chrono::milliseconds(wait_ms))) {
+    return absl::UnavailableError(absl::StrCat("cannot connect to ",
+                                               absl::StrJoin(global.connection.targets, ", "),
+                                               " within ", wait_ms, " ms"));
+  }
+  return c;
+}
+
+absl::Status FromGrpc(const grpc::Status& s, const std::string& what) {
+  if (s.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
+                      absl::StrCat(what, ": ", s.error_message()));
+}
+
+}  // namespace potamoi::client

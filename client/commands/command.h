@@ -1,0 +1,61 @@
+// The client's subcommands. Each one registers its CLI11 subcommand and flags (bound to
+// its own members) and runs with the global connection options once parsing is done.
+//
+// Usage (client/main.cc):
+//   std::vector<std::unique_ptr<Command>> commands = MakeCommands();
+//   for (auto& c : commands) c->Register(app);
+//   ... app.parse(argc, argv); the selected command's Run(global) ...
+//
+// Run returns OK or the first error; the message is printed by main. Commands write their
+// results to stdout and diagnostics to stderr.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/status.h"
+#include "client/rpc/connection.h"
+#include "potamoi/v1/grounding.pb.h"
+
+namespace potamoi::client {
+
+struct GlobalOptions {
+  rpc::ConnectionOptions connection;
+  bool verbose = false;
+};
+
+class Command {
+ public:
+  virtual ~Command() = default;
+  // Adds the subcommand to `app` and returns it.
+  virtual CLI::App* Register(CLI::App& app) = 0;
+  virtual absl::Status Run(const GlobalOptions& global) = 0;
+};
+
+std::unique_ptr<Command> MakeGroundCommand();
+std::unique_ptr<Command> MakeStreamCommand();
+std::unique_ptr<Command> MakeBenchCommand();
+std::unique_ptr<Command> MakeEvalCommand();
+std::unique_ptr<Command> MakeInfoCommand();
+
+// GroundOptions flags shared by the subcommands that send requests.
+struct GroundOptionFlags {
+  float score_threshold = 0;  // 0 = server default
+  unsigned max_targets = 0;
+  std::string mask_output = "union";  // none | union | per-target
+  float nms_iou = 0;
+};
+void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags);
+v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags);
+
+// Connects and, with `wait_ms` > 0, waits for the channels (Unavailable when they do not
+// come up in time).
+absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global,
+                                                         int wait_ms);
+
+// grpc::Status -> absl::Status with the same code and "<what>: <message>".
+absl::Status FromGrpc(const grpc::Status& s, const std::string& what);
+
+}  // namespace potamoi::client

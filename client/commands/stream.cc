@@ -1,0 +1,268 @@
+// `potamoi-client stream`: sends frames over GroundStream at --fps and prints, per frame,
+// the latency (from the frame's send time) and whether it was dropped; optional overlays.
+#include <condition_variable>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "client/bench/stats.h"
+#include "client/commands/command.h"
+#include "client/commands/input_source.h"
+#include "client/commands/overlay_util.h"
+#include "client/internal/status_macros.h"
+#include "client/output/table.h"
+#include "client/rpc/inputs.h"
+#include "nlohmann/json.hpp"
+
+namespace potamoi::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct FrameRecord {
+  uint64_t sequence = 0;
+  size_t input = 0;
+  Clock::time_point sent;
+  bool answered = false;
+  int status_code = 0;
+  std::string status_message;
+  bool dropped = false;
+  uint64_t superseded_by = 0;
+  double latency_ms = 0;
+  int targets = 0;
+  double queue_ms = 0, server_total_ms = 0;
+};
+
+class StreamCommand : public Command {
+ public:
+  StreamCommand() {
+    inputs_.split = "all";  // a stream plays every frame of the dataset by default
+    inputs_.limit = 0;
+  }
+
+  CLI::App* Register(CLI::App& app) override {
+    CLI::App* cmd = app.add_subcommand("stream", "stream frames over GroundStream at a frame rate");
+    cmd->add_option("--fps", fps_, "frames per second")->check(CLI::Range(0.01, 1000.0))->capture_default_str();
+    cmd->add_option("--drop-policy", drop_policy_, "server-side policy when frames pile up")
+        ->check(CLI::IsMember({"latest", "queue"}))
+        ->capture_default_str();
+    cmd->add_option("--max-queued", max_queued_, "queue policy bound (0 = server default)");
+    cmd->add_option("--count", count_, "frames to send, cycling over the inputs (0 = one pass)")
+        ->check(CLI::Range(0, 1000000));
+    cmd->add_option("--overlay-dir", overlay_dir_, "write each answered frame drawn as PNG here");
+    cmd->add_option("--json", json_, "write per-frame records and the summary as JSON");
+    cmd->add_flag("--quiet,-q", quiet_, "summary only, no per-frame lines");
+    AddInputFlags(cmd, &inputs_);
+    AddGroundOptionFlags(cmd, &flags_);
+    cmd->footer(
+        "Examples:\n"
+        "  potamoi-client stream --dataset data/synth --fps 10 --drop-policy latest\n"
+        "  potamoi-client stream --frames-dir cam/ --calib cam.txt --prompt \"boats\" --fps 5 \\\n"
+        "      --drop-policy queue --overlay-dir out/");
+    return cmd;
+  }
+
+  absl::Status Run(const GlobalOptions& global) override {
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(LoadedInputs loaded, LoadInputs(inputs_, true));
+    const std::vector<rpc::FrameInput>& inputs = loaded.frames;
+    inputs_description_ = loaded.description;
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn, Connect(global, 0));
+    const size_t total = count_ > 0 ? static_cast<size_t>(count_) : inputs.size();
+    records_.assign(total, FrameRecord{});
+
+    grpc::ClientContext ctx;
+    conn->ConfigureContext(&ctx, std::chrono::system_clock::time_point::max());
+    auto rw = conn->NextStub()->GroundStream(&ctx);
+    v1::StreamRequest first;
+    *first.mutable_config() = Config(inputs.front());
+    if (!quiet_) PrintHeader(total);
+    const Clock::time_point start = Clock::now();
+    std::thread writer([&] { Write(*rw, inputs, total, start); });
+    const bool config_ok = rw->Write(first);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      config_sent_ = true;
+      ready_ = config_ok;
+    }
+    cv_.notify_all();
+    v1::StreamResponse resp;
+    size_t answered = 0;
+    while (answered < total && rw->Read(&resp)) {
+      const Clock::time_point done = Clock::now();
+      if (resp.sequence() == 0 || resp.sequence() > total) continue;
+      FrameRecord& r = Record(resp, done);
+      ++answered;
+      if (!quiet_) PrintFrame(r, inputs[r.input]);
+      if (!overlay_dir_.empty() && r.status_code == 0 && !r.dropped) {
+        const std::string name = absl::StrCat(r.sequence, "_", inputs[r.input].id, ".png");
+        absl::Status s = WriteOverlay(std::filesystem::path(overlay_dir_) / name, inputs[r.input], resp.result());
+        if (!s.ok()) std::cerr << "stream: overlay " << name << ": " << s << "\n";
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    writer.join();
+    if (answered < total) ctx.TryCancel();
+    const grpc::Status st = rw->Finish();
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    PrintSummary(seconds);
+    POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
+    if (!st.ok() && answered < total) return FromGrpc(st, "GroundStream");
+    if (!config_ok) return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
+    return absl::OkStatus();
+  }
+
+ private:
+  v1::StreamConfig Config(const rpc::FrameInput& first) const {
+    v1::StreamConfig c;
+    c.set_prompt(first.prompt);
+    if (first.has_calibration) rpc::FillCalibration(first.calibration, c.mutable_calibration());
+    *c.mutable_options() = ToGroundOptions(flags_);
+    c.set_drop_policy(drop_policy_ == "queue" ? v1::DROP_POLICY_QUEUE : v1::DROP_POLICY_LATEST_ONLY);
+    c.set_max_queued_frames(max_queued_);
+    c.set_stream_id("potamoi-client-stream");
+    return c;
+  }
+
+  // Sends frame i at start + i / fps; a frame whose prompt differs from the previous one
+  // carries it (Frame.prompt replaces the stream's prompt from that frame on).
+  void Write(grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>& rw,
+             const std::vector<rpc::FrameInput>& inputs, size_t total, Clock::time_point start) {
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return config_sent_ || stop_; });
+      if (!ready_) return;
+    }
+    std::string prompt = inputs.front().prompt;
+    for (size_t i = 0; i < total; ++i) {
+      const auto at = start + std::chrono::duration_cast<Clock::duration>(
+                                  std::chrono::duration<double>(i / fps_));
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        if (cv_.wait_until(lock, at, [&] { return stop_; })) return;
+      }
+      const size_t k = i % inputs.size();
+      const bool new_prompt = inputs[k].prompt != prompt;
+      prompt = inputs[k].prompt;
+      v1::StreamRequest req;
+      const int64_t now_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                                 std::chrono::system_clock::now().time_since_epoch()).count();
+      *req.mutable_frame() = rpc::BuildFrame(inputs[k], i + 1, now_us, new_prompt);
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        records_[i].sequence = i + 1;
+        records_[i].input = k;
+        records_[i].sent = Clock::now();
+      }
+      if (!rw.Write(req)) return;
+    }
+    rw.WritesDone();
+  }
+
+  FrameRecord& Record(const v1::StreamResponse& resp, Clock::time_point done) {
+    std::lock_guard<std::mutex> lock(mu_);
+    FrameRecord& r = records_[resp.sequence() - 1];
+    r.answered = true;
+    r.status_code = resp.status_code();
+    r.status_message = resp.status_message();
+    r.dropped = resp.dropped();
+    r.superseded_by = resp.superseded_by();
+    r.latency_ms = std::chrono::duration<double, std::milli>(done - r.sent).count();
+    r.targets = resp.result().targets_size();
+    r.queue_ms = resp.result().timings().queue_ms();
+    r.server_total_ms = resp.result().timings().total_ms();
+    return r;
+  }
+
+  void PrintHeader(size_t total) const {
+    std::cout << "stream: " << total << " frames from " << inputs_description_ << " at "
+              << fps_ << " fps, drop policy " << drop_policy_ << "\n"
+              << "   seq  frame                 status            latency ms  targets  queue ms  server ms\n";
+  }
+
+  void PrintFrame(const FrameRecord& r, const rpc::FrameInput& in) const {
+    std::string status = r.dropped ? absl::StrCat("DROPPED>", r.superseded_by)
+                                   : bench::StatusCodeName(r.status_code);
+    char line[256];
+    std::snprintf(line, sizeof(line), "%6llu  %-20.20s  %-16.16s  %10.1f  %7d  %8.1f  %9.1f",
+                  static_cast<unsigned long long>(r.sequence), in.id.c_str(), status.c_str(),
+                  r.latency_ms, r.targets, r.queue_ms, r.server_total_ms);
+    std::cout << line << std::endl;
+  }
+
+  void PrintSummary(double seconds) {
+    std::vector<double> lat;
+    int64_t answered = 0, dropped = 0, errors = 0, unanswered = 0;
+    for (const FrameRecord& r : records_) {
+      if (!r.answered) {
+        ++unanswered;
+        continue;
+      }
+      ++answered;
+      if (r.dropped) {
+        ++dropped;
+      } else if (r.status_code != 0) {
+        ++errors;
+      } else {
+        lat.push_back(r.latency_ms);
+      }
+    }
+    summary_ = bench::ComputePercentiles(lat);
+    output::Table t({"frames", "answered", "ok", "dropped", "errors", "unanswered", "fps out",
+                     "p50 ms", "p90 ms", "p99 ms", "max ms"});
+    t.AddRow({std::to_string(records_.size()), std::to_string(answered), std::to_string(lat.size()),
+              std::to_string(dropped), std::to_string(errors), std::to_string(unanswered),
+              output::FormatFixed(seconds > 0 ? lat.size() / seconds : 0, 2),
+              output::FormatFixed(summary_.p50, 1), output::FormatFixed(summary_.p90, 1),
+              output::FormatFixed(summary_.p99, 1), output::FormatFixed(summary_.max, 1)});
+    std::cout << "\n" << t.ToMarkdown();
+  }
+
+  absl::Status WriteJson(const std::vector<rpc::FrameInput>& inputs, double seconds) const {
+    if (json_.empty()) return absl::OkStatus();
+    nlohmann::ordered_json frames = nlohmann::ordered_json::array();
+    for (const FrameRecord& r : records_) {
+      frames.push_back({{"sequence", r.sequence}, {"frame", inputs[r.input].id},
+                        {"answered", r.answered}, {"status", bench::StatusCodeName(r.status_code)},
+                        {"status_message", r.status_message}, {"dropped", r.dropped},
+                        {"superseded_by", r.superseded_by}, {"latency_ms", r.latency_ms},
+                        {"targets", r.targets}, {"queue_ms", r.queue_ms},
+                        {"server_total_ms", r.server_total_ms}});
+    }
+    nlohmann::ordered_json j = {
+        {"fps", fps_}, {"drop_policy", drop_policy_}, {"seconds", seconds},
+        {"latency_ms", {{"p50", summary_.p50}, {"p90", summary_.p90}, {"p99", summary_.p99},
+                        {"max", summary_.max}}},
+        {"frames", std::move(frames)}};
+    std::ofstream out(json_);
+    out << j.dump(2) << "\n";
+    if (!out) return absl::InternalError(absl::StrCat(json_, ": cannot write"));
+    return absl::OkStatus();
+  }
+
+  double fps_ = 5;
+  std::string drop_policy_ = "latest", overlay_dir_, json_, inputs_description_;
+  unsigned max_queued_ = 0;
+  int count_ = 0;
+  bool quiet_ = false;
+  InputFlags inputs_;
+  GroundOptionFlags flags_;
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool config_sent_ = false, ready_ = false, stop_ = false;
+  std::vector<FrameRecord> records_;
+  bench::Percentiles summary_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeStreamCommand() { return std::make_unique<StreamCommand>(); }
+
+}  // namespace potamoi::client

@@ -1,0 +1,126 @@
+#include "client/eval/predictions.h"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+#include "client/internal/status_macros.h"
+#include "data/annotation_json.h"
+#include "nlohmann/json.hpp"
+
+namespace potamoi::client::eval {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+absl::Status FieldError(const std::string& field, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(field, ": ", what));
+}
+
+absl::StatusOr<PredictedTarget> ParseTarget(const Json& t, const std::string& field) {
+  if (!t.is_object()) return FieldError(field, "expected an object");
+  PredictedTarget out;
+  auto box = t.find("box");
+  if (box == t.end() || !box->is_array() || box->size() != 4) {
+    return FieldError(field + ".box", "expected [x1, y1, x2, y2]");
+  }
+  for (int i = 0; i < 4; ++i) {
+    if (!(*box)[i].is_number()) return FieldError(field + ".box", "expected numbers");
+    out.detection.box[i] = (*box)[i].get<double>();
+  }
+  auto score = t.find("score");
+  if (score == t.end() || !score->is_number()) {
+    return FieldError(field + ".score", "expected a number");
+  }
+  out.detection.score = score->get<double>();
+  if (auto it = t.find("range_m"); it != t.end() && it->is_number()) out.range_m = *it;
+  if (auto it = t.find("radial_velocity_mps"); it != t.end() && it->is_number()) {
+    out.radial_velocity_mps = *it;
+  }
+  if (auto it = t.find("radar_point_count"); it != t.end() && it->is_number_integer()) {
+    out.radar_point_count = *it;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string FormatPrediction(const Prediction& p) {
+  Json j;
+  j["id"] = p.id;
+  Json targets = Json::array();
+  for (const PredictedTarget& t : p.targets) {
+    Json jt;
+    const Box& b = t.detection.box;
+    jt["box"] = {b[0], b[1], b[2], b[3]};
+    jt["score"] = t.detection.score;
+    if (t.radar_point_count > 0) {
+      jt["range_m"] = t.range_m;
+      jt["radial_velocity_mps"] = t.radial_velocity_mps;
+    }
+    jt["radar_point_count"] = t.radar_point_count;
+    targets.push_back(std::move(jt));
+  }
+  j["targets"] = std::move(targets);
+  j["mask"] = p.mask.empty() ? Json(nullptr) : data::RleToJson(p.mask);
+  return j.dump();
+}
+
+absl::StatusOr<Prediction> ParsePrediction(std::string_view line) {
+  Json j = Json::parse(line, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return absl::InvalidArgumentError("not valid JSON");
+  if (!j.is_object()) return absl::InvalidArgumentError("expected a JSON object");
+  Prediction p;
+  auto id = j.find("id");
+  if (id == j.end() || !id->is_string()) return FieldError("id", "expected a string");
+  p.id = id->get<std::string>();
+  auto targets = j.find("targets");
+  if (targets != j.end() && !targets->is_null()) {
+    if (!targets->is_array()) return FieldError("targets", "expected an array");
+    for (size_t i = 0; i < targets->size(); ++i) {
+      POTAMOI_CLIENT_ASSIGN_OR_RETURN(
+          PredictedTarget t, ParseTarget((*targets)[i], absl::StrCat("targets[", i, "]")));
+      p.targets.push_back(t);
+    }
+  }
+  auto mask = j.find("mask");
+  if (mask != j.end() && !mask->is_null()) {
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(p.mask, data::RleFromJson(*mask, "mask"));
+  }
+  return p;
+}
+
+absl::StatusOr<std::vector<Prediction>> ReadPredictions(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat(path.string(), ": cannot open"));
+  std::vector<Prediction> out;
+  std::set<std::string> seen;
+  std::string line;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    absl::StatusOr<Prediction> p = ParsePrediction(line);
+    if (!p.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path.string(), ":", line_no, ": ", p.status().message()));
+    }
+    if (!seen.insert(p->id).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path.string(), ":", line_no, ": id '", p->id, "' repeated"));
+    }
+    out.push_back(*std::move(p));
+  }
+  return out;
+}
+
+absl::Status WritePredictions(const std::filesystem::path& path,
+                              const std::vector<Prediction>& predictions) {
+  std::ofstream out(path, std::ios::trunc);
+  if (!out) return absl::InternalError(absl::StrCat(path.string(), ": cannot write"));
+  for (const Prediction& p : predictions) out << FormatPrediction(p) << '\n';
+  out.close();
+  if (!out) return absl::InternalError(absl::StrCat(path.string(), ": write failed"));
+  return absl::OkStatus();
+}
+
+}  // namespace potamoi::client::eval

@@ -1,0 +1,152 @@
+#include "client/rpc/connection.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "client/internal/status_macros.h"
+
+namespace potamoi::client::rpc {
+namespace {
+
+absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
+    const ConnectionOptions& o) {
+  if (!o.tls) {
+    if (!o.ca_path.empty() || !o.cert_path.empty() || !o.key_path.empty()) {
+      return absl::InvalidArgumentError("--ca, --cert and --key need --tls");
+    }
+    return grpc::InsecureChannelCredentials();
+  }
+  if (o.cert_path.empty() != o.key_path.empty()) {
+    return absl::InvalidArgumentError("--cert and --key must be given together");
+  }
+  grpc::SslCredentialsOptions ssl;
+  if (!o.ca_path.empty()) {
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_root_certs, ReadFileToString(o.ca_path));
+  }
+  if (!o.cert_path.empty()) {
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_cert_chain, ReadFileToString(o.cert_path));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_private_key, ReadFileToString(o.key_path));
+  }
+  return grpc::SslCredentials(ssl);
+}
+
+// Runs `call(stub, ctx)` until it returns something other than UNAVAILABLE, the attempts
+// run out, or the next backoff would pass the deadline.
+template <typename Call>
+grpc::Status WithRetries(Connection& c, int* attempts_out, Call call) {
+  const ConnectionOptions& o = c.options();
+  const int max_attempts = std::max(1, o.retry.max_attempts);
+  const bool has_deadline = o.deadline_ms > 0;
+  const auto deadline =
+      std::chrono::system_clock::now() + std::chrono::milliseconds(o.deadline_ms);
+  thread_local std::mt19937_64 rng(std::random_device{}());
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  grpc::Status status;
+  int attempt = 0;
+  while (true) {
+    ++attempt;
+    grpc::ClientContext ctx;
+    if (has_deadline) {
+      c.ConfigureContext(&ctx, deadline);
+    } else {
+      c.ConfigureContext(&ctx);
+    }
+    status = call(c.NextStub(), &ctx);
+    if (status.error_code() != grpc::StatusCode::UNAVAILABLE || attempt >= max_attempts) break;
+    const auto delay = BackoffDelay(o.retry, attempt, unit(rng));
+    if (has_deadline && std::chrono::system_clock::now() + delay >= deadline) break;
+    std::this_thread::sleep_for(delay);
+  }
+  if (attempts_out != nullptr) *attempts_out = attempt;
+  return status;
+}
+
+}  // namespace
+
+std::chrono::milliseconds BackoffDelay(const RetryOptions& o, int retry, double unit_random) {
+  double ms = o.initial_backoff_ms * std::pow(o.multiplier, std::max(0, retry - 1));
+  ms = std::min(ms, static_cast<double>(o.max_backoff_ms));
+  ms *= 1.0 + o.jitter * (2.0 * unit_random - 1.0);
+  return std::chrono::milliseconds(static_cast<int64_t>(std::max(0.0, std::round(ms))));
+}
+
+absl::StatusOr<std::string> ReadFileToString(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(
+    const ConnectionOptions& options) {
+  if (options.targets.empty()) return absl::InvalidArgumentError("no --target given");
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ChannelCredentials> creds,
+                                  MakeCredentials(options));
+  std::unique_ptr<Connection> c(new Connection(options));
+  for (const std::string& target : options.targets) {
+    if (target.empty()) return absl::InvalidArgumentError("empty --target");
+    grpc::ChannelArguments args;
+    // Spreads calls over every address a DNS name resolves to (and is harmless for one).
+    args.SetLoadBalancingPolicyName("round_robin");
+    args.SetMaxReceiveMessageSize(options.max_message_bytes);
+    args.SetMaxSendMessageSize(options.max_message_bytes);
+    // Retries are ours (counted, bounded); keep gRPC's transparent ones out of the way.
+    args.SetInt(GRPC_ARG_ENABLE_RETRIES, 0);
+    if (!options.tls_server_name.empty()) {
+      args.SetSslTargetNameOverride(options.tls_server_name);
+    }
+    c->channels_.push_back(grpc::CreateCustomChannel(target, creds, args));
+    c->stubs_.push_back(v1::Grounding::NewStub(c->channels_.back()));
+  }
+  return c;
+}
+
+v1::Grounding::Stub* Connection::NextStub(size_t* index) {
+  const size_t i = next_.fetch_add(1, std::memory_order_relaxed) % stubs_.size();
+  if (index != nullptr) *index = i;
+  return stubs_[i].get();
+}
+
+void Connection::ConfigureContext(grpc::ClientContext* ctx) const {
+  if (options_.deadline_ms > 0) {
+    ctx->set_deadline(std::chrono::system_clock::now() +
+                      std::chrono::milliseconds(options_.deadline_ms));
+  }
+  if (!options_.token.empty()) ctx->AddMetadata("authorization", "Bearer " + options_.token);
+}
+
+void Connection::ConfigureContext(grpc::ClientContext* ctx,
+                                  std::chrono::system_clock::time_point deadline) const {
+  ctx->set_deadline(deadline);
+  if (!options_.token.empty()) ctx->AddMetadata("authorization", "Bearer " + options_.token);
+}
+
+grpc::Status Connection::Ground(const v1::GroundRequest& request, v1::GroundResponse* response,
+                                int* attempts) {
+  return WithRetries(*this, attempts, [&](v1::Grounding::Stub* stub, grpc::ClientContext* ctx) {
+    response->Clear();
+    return stub->Ground(ctx, request, response);
+  });
+}
+
+grpc::Status Connection::GetModelInfo(v1::ModelInfo* info, int* attempts) {
+  return WithRetries(*this, attempts, [&](v1::Grounding::Stub* stub, grpc::ClientContext* ctx) {
+    info->Clear();
+    return stub->GetModelInfo(ctx, v1::GetModelInfoRequest(), info);
+  });
+}
+
+bool Connection::WaitForReady(std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::system_clock::now() + timeout;
+  bool ok = true;
+  for (auto& ch : channels_) ok = ch->WaitForConnected(deadline) && ok;
+  return ok;
+}
+
+}  // namespace potamoi::client::rpc

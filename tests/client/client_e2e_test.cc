@@ -1,0 +1,431 @@
+// Every potamoi-client subcommand against a real server process on loopback.
+//
+// The suite starts `potamoi-server` with a tiny random-weights model exported by
+// tools/reference/export.py (or, when that binary or the export is not available,
+// `potamoi-server-fake`; POTAMOI_CLIENT_E2E_SERVER=real|fake forces one), on free ports,
+// with a 6-sample dataset from `potamoi-synth generate`. Each client run is bounded by
+// coreutils `timeout`. Skips when no server binary or no potamoi-synth is built.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
+#include "opencv2/imgcodecs.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+std::string Env(const char* name) {
+  const char* v = std::getenv(name);
+  return v == nullptr ? "" : v;
+}
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  socklen_t len = sizeof(addr);
+  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 ||
+      getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+    close(fd);
+    return 0;
+  }
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string Quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+// A child process (the server), stopped with SIGTERM then SIGKILL.
+class Process {
+ public:
+  bool Start(const std::vector<std::string>& argv, const fs::path& log) {
+    pid_ = fork();
+    if (pid_ < 0) return false;
+    if (pid_ == 0) {
+      FILE* f = std::freopen(log.c_str(), "w", stdout);
+      (void)f;
+      dup2(STDOUT_FILENO, STDERR_FILENO);
+      std::vector<char*> args;
+      for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      args.push_back(nullptr);
+      execv(args[0], args.data());
+      _exit(127);
+    }
+    return true;
+  }
+  bool Running() {
+    if (pid_ <= 0) return false;
+    int status = 0;
+    return waitpid(pid_, &status, WNOHANG) == 0;
+  }
+  void Stop() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 100; ++i) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+  ~Process() { Stop(); }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+struct Result {
+  int rc = -1;
+  std::string out, err;
+};
+
+class ClientE2E : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const fs::path bin = Env("POTAMOI_BINARY_DIR"), src = Env("POTAMOI_SOURCE_DIR");
+    if (bin.empty() || src.empty()) return Skip("POTAMOI_BINARY_DIR / POTAMOI_SOURCE_DIR unset");
+    dir_ = fs::temp_directory_path() / ("potamoi_client_e2e_" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    client_ = bin / "client/potamoi-client";
+    const fs::path synth = bin / "tools/synth/potamoi-synth";
+    if (!fs::exists(client_)) return Skip("potamoi-client not built");
+    if (!fs::exists(synth)) return Skip("potamoi-synth not built");
+    if (Shell(Quote(synth) + " generate --out " + Quote(dataset().string()) +
+              " --num 6 --width 320 --height 180 --seed 3").rc != 0) {
+      return Skip("potamoi-synth generate failed");
+    }
+    std::vector<std::string> server = ServerCommand(bin, src);
+    if (server.empty()) return Skip(skip_reason_);
+    server_cmd_ = server;
+    port_ = FreePort();
+    server.push_back("--listen=127.0.0.1:" + std::to_string(port_));
+    server.push_back("--metrics-listen=127.0.0.1:0");
+    server_ = new Process;
+    if (!server_->Start(server, dir_ / "server.log")) return Skip("cannot start the server");
+    // Ready when `info` answers (bounded: 60 s).
+    for (int i = 0; i < 120; ++i) {
+      if (!server_->Running()) break;
+      if (Client("--retries 1 info --compact").rc == 0) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    failed_setup_ = "server did not come up; log:\n" + ReadFile(dir_ / "server.log");
+  }
+
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+    if (!dir_.empty() && Env("POTAMOI_KEEP_TEST_DIR").empty()) fs::remove_all(dir_);
+  }
+
+  void SetUp() override {
+    if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
+    ASSERT_TRUE(failed_setup_.empty()) << failed_setup_;
+  }
+
+  // Prefers the real daemon with an exported tiny model.
+  static std::vector<std::string> ServerCommand(const fs::path& bin, const fs::path& src) {
+    const std::string want = Env("POTAMOI_CLIENT_E2E_SERVER");
+    const fs::path real = bin / "server/potamoi-server", fake = bin / "server/potamoi-server-fake";
+    if (want != "fake" && fs::exists(real)) {
+      const fs::path model = dir_ / "tiny.safetensors";
+      const Result r = Shell("cd " + Quote(src.string()) +
+                             " && timeout 600 /usr/bin/python3 tools/reference/export.py --config tiny"
+                             " --random-init --seed 1 --out " + Quote(model.string()));
+      if (r.rc == 0 && fs::exists(model)) {
+        server_kind_ = "real";
+        return {real.string(), "--model=" + model.string(), "--instances=1",
+                "--threads-per-instance=1", "--max-batch-size=4", "--max-queue-delay-us=2000"};
+      }
+      if (want == "real") {
+        skip_reason_ = "export.py failed: " + r.err;
+        return {};
+      }
+    }
+    if (want != "real" && fs::exists(fake)) {
+      server_kind_ = "fake";
+      return {fake.string(), "--model=fake:batch_ms=5,sample_ms=1", "--max-batch-size=4",
+              "--max-queue-delay-us=2000"};
+    }
+    skip_reason_ = "no potamoi-server / potamoi-server-fake binary";
+    return {};
+  }
+
+  static void Skip(const std::string& why) { skip_reason_ = why; }
+
+  static Result Shell(const std::string& cmd) {
+    static int n = 0;
+    const fs::path out = dir_ / ("cmd" + std::to_string(n) + ".out");
+    const fs::path err = dir_ / ("cmd" + std::to_string(n++) + ".err");
+    Result r;
+    const int status = std::system((cmd + " > " + Quote(out.string()) + " 2> " + Quote(err.string())).c_str());
+    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFile(out);
+    r.err = ReadFile(err);
+    return r;
+  }
+
+  // potamoi-client with the server as target, bounded to 120 s.
+  static Result Client(const std::string& args, const std::string& global = "") {
+    return Shell("timeout 120 " + Quote(client_.string()) + " --target 127.0.0.1:" +
+                 std::to_string(port_) + " " + global + " " + args);
+  }
+
+  static fs::path dataset() { return dir_ / "ds"; }
+  // The first sample id of the dataset's train split (potamoi-synth scales the splits; six
+  // samples put most in train).
+  static std::string FirstSample() {
+    std::ifstream in(dataset() / "splits/train.txt");
+    std::string id;
+    std::getline(in, id);
+    return id;
+  }
+
+  static inline fs::path dir_, client_;
+  static inline int port_ = 0;
+  static inline Process* server_ = nullptr;
+  static inline std::string skip_reason_, failed_setup_, server_kind_;
+  static inline std::vector<std::string> server_cmd_;
+};
+
+TEST_F(ClientE2E, InfoDescribesTheModel) {
+  Result r = Client("info --compact");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_TRUE(j.contains("name")) << r.out;
+  EXPECT_GT(j["input_width"].get<int>(), 0) << r.out;
+}
+
+TEST_F(ClientE2E, GroundDatasetSampleWithOverlay) {
+  const fs::path png = dir_ / "ground.png";
+  Result r = Client("ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
+                    " --overlay " + Quote(png.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_TRUE(j.contains("timings")) << r.out;
+  EXPECT_EQ(j["request_id"], FirstSample());
+  cv::Mat img = cv::imread(png.string());
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 320);
+  EXPECT_EQ(img.rows, 180);
+}
+
+TEST_F(ClientE2E, GroundFromFiles) {
+  const std::string frame = FirstSample().substr(0, FirstSample().find('_'));
+  const fs::path d = dataset();
+  Result r = Client("ground --image " + Quote((d / "image" / (frame + ".jpg")).string()) +
+                    " --radar " + Quote((d / "radar" / (frame + ".csv")).string()) +
+                    " --calib " + Quote((d / "calib" / (frame + ".txt")).string()) +
+                    " --prompt 'the boat on the left' --compact --mask-output per-target");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NO_THROW(Json::parse(r.out)) << r.out;
+  // Radar without calibration is refused before any request.
+  r = Client("ground --image " + Quote((d / "image" / (frame + ".jpg")).string()) + " --radar " +
+             Quote((d / "radar" / (frame + ".csv")).string()) + " --prompt x");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("--calib"), std::string::npos) << r.err;
+}
+
+TEST_F(ClientE2E, EvalPredictionsRoundTripAndMatchPython) {
+  const fs::path preds = dir_ / "preds.jsonl", j1 = dir_ / "eval1.json", j2 = dir_ / "eval2.json";
+  // The fake backend answers masks at a fixed 640x480, whatever the image: skip them.
+  const std::string masks = server_kind_ == "fake" ? " --mask-output none" : "";
+  Result r = Client("eval --dataset " + Quote(dataset().string()) + " --split train --predictions " +
+                    Quote(preds.string()) + " --json " + Quote(j1.string()) + masks);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("AP50-95"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sentence pattern"), std::string::npos) << r.out;
+  // Offline scoring of the same file gives the same report.
+  r = Shell(Quote(client_.string()) + " eval --dataset " + Quote(dataset().string()) +
+            " --split train --from-predictions " + Quote(preds.string()) + " --json " + Quote(j2.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json a = Json::parse(ReadFile(j1)), b = Json::parse(ReadFile(j2));
+  EXPECT_EQ(a["report"], b["report"]);
+  // ... and the Python reference agrees on it.
+  const std::string src = Env("POTAMOI_SOURCE_DIR");
+  r = Shell("cd " + Quote(src) + " && PYTHONPATH=tools/reference timeout 120 /usr/bin/python3 -c '"
+            "import sys; from potamoi_ref import metrics as M; "
+            "r, _ = M.score_predictions(sys.argv[1], sys.argv[2], \"train\"); print(M.to_json(r))' " +
+            Quote(preds.string()) + " " + Quote(dataset().string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json py = Json::parse(r.out);
+  for (const char* k : {"ap50", "ap50_95", "ar50_95", "miou"}) {
+    const Json& c = b["report"]["overall"][k];
+    const Json& p = py["overall"][k];
+    ASSERT_EQ(c.is_null(), p.is_null()) << k;
+    if (!p.is_null()) {
+      EXPECT_NEAR(c.get<double>(), p.get<double>(), 1e-9) << k;
+    }
+  }
+}
+
+TEST_F(ClientE2E, BenchClosedLoopSweepWritesCsvJsonAndPlot) {
+  const fs::path csv = dir_ / "b.csv", json = dir_ / "b.json", png = dir_ / "b.png";
+  Result r = Client("bench --dataset " + Quote(dataset().string()) + " --split train -c 1,2"
+                    " --warmup-s 0.3 --window-s 0.5 --max-windows 3 --max-duration-s 4 --slo-ms 5000"
+                    " --csv " + Quote(csv.string()) + " --json " + Quote(json.string()) +
+                    " --plot " + Quote(png.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("| c=1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| c=2"), std::string::npos) << r.out;
+  Json j = Json::parse(ReadFile(json));
+  ASSERT_EQ(j["levels"].size(), 2u);
+  for (const Json& l : j["levels"]) {
+    EXPECT_GT(l["ok"].get<int>(), 0) << l.dump();
+    EXPECT_GT(l["throughput_rps"].get<double>(), 0) << l.dump();
+    EXPECT_GT(l["latency_ms"]["p50"].get<double>(), 0) << l.dump();
+    EXPECT_LE(l["elapsed_s"].get<double>(), 4 + 6) << l.dump();  // bound + drain
+  }
+  EXPECT_NE(ReadFile(csv).find("throughput_rps"), std::string::npos);
+  EXPECT_FALSE(cv::imread(png.string()).empty());
+}
+
+TEST_F(ClientE2E, BenchOpenLoopPoissonAndRequestBound) {
+  const fs::path json = dir_ / "open.json";
+  Result r = Client("bench --dataset " + Quote(dataset().string()) + " --split train --rate 20"
+                    " --arrivals poisson --warmup-s 0.2 --window-s 0.5 --max-windows 2"
+                    " --max-duration-s 3 --max-requests 30 --json " + Quote(json.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json l = Json::parse(ReadFile(json))["levels"][0];
+  EXPECT_EQ(l["mode"], "open");
+  EXPECT_LE(l["sent"].get<int>(), 30) << l.dump();
+  EXPECT_GT(l["ok"].get<int>(), 0) << l.dump();
+}
+
+TEST_F(ClientE2E, BenchStreamModeAndSynthetic) {
+  const fs::path json = dir_ / "stream.json";
+  Result r = Client("bench --mode stream --dataset " + Quote(dataset().string()) +
+                    " --split train -c 2 --drop-policy queue --warmup-s 0.2 --window-s 0.5"
+                    " --max-windows 2 --max-duration-s 3 --json " + Quote(json.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json l = Json::parse(ReadFile(json))["levels"][0];
+  EXPECT_GT(l["ok"].get<int>(), 0) << l.dump();
+  r = Client("bench --synthetic 2 --synth-width 160 --synth-height 96 -c 1 --warmup-s 0.2"
+             " --window-s 0.5 --max-windows 2 --max-duration-s 3");
+  if (r.rc != 0 && r.err.find("without the synthetic generator") != std::string::npos) {
+    GTEST_SKIP() << "built without tools_synth";
+  }
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("synthetic"), std::string::npos) << r.out;
+}
+
+TEST_F(ClientE2E, StreamLatestAndQueueWithOverlays) {
+  const fs::path overlays = dir_ / "frames";
+  Result r = Client("stream --dataset " + Quote(dataset().string()) + " --split train --fps 20"
+                    " --drop-policy latest --overlay-dir " + Quote(overlays.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("latency ms"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| frames"), std::string::npos) << r.out;
+  size_t pngs = 0;
+  for (const auto& e : fs::directory_iterator(overlays)) pngs += e.path().extension() == ".png";
+  EXPECT_GT(pngs, 0u);
+  const fs::path json = dir_ / "stream_q.json";
+  r = Client("stream --dataset " + Quote(dataset().string()) + " --split train --fps 50 --count 12"
+             " --drop-policy queue --quiet --json " + Quote(json.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Json j = Json::parse(ReadFile(json));
+  ASSERT_EQ(j["frames"].size(), 12u);
+  for (const Json& f : j["frames"]) EXPECT_TRUE(f["answered"].get<bool>()) << f.dump();
+}
+
+TEST_F(ClientE2E, RoundRobinOverTwoTargetsAndDnsName) {
+  const std::string t = "127.0.0.1:" + std::to_string(port_);
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + t + " --target " + t +
+                   " bench --dataset " + Quote(dataset().string()) +
+                   " --split train -c 2 --warmup-s 0.1 --window-s 0.3 --max-windows 1 --max-duration-s 2");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  r = Shell("timeout 60 " + Quote(client_.string()) + " --target dns:///localhost:" +
+            std::to_string(port_) + " info --compact");
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
+TEST_F(ClientE2E, UnavailableIsRetriedThenReported) {
+  const int dead = FreePort();
+  const auto start = std::chrono::steady_clock::now();
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target 127.0.0.1:" +
+                   std::to_string(dead) + " --retries 3 --backoff-ms 20 --deadline-ms 3000 info");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("UNAVAILABLE"), std::string::npos) << r.err;
+  EXPECT_LT(s, 10);
+}
+
+TEST_F(ClientE2E, TlsAndBearerToken) {
+  const fs::path cert = dir_ / "cert.pem", key = dir_ / "key.pem";
+  Result r = Shell("timeout 60 openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost"
+                   " -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " + Quote(key.string()) +
+                   " -out " + Quote(cert.string()));
+  if (r.rc != 0) GTEST_SKIP() << "openssl failed: " << r.err;
+  const int port = FreePort();
+  std::vector<std::string> cmd = server_cmd_;
+  cmd.push_back("--listen=127.0.0.1:" + std::to_string(port));
+  cmd.push_back("--metrics-listen=127.0.0.1:0");
+  cmd.push_back("--tls-cert=" + cert.string());
+  cmd.push_back("--tls-key=" + key.string());
+  cmd.push_back("--auth-token=s3cret");
+  Process secure;
+  ASSERT_TRUE(secure.Start(cmd, dir_ / "server_tls.log"));
+  const std::string base = "timeout 60 " + Quote(client_.string()) + " --target localhost:" +
+                           std::to_string(port) + " --tls --ca " + Quote(cert.string());
+  bool up = false;
+  for (int i = 0; i < 120 && !up && secure.Running(); ++i) {
+    r = Shell(base + " --token s3cret --retries 1 info --compact");
+    up = r.rc == 0;
+    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  ASSERT_TRUE(up) << r.err << "\n" << ReadFile(dir_ / "server_tls.log");
+  r = Shell(base + " --token s3cret ground --dataset " + Quote(dataset().string()) + " --sample " +
+            FirstSample() + " --compact");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  r = Shell(base + " --retries 1 info");  // no token
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
+  r = Shell(base + " --token wrong --retries 1 info");
+  EXPECT_EQ(r.rc, 1);
+  // Plaintext against a TLS port does not get through.
+  r = Shell("timeout 60 " + Quote(client_.string()) + " --target localhost:" + std::to_string(port) +
+            " --token s3cret --retries 1 --deadline-ms 3000 info");
+  EXPECT_EQ(r.rc, 1);
+  secure.Stop();
+}
+
+TEST_F(ClientE2E, DeadlineExceeded) {
+  Result r = Client("ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample(),
+                    "--deadline-ms 1");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("DEADLINE_EXCEEDED"), std::string::npos) << r.err;
+}
+
+}  // namespace

@@ -1,0 +1,150 @@
+// Evaluate(): grouping, missing predictions, and the predictions JSON-lines round trip.
+#include "client/eval/evaluator.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <vector>
+
+#include "client/eval/predictions.h"
+#include "gtest/gtest.h"
+
+namespace potamoi::client::eval {
+namespace {
+
+constexpr double kTol = 1e-12;
+
+data::RleMask BoxMask(int h, int w, int x1, int y1, int x2, int y2) {
+  std::vector<uint8_t> px(static_cast<size_t>(h) * w, 0);
+  for (int y = y1; y < y2; ++y) {
+    for (int x = x1; x < x2; ++x) px[static_cast<size_t>(y) * w + x] = 1;
+  }
+  return data::EncodeMask(px.data(), h, w);
+}
+
+data::Annotation Sample(std::string id, data::SentencePattern sp, data::QueryType qt,
+                        std::vector<data::BoxXyxy> boxes) {
+  data::Annotation a;
+  a.id = id;
+  a.frame = id;
+  a.sentence_pattern = sp;
+  a.query_type = qt;
+  a.image_height = 20;
+  a.image_width = 40;
+  std::vector<data::RleMask> masks;
+  for (const auto& b : boxes) {
+    data::Target t;
+    t.box = b;
+    t.mask = BoxMask(20, 40, b[0], b[1], b[2], b[3]);
+    masks.push_back(t.mask);
+    a.targets.push_back(t);
+  }
+  a.mask = masks.empty() ? BoxMask(20, 40, 0, 0, 0, 0) : data::Union(masks);
+  return a;
+}
+
+Prediction Perfect(const data::Annotation& a) {
+  Prediction p;
+  p.id = a.id;
+  double score = 0.9;
+  for (const data::Target& t : a.targets) {
+    p.targets.push_back({{{t.box[0], t.box[1], t.box[2], t.box[3]}, score}, 0, 0, 0});
+    score -= 0.1;
+  }
+  p.mask = a.mask;
+  return p;
+}
+
+TEST(Evaluate, PerfectAndMissingPredictionsPerGroup) {
+  using SP = data::SentencePattern;
+  using QT = data::QueryType;
+  std::vector<data::Annotation> anns = {
+      Sample("a", SP::kQuestion, QT::kNumber, {{0, 0, 10, 10}, {20, 5, 30, 15}}),
+      Sample("b", SP::kQuestion, QT::kCategory, {{5, 5, 15, 15}}),
+      Sample("c", SP::kExclamation, QT::kCategory, {{1, 1, 9, 9}}),
+  };
+  // "a" and "b" perfect, "c" missing, plus an unknown id.
+  std::vector<Prediction> preds = {Perfect(anns[0]), Perfect(anns[1])};
+  preds.push_back({"zzz", {}, {}});
+  absl::StatusOr<EvalReport> r = Evaluate(anns, preds);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->missing_predictions, 1);
+  EXPECT_EQ(r->extra_predictions, 1);
+  EXPECT_EQ(r->overall.num_samples, 3);
+  // Overall: 3 of 4 targets found with perfect precision -> AP = mean over thresholds of
+  // precision 1 up to recall 0.75 (76 of 101 thresholds).
+  EXPECT_NEAR(r->overall.boxes.ap, 76.0 / 101, kTol);
+  EXPECT_NEAR(r->overall.boxes.ar, 0.75, kTol);
+
+  ASSERT_EQ(r->by_sentence_pattern.size(), 2u);
+  EXPECT_EQ(r->by_sentence_pattern[0].name, "question");  // enum order: question < exclamation
+  EXPECT_NEAR(r->by_sentence_pattern[0].boxes.ap, 1, kTol);
+  EXPECT_NEAR(r->by_sentence_pattern[0].miou(), 1, kTol);
+  EXPECT_EQ(r->by_sentence_pattern[1].name, "exclamation");
+  EXPECT_NEAR(r->by_sentence_pattern[1].boxes.ap, 0, kTol);
+  // 64 foreground pixels missed out of 800: fg IoU 0, bg IoU 736/800.
+  EXPECT_NEAR(r->by_sentence_pattern[1].miou(), (0 + 736.0 / 800) / 2, kTol);
+
+  ASSERT_EQ(r->by_query_type.size(), 2u);
+  EXPECT_EQ(r->by_query_type[0].name, "number");
+  EXPECT_EQ(r->by_query_type[1].name, "category");
+  EXPECT_EQ(r->by_query_type[1].num_samples, 2);
+  EXPECT_NEAR(r->by_query_type[1].boxes.ap50, 51.0 / 101, kTol);
+
+  nlohmann::ordered_json j = ReportToJson(*r);
+  EXPECT_NEAR(j["overall"]["ap50_95"].get<double>(), 76.0 / 101, kTol);
+  EXPECT_EQ(j["sentence_pattern"]["question"]["samples"], 2);
+  const std::string text = FormatReportText(*r);
+  EXPECT_NE(text.find("| question"), std::string::npos) << text;
+  EXPECT_NE(text.find("75.25"), std::string::npos) << text;  // 76/101 in percent
+}
+
+TEST(Evaluate, WrongMaskSizeNamesTheSample) {
+  std::vector<data::Annotation> anns = {
+      Sample("s1", data::SentencePattern::kQuestion, data::QueryType::kNumber, {{0, 0, 2, 2}})};
+  Prediction p = Perfect(anns[0]);
+  p.mask = BoxMask(10, 10, 0, 0, 2, 2);
+  absl::StatusOr<EvalReport> r = Evaluate(anns, {p});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("s1"), std::string::npos);
+}
+
+TEST(Predictions, RoundTripThroughJsonLines) {
+  Prediction p;
+  p.id = "000042_1";
+  p.targets.push_back({{{1.5, 2.25, 30.125, 40}, 0.912345678}, 12.5, -1.25, 3});
+  p.targets.push_back({{{0, 0, 1, 1}, 0.1f}, 0, 0, 0});
+  p.mask = BoxMask(20, 40, 1, 2, 30, 18);
+  Prediction empty;
+  empty.id = "x";
+  const auto path = std::filesystem::temp_directory_path() / "potamoi_predictions_test.jsonl";
+  ASSERT_TRUE(WritePredictions(path, {p, empty}).ok());
+  absl::StatusOr<std::vector<Prediction>> back = ReadPredictions(path);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->size(), 2u);
+  const Prediction& q = (*back)[0];
+  EXPECT_EQ(q.id, p.id);
+  ASSERT_EQ(q.targets.size(), 2u);
+  EXPECT_EQ(q.targets[0].detection.box, p.targets[0].detection.box);
+  EXPECT_EQ(q.targets[0].detection.score, p.targets[0].detection.score);
+  EXPECT_EQ(q.targets[1].detection.score, p.targets[1].detection.score);  // exact double
+  EXPECT_EQ(q.targets[0].range_m, 12.5);
+  EXPECT_EQ(q.targets[0].radar_point_count, 3);
+  EXPECT_EQ(q.mask, p.mask);
+  EXPECT_TRUE((*back)[1].mask.empty());
+  EXPECT_TRUE((*back)[1].targets.empty());
+}
+
+TEST(Predictions, MalformedLinesAreRejectedWithTheField) {
+  EXPECT_EQ(ParsePrediction("{").status().code(), absl::StatusCode::kInvalidArgument);
+  absl::StatusOr<Prediction> p = ParsePrediction(R"({"id": "a", "targets": [{"box": [1, 2]}]})");
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("targets[0].box"), std::string::npos) << p.status();
+  p = ParsePrediction(R"({"id": "a", "targets": [{"box": [1, 2, 3, 4]}]})");
+  EXPECT_NE(p.status().message().find("score"), std::string::npos) << p.status();
+  p = ParsePrediction(R"({"targets": []})");
+  EXPECT_NE(p.status().message().find("id"), std::string::npos) << p.status();
+}
+
+}  // namespace
+}  // namespace potamoi::client::eval
