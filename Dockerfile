@@ -38,8 +38,9 @@ RUN cmake -S . -B /build -G Ninja \
         -DBUILD_TESTING=OFF \
         -DPOTAMOI_BUILD_BENCHMARKS=OFF \
         -DPOTAMOI_NATIVE=${POTAMOI_NATIVE} \
- && cmake --build /build --target potamoi-server potamoi-client \
+ && cmake --build /build --target potamoi-server potamoi-client potamoi_spm \
  && install -D -s -m 0755 /build/server/potamoi-server /out/bin/potamoi-server \
+ && install -D -s -m 0644 /build/lib/potamoi/libpotamoi_spm.so /out/lib/potamoi/libpotamoi_spm.so \
  && install -D -s -m 0755 /build/client/potamoi-client /out/bin/potamoi-client \
  && install -D -m 0755 deploy/docker/healthcheck /out/bin/potamoi-healthcheck
 
@@ -86,6 +87,8 @@ RUN apt-get update -q \
         libspdlog1.10 libfmt9 libsentencepiece0 libcivetweb1 \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /out/bin/potamoi-server /out/bin/potamoi-healthcheck /usr/local/bin/
+# The SentencePiece plugin, where the daemon looks first: <bin>/../lib/potamoi/.
+COPY --from=build /out/lib/potamoi/ /usr/local/lib/potamoi/
 COPY --from=build /out/models/ /opt/potamoi/models/
 USER 10001:10001
 

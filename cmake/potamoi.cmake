@@ -8,6 +8,11 @@ if(POTAMOI_ASAN AND POTAMOI_TSAN)
 endif()
 
 set(POTAMOI_COMPILE_OPTIONS -Wall -Wextra)
+# GCC 12 reports -Wrestrict inside libstdc++'s std::string concatenation at -O2 (GCC bug
+# 105329, fixed in 13): false positives in system headers, so that one check is off there.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  list(APPEND POTAMOI_COMPILE_OPTIONS -Wno-restrict)
+endif()
 set(POTAMOI_LINK_OPTIONS)
 if(POTAMOI_NATIVE)
   list(APPEND POTAMOI_COMPILE_OPTIONS -march=native)

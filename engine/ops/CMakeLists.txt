@@ -24,7 +24,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCH
   target_sources(engine_ops PRIVATE gemm_avx2.cc gemm_avx512.cc)
   set_source_files_properties(gemm_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
   set_source_files_properties(gemm_avx512.cc PROPERTIES
-    COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mavx2;-mfma")
+    COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mavx2;-mfma;-Wno-maybe-uninitialized")
+  # GCC 12 flags the `__Y` placeholder inside its own AVX-512 intrinsics (used by Eigen's
+  # kernels) as maybe-uninitialized: a false positive in system headers we cannot change.
   set_source_files_properties(gemm.cc PROPERTIES COMPILE_DEFINITIONS POTAMOI_GEMM_DISPATCH=1)
 else()
   set_source_files_properties(gemm.cc PROPERTIES COMPILE_DEFINITIONS POTAMOI_GEMM_DISPATCH=0)

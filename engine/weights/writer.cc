@@ -41,9 +41,10 @@ std::string WeightWriter::HeaderJson() const {
 
 std::vector<uint8_t> WeightWriter::Serialize() const {
   const std::string header = HeaderJson();
-  std::vector<uint8_t> out(8);
-  uint64_t n = header.size();
-  for (int i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(n >> (8 * i));
+  std::vector<uint8_t> out;
+  out.reserve(8 + header.size());
+  const uint64_t n = header.size();
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<uint8_t>(n >> (8 * i)));
   out.insert(out.end(), header.begin(), header.end());
   for (const auto& [name, it] : items_) {
     out.insert(out.end(), it.bytes.begin(), it.bytes.end());

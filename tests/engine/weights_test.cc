@@ -14,9 +14,10 @@ namespace {
 using ::testing::HasSubstr;
 
 std::vector<uint8_t> RawFile(const std::string& header, size_t blob_bytes, uint64_t header_size_override = 0) {
-  std::vector<uint8_t> out(8);
+  std::vector<uint8_t> out;
+  out.reserve(8 + header.size() + blob_bytes);
   const uint64_t n = header_size_override ? header_size_override : header.size();
-  for (int i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(n >> (8 * i));
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<uint8_t>(n >> (8 * i)));
   out.insert(out.end(), header.begin(), header.end());
   out.resize(out.size() + blob_bytes, 0);
   return out;
