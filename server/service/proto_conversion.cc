@@ -23,8 +23,9 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
         return absl::InvalidArgumentError(absl::StrFormat(
             "image.raw: width and height must be > 0, got %d x %d", raw.width(), raw.height()));
       }
-      const int64_t pixels = int64_t{raw.width()} * raw.height();
-      if (pixels > limits.max_image_pixels) {
+      // Unsigned: (2^32 - 1)^2 fits in 64 bits but not in a signed int64.
+      const uint64_t pixels = uint64_t{raw.width()} * raw.height();
+      if (pixels > static_cast<uint64_t>(limits.max_image_pixels)) {
         return absl::InvalidArgumentError(absl::StrFormat(
             "image.raw: %d x %d = %d pixels exceeds the limit of %d", raw.width(), raw.height(),
             pixels, limits.max_image_pixels));
@@ -38,8 +39,8 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
             "image.raw.format: expected PIXEL_FORMAT_RGB8 or PIXEL_FORMAT_BGR8, got "
             "PIXEL_FORMAT_UNSPECIFIED");
       }
-      const int64_t expected = pixels * 3;
-      if (static_cast<int64_t>(raw.pixels().size()) != expected) {
+      const uint64_t expected = pixels * 3;  // pixels is capped above: no overflow
+      if (raw.pixels().size() != expected) {
         return absl::InvalidArgumentError(
             absl::StrFormat("image.raw.pixels: expected %d * %d * 3 = %d bytes, got %d",
                             raw.width(), raw.height(), expected, raw.pixels().size()));

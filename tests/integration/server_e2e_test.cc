@@ -69,6 +69,12 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        "not a PNG or JPEG"},
       {"empty prompt", [](auto& r) { r.set_prompt("  "); }, "prompt"},
       {"too many pixels", [](auto& r) { r = RawRequest(200, 100); }, "exceeds the limit of 10000"},
+      {"dimensions whose product overflows int64",
+       [](auto& r) {
+         r.mutable_image()->mutable_raw()->set_width(4294967295u);
+         r.mutable_image()->mutable_raw()->set_height(4294967295u);
+       },
+       "18446744065119617025 pixels exceeds the limit"},
       {"radar stride",
        [](auto& r) {
          for (int i = 0; i < 7; ++i) r.mutable_radar()->add_packed(1);
