@@ -17,6 +17,7 @@ import json
 import math
 import os
 import random
+import shutil
 import sys
 import time
 
@@ -56,6 +57,11 @@ def build_parser():
     p.add_argument("--train-split", default="train")
     p.add_argument("--log-every", type=int, default=10, help="progress line every N iterations")
     p.add_argument("--no-final-eval", action="store_true")
+    p.add_argument("--tokenizer", help="SentencePiece model to use instead of training one "
+                   "(e.g. ALBERT's spiece.model, with --text-init)")
+    p.add_argument("--text-init", help="initialise the text encoder from a PyTorch state dict "
+                   "with Hugging Face AlbertModel names (pytorch_model.bin); the config's "
+                   "text_encoder must have the same sizes")
     return p
 
 
@@ -195,6 +201,8 @@ def train(args, log=print):
     cfg = make_config(args, ck["config"] if ck else None)
     if args.batch < 2:
         raise ValueError("--batch must be at least 2 (BatchNorm after global pooling)")
+    if args.tokenizer and not ck:
+        shutil.copyfile(args.tokenizer, os.path.join(args.out, TOKENIZER_FILE))
     tok = ensure_tokenizer(args.out, args.data, args.train_split, cfg, log)
     train_ds = D.WaterVGDataset(args.data, args.train_split, cfg, tok)
     if len(train_ds) < 2:
@@ -204,6 +212,10 @@ def train(args, log=print):
     val_ds = D.WaterVGDataset(args.data, args.val_split, cfg, tok, ids=val_ids) if val_ids else None
 
     model = Potamoi(cfg)
+    if args.text_init and not ck:
+        from .checkpoint import load_hf_albert
+        loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
+        log(f"text encoder initialised from {args.text_init} ({len(loaded)} tensors)")
     loss_fn = PotamoiLoss(cfg)
     opt = torch.optim.SGD(param_groups(model, [loss_fn], args.weight_decay), lr=args.lr,
                           momentum=args.momentum, nesterov=True)
@@ -303,7 +315,6 @@ def train(args, log=print):
     summary = {"iterations": it, "epoch": epoch, "last": last_path, "stopped_early": stopped,
                "final_loss": history[-1]["loss"] if history else None}
     if not os.path.exists(best_path) and os.path.exists(last_path):
-        import shutil
         shutil.copyfile(last_path, best_path)
     summary["best"] = best_path
     if val_ds is not None and not args.no_final_eval:

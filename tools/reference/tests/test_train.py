@@ -121,6 +121,29 @@ class SmokeTrainTest(unittest.TestCase):
         with self.assertRaises(ValueError):
             T.train(args_for(self.data, out, "--batch", "1"), log=quiet)
 
+    def test_text_init_from_hugging_face_names_and_given_tokenizer(self):
+        from test_albert import hf_state_dict
+        from potamoi_ref.checkpoint import load_checkpoint
+        te = dict(load_config("tiny")["text_encoder"])
+        sd = hf_state_dict(te)  # random tensors under AlbertModel names, the tiny sizes
+        sd_path = os.path.join(self.tmp.name, "pytorch_model.bin")
+        torch.save(sd, sd_path)
+        first = os.path.join(self.tmp.name, "tok-src")
+        T.train(args_for(self.data, first, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        out = os.path.join(self.tmp.name, "hf")
+        lines = []
+        T.train(args_for(self.data, out, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                         "--lr", "0", "--text-init", sd_path,
+                         "--tokenizer", os.path.join(first, "tokenizer.model")), log=lines.append)
+        self.assertTrue(any("text encoder initialised" in line for line in lines))
+        with open(os.path.join(first, "tokenizer.model"), "rb") as a, \
+                open(os.path.join(out, "tokenizer.model"), "rb") as b:
+            self.assertEqual(a.read(), b.read())
+        model, _ = load_checkpoint(os.path.join(out, "last.pt"))
+        emb = sd["albert.embeddings.word_embeddings.weight"]
+        self.assertTrue(torch.equal(model.txt.state_dict()["tok_embd.weight"], emb))
+
 
 if __name__ == "__main__":
     unittest.main()
