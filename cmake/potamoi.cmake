@@ -16,6 +16,12 @@ endif()
 set(POTAMOI_LINK_OPTIONS)
 if(POTAMOI_NATIVE)
   list(APPEND POTAMOI_COMPILE_OPTIONS -march=native)
+  # With AVX-512 enabled everywhere, GCC 12 flags the `__Y` placeholder inside its own
+  # intrinsics (reached through Eigen) as maybe-uninitialized in every file that uses Eigen:
+  # a false positive in system headers (the portable build limits this to gemm_avx512.cc).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    list(APPEND POTAMOI_COMPILE_OPTIONS -Wno-maybe-uninitialized)
+  endif()
 endif()
 if(POTAMOI_ASAN)
   list(APPEND POTAMOI_COMPILE_OPTIONS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

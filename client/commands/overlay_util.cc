@@ -15,6 +15,7 @@ absl::StatusOr<output::OverlayInput> MakeOverlayInput(const rpc::FrameInput& inp
     ot.radar_point_count = static_cast<int>(t.radar_point_count());
     ot.range_m = t.range_m();
     ot.radial_velocity_mps = t.radial_velocity_mps();
+    ot.radar_from_box = t.radar_from_box();
     in.targets.push_back(ot);
   }
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(in.mask, rpc::MaskFromProto(response.mask()));

@@ -79,7 +79,8 @@ void DrawRadar(cv::Mat& img, const OverlayInput& in, const OverlayOptions& o, do
     if (labelled >= o.max_point_labels) break;
     bool inside = label_all;
     for (const OverlayTarget& t : in.targets) {
-      inside = inside || (px.x >= t.box[0] && px.x < t.box[2] && px.y >= t.box[1] && px.y < t.box[3]);
+      inside =
+          inside || (px.x >= t.box[0] && px.x < t.box[2] && px.y >= t.box[1] && px.y < t.box[3]);
     }
     if (!inside) continue;
     Label(img, absl::StrCat(Fixed(p->range, 1), "m ", Fixed(p->comp_velocity, 1), "m/s"),
@@ -105,7 +106,7 @@ cv::Mat DrawOverlay(const cv::Mat& bgr, const OverlayInput& input, const Overlay
     std::string text = absl::StrCat("#", i, " ", Fixed(t.score, 2));
     if (t.radar_point_count > 0) {
       absl::StrAppend(&text, " ", Fixed(t.range_m, 1), "m ", Fixed(t.radial_velocity_mps, 1),
-                      "m/s (", t.radar_point_count, " pts)");
+                      "m/s (", t.radar_point_count, t.radar_from_box ? " pts in box)" : " pts)");
     }
     Label(img, text, {p1.x, p1.y - 3}, 0.5 * scale, kBoxColor);
   }

@@ -27,6 +27,7 @@ struct OverlayTarget {
   double score = 0;
   int radar_point_count = 0;  // range / velocity shown only when > 0
   double range_m = 0, radial_velocity_mps = 0;
+  bool radar_from_box = false;  // the server took the points of the box, not of the mask
 };
 
 struct OverlayInput {

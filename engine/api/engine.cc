@@ -43,7 +43,8 @@ absl::Status CheckOptions(const RunOptions& o) {
         absl::StrCat("nms_iou_threshold: expected [0, 1], got ", o.nms_iou_threshold));
   }
   if (o.max_targets < 0) {
-    return absl::InvalidArgumentError(absl::StrCat("max_targets: expected >= 0, got ", o.max_targets));
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_targets: expected >= 0, got ", o.max_targets));
   }
   if (o.mask_mode != MaskMode::kNone && o.mask_mode != MaskMode::kUnion &&
       o.mask_mode != MaskMode::kPerTarget) {
@@ -84,10 +85,10 @@ class EngineImpl {
   std::unique_ptr<Session> session_;
 
   // Scratch reused by every Run (sized at construction for max_batch).
-  std::vector<float> image_batch_, rvp_batch_;  // [max_batch, 3, H, W]
-  std::vector<float> text_batch_;               // [max_batch, max_tokens, hidden]
-  std::vector<uint8_t> text_mask_;              // [max_batch, max_tokens]
-  std::vector<float> encode_scratch_;           // [max_tokens, hidden]
+  std::vector<float> image_batch_, rvp_batch_;             // [max_batch, 3, H, W]
+  std::vector<float> text_batch_;                          // [max_batch, max_tokens, hidden]
+  std::vector<uint8_t> text_mask_;                         // [max_batch, max_tokens]
+  std::vector<float> encode_scratch_;                      // [max_tokens, hidden]
   std::vector<std::shared_ptr<const TextFeatures>> text_;  // per sample of the batch
   post::BoxDecoder boxes_;
   post::MaskDecoder masks_;
@@ -142,7 +143,8 @@ absl::StatusOr<PreparedSample> EngineImpl::Prepare(const GroundInput& input) con
   // Prompt first: cheap checks before decoding the image.
   const size_t n_chars = CodePoints(input.prompt);
   if (n_chars > st.options.max_prompt_chars) {
-    return absl::InvalidArgumentError(absl::StrCat("prompt: ", n_chars, " characters, more than the ",
+    return absl::InvalidArgumentError(absl::StrCat("prompt: ", n_chars,
+                                                   " characters, more than the ",
                                                    st.options.max_prompt_chars, " allowed"));
   }
   auto tokens = st.tokenizer->Encode(input.prompt);
@@ -154,7 +156,8 @@ absl::StatusOr<PreparedSample> EngineImpl::Prepare(const GroundInput& input) con
 
   cv::Mat rgb, resized;
   try {
-    if (auto status = pre::DecodeImage(input.image, st.options.max_image_pixels, &rgb); !status.ok()) {
+    if (auto status = pre::DecodeImage(input.image, st.options.max_image_pixels, &rgb);
+        !status.ok()) {
       return status;
     }
     const pre::ResizeGeometry g = pre::ComputeGeometry(st.pre_config, rgb.cols, rgb.rows);
@@ -196,7 +199,8 @@ absl::Status EngineImpl::CheckSample(const PreparedSample& s, size_t i) const {
     return bad(absl::StrCat("token_ids: expected 2..", max_tokens_, " ids, got ", n));
   }
   for (int32_t id : s.token_ids) {
-    if (id < 0 || id >= model_->vocab_size()) return bad(absl::StrCat("token id ", id, " out of range"));
+    if (id < 0 || id >= model_->vocab_size())
+      return bad(absl::StrCat("token id ", id, " out of range"));
   }
   if (s.original_width <= 0 || s.original_height <= 0) {
     return bad(absl::StrCat("original size ", s.original_width, "x", s.original_height));
@@ -246,12 +250,13 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
   std::array<post::LevelView, 4> levels;
   for (int l = 0; l < 4; ++l) {
     const Tensor t = out.rec[l].Sample(b);
-    levels[l] = {t.data(), static_cast<int>(t.c()), static_cast<int>(t.h()), static_cast<int>(t.w())};
+    levels[l] = {t.data(), static_cast<int>(t.c()), static_cast<int>(t.h()),
+                 static_cast<int>(t.w())};
   }
   boxes_.Decode(levels, model_->reg_max(), g,
                 {o.score_threshold, o.nms_iou_threshold, o.max_targets}, &detections_);
-  const bool need_mask = o.mask_mode != MaskMode::kNone ||
-                         (!detections_.empty() && !s.projected_points.empty());
+  const bool need_mask =
+      o.mask_mode != MaskMode::kNone || (!detections_.empty() && !s.projected_points.empty());
   if (need_mask) {
     const Tensor seg = out.seg.Sample(b);
     masks_.DecodeUnion(seg.data(), static_cast<int>(seg.c()), g);
@@ -267,6 +272,7 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
       t.radar_point_count = radar.count;
       t.range_m = radar.median_range_m;
       t.radial_velocity_mps = radar.median_velocity_mps;
+      t.radar_from_box = radar.from_box;
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
@@ -277,12 +283,12 @@ absl::StatusOr<std::vector<GroundOutput>> EngineImpl::Run(std::span<const Prepar
   if (!init_status_.ok()) return init_status_;
   if (samples.empty()) return std::vector<GroundOutput>();
   if (static_cast<int>(samples.size()) > max_batch_) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("batch of ", samples.size(), " samples, more than max_batch_size ", max_batch_));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "batch of ", samples.size(), " samples, more than max_batch_size ", max_batch_));
   }
   if (options.size() != samples.size() && options.size() != 1) {
-    return absl::InvalidArgumentError(absl::StrCat("expected 1 or ", samples.size(),
-                                                   " RunOptions, got ", options.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("expected 1 or ", samples.size(), " RunOptions, got ", options.size()));
   }
   for (size_t i = 0; i < samples.size(); ++i) {
     if (auto s = CheckSample(samples[i], i); !s.ok()) return s;
@@ -311,7 +317,8 @@ absl::StatusOr<std::vector<GroundOutput>> EngineImpl::Run(std::span<const Prepar
       if (rvp != nullptr) rvp = rvp_batch_.data();
     }
     Session::Outputs out;
-    if (auto s = session_->Forward(batch, image, rvp, text_batch_.data(), text_mask_.data(), l_max, &out);
+    if (auto s = session_->Forward(batch, image, rvp, text_batch_.data(), text_mask_.data(), l_max,
+                                   &out);
         !s.ok()) {
       return s;
     }

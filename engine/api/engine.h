@@ -23,8 +23,8 @@
 
 namespace potamoi::engine {
 
-class Model;        // engine/model: weights + network graph, immutable after load
-class EngineImpl;   // per-instance state
+class Model;       // engine/model: weights + network graph, immutable after load
+class EngineImpl;  // per-instance state
 
 enum class PixelFormat { kEncoded, kRgb8, kBgr8 };
 
@@ -77,14 +77,16 @@ struct EngineOptions {
 // Decoded, resized and normalised inputs of one sample, ready to batch. Move-only.
 struct PreparedSample {
   int original_width = 0, original_height = 0;
-  std::vector<float> image;  // [3, H, W] normalised, model input size
-  std::vector<float> rvp;    // [3, H, W] radar map (empty for vision-only models)
+  std::vector<float> image;        // [3, H, W] normalised, model input size
+  std::vector<float> rvp;          // [3, H, W] radar map (empty for vision-only models)
   std::vector<int32_t> token_ids;  // [L] incl. [CLS]/[SEP], unpadded
   bool prompt_truncated = false;
   std::string prompt;  // normalised text, the prompt-cache key
   // Points kept after projection (inside the image, finite), in original pixels, for
   // per-target range and velocity.
-  struct ProjectedPoint { float u, v, range, velocity; };
+  struct ProjectedPoint {
+    float u, v, range, velocity;
+  };
   std::vector<ProjectedPoint> projected_points;
   int points_dropped = 0;
   double preprocess_ms = 0;
@@ -95,7 +97,8 @@ struct GroundedTarget {
   float score = 0;
   float range_m = 0, radial_velocity_mps = 0;  // medians over points in the mask
   int radar_point_count = 0;
-  data::RleMask mask;  // only with MaskMode::kPerTarget
+  bool radar_from_box = false;  // the mask held no point: medians over the box's points
+  data::RleMask mask;           // only with MaskMode::kPerTarget
 };
 
 struct GroundOutput {

@@ -74,7 +74,7 @@ data::RleMask MaskDecoder::Encode(int x0, int x1, int y0, int y1) const {
   data::RleMask rle;
   rle.height = height();
   rle.width = width();
-  uint64_t pos = 0;          // column-major index where the pending background run starts
+  uint64_t pos = 0;                   // column-major index where the pending background run starts
   uint64_t fg_start = 0, fg_end = 0;  // the pending foreground run [fg_start, fg_end)
   bool have_fg = false;
   const auto emit = [&](uint64_t start, uint64_t end) {
@@ -112,8 +112,7 @@ data::RleMask MaskDecoder::Encode(int x0, int x1, int y0, int y1) const {
 
 data::RleMask MaskDecoder::UnionRle() const { return Encode(0, width(), 0, height()); }
 
-std::array<int, 4> MaskDecoder::BoxPixels(const std::array<float, 4>& box, int width,
-                                          int height) {
+std::array<int, 4> MaskDecoder::BoxPixels(const std::array<float, 4>& box, int width, int height) {
   const auto edge = [](float v, int hi) {
     const double e = std::floor(static_cast<double>(v) + 0.5);
     return static_cast<int>(std::clamp(std::isnan(e) ? 0.0 : e, 0.0, static_cast<double>(hi)));
@@ -130,18 +129,25 @@ data::RleMask MaskDecoder::TargetRle(const std::array<float, 4>& box) const {
   return Encode(p[0], p[2], p[1], p[3]);
 }
 
-TargetRadar MaskDecoder::TargetRadarStats(
-    const std::array<float, 4>& box, std::span<const PreparedSample::ProjectedPoint> points) {
+TargetRadar MaskDecoder::TargetRadarStats(const std::array<float, 4>& box,
+                                          std::span<const PreparedSample::ProjectedPoint> points) {
   TargetRadar r;
   if (width() == 0 || height() == 0) return r;
   const auto p = BoxPixels(box, width(), height());
   ranges_.clear();
   velocities_.clear();
-  for (const auto& pt : points) {
-    const int x = static_cast<int>(std::floor(pt.u)), y = static_cast<int>(std::floor(pt.v));
-    if (x < p[0] || x >= p[2] || y < p[1] || y >= p[3] || !At(x, y)) continue;
-    ranges_.push_back(pt.range);
-    velocities_.push_back(pt.velocity);
+  for (const bool in_mask_only : {true, false}) {
+    for (const auto& pt : points) {
+      const int x = static_cast<int>(std::floor(pt.u)), y = static_cast<int>(std::floor(pt.v));
+      if (x < p[0] || x >= p[2] || y < p[1] || y >= p[3]) continue;
+      if (in_mask_only && !At(x, y)) continue;
+      ranges_.push_back(pt.range);
+      velocities_.push_back(pt.velocity);
+    }
+    if (!ranges_.empty()) {
+      r.from_box = !in_mask_only;
+      break;
+    }
   }
   r.count = static_cast<int>(ranges_.size());
   r.median_range_m = Median(&ranges_);

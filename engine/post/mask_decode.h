@@ -40,6 +40,10 @@ namespace potamoi::engine::post {
 struct TargetRadar {
   int count = 0;
   float median_range_m = 0, median_velocity_mps = 0;
+  // No point fell inside the mask within the box (an empty or missed mask), so the
+  // statistics are over every point inside the box instead: coarser (water and shore
+  // returns count too) but better than nothing for a box the mask head missed.
+  bool from_box = false;
 };
 
 class MaskDecoder {
@@ -68,11 +72,11 @@ class MaskDecoder {
   };
   data::RleMask Encode(int x0, int x1, int y0, int y1) const;
 
-  int src_w_ = 0, src_h_ = 0;          // content (cropped) size of the input mask
-  std::vector<uint8_t> columns_;       // [src_w, src_h]: argmax, column-major
-  std::vector<int> x_src_, y_src_;     // original pixel -> source column / row
-  std::vector<Run> runs_;              // foreground runs per source column, in rows of H0
-  std::vector<uint32_t> run_begin_;    // [src_w + 1] offsets into runs_
+  int src_w_ = 0, src_h_ = 0;        // content (cropped) size of the input mask
+  std::vector<uint8_t> columns_;     // [src_w, src_h]: argmax, column-major
+  std::vector<int> x_src_, y_src_;   // original pixel -> source column / row
+  std::vector<Run> runs_;            // foreground runs per source column, in rows of H0
+  std::vector<uint32_t> run_begin_;  // [src_w + 1] offsets into runs_
   std::vector<float> ranges_, velocities_;
 };
 

@@ -26,9 +26,9 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
       // Unsigned: (2^32 - 1)^2 fits in 64 bits but not in a signed int64.
       const uint64_t pixels = uint64_t{raw.width()} * raw.height();
       if (pixels > static_cast<uint64_t>(limits.max_image_pixels)) {
-        return absl::InvalidArgumentError(absl::StrFormat(
-            "image.raw: %d x %d = %d pixels exceeds the limit of %d", raw.width(), raw.height(),
-            pixels, limits.max_image_pixels));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("image.raw: %d x %d = %d pixels exceeds the limit of %d", raw.width(),
+                            raw.height(), pixels, limits.max_image_pixels));
       }
       if (raw.format() == v1::PIXEL_FORMAT_RGB8) {
         out->format = engine::PixelFormat::kRgb8;
@@ -50,7 +50,8 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
       out->height = static_cast<int>(raw.height());
       return absl::OkStatus();
     }
-    case v1::Image::DATA_NOT_SET: break;
+    case v1::Image::DATA_NOT_SET:
+      break;
   }
   return absl::InvalidArgumentError("image: set either image.encoded or image.raw");
 }
@@ -59,9 +60,9 @@ absl::Status ToPoints(const v1::RadarPoints& radar, std::vector<engine::RadarPoi
   const int stride = radar.has_range() ? 6 : 5;
   const int n = radar.packed_size();
   if (n % stride != 0) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "radar.packed: %d floats is not a multiple of %d (x, y, z, v, p%s)", n, stride,
-        radar.has_range() ? ", range" : ""));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("radar.packed: %d floats is not a multiple of %d (x, y, z, v, p%s)", n,
+                        stride, radar.has_range() ? ", range" : ""));
   }
   out->resize(n / stride);
   for (int i = 0, p = 0; i < n; i += stride, ++p) {
@@ -126,7 +127,8 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
   if (absl::Status s = ToImage(image, limits, &out->input.image); !s.ok()) return s;
   if (absl::Status s = ToPoints(radar, &out->points); !s.ok()) return s;
   if (Given(calibration)) {
-    if (absl::Status s = ToCalibration(calibration, "calibration", &out->input.calibration); !s.ok())
+    if (absl::Status s = ToCalibration(calibration, "calibration", &out->input.calibration);
+        !s.ok())
       return s;
   } else if (!out->points.empty()) {
     return absl::InvalidArgumentError(
@@ -160,11 +162,18 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
   }
   if (o.score_threshold() > 0) r.score_threshold = o.score_threshold();
   if (o.nms_iou_threshold() > 0) r.nms_iou_threshold = o.nms_iou_threshold();
-  if (o.max_targets() > 0) r.max_targets = static_cast<int>(std::min<uint32_t>(o.max_targets(), 10000));
+  if (o.max_targets() > 0)
+    r.max_targets = static_cast<int>(std::min<uint32_t>(o.max_targets(), 10000));
   switch (o.mask_output()) {
-    case v1::MASK_OUTPUT_NONE: r.mask_mode = engine::MaskMode::kNone; break;
-    case v1::MASK_OUTPUT_PER_TARGET: r.mask_mode = engine::MaskMode::kPerTarget; break;
-    default: r.mask_mode = engine::MaskMode::kUnion; break;
+    case v1::MASK_OUTPUT_NONE:
+      r.mask_mode = engine::MaskMode::kNone;
+      break;
+    case v1::MASK_OUTPUT_PER_TARGET:
+      r.mask_mode = engine::MaskMode::kPerTarget;
+      break;
+    default:
+      r.mask_mode = engine::MaskMode::kUnion;
+      break;
   }
   return r;
 }
@@ -194,6 +203,7 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
     if (g.radar_point_count > 0) {
       target->set_range_m(g.range_m);
       target->set_radial_velocity_mps(g.radial_velocity_mps);
+      target->set_radar_from_box(g.radar_from_box);
     }
     if (!g.mask.empty()) FillRle(g.mask, target->mutable_mask());
   }

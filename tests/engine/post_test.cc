@@ -97,8 +97,8 @@ TEST(MaskDecoder, TargetRleIsUnionInsideBox) {
   const int w = masks.width(), h = masks.height();
   EXPECT_EQ(masks.UnionRle(), data::EncodeMask(u.data(), h, w));
   const std::vector<std::array<float, 4>> boxes = {
-      {0, 0, 23, 17}, {2.4f, 3.6f, 10.5f, 12.49f}, {-5, -5, 100, 100}, {5, 5, 5, 9}, {22.6f, 0, 23, 17},
-      {0, 16.7f, 23, 17}, {7, 7, 3, 3}};
+      {0, 0, 23, 17},     {2.4f, 3.6f, 10.5f, 12.49f}, {-5, -5, 100, 100}, {5, 5, 5, 9},
+      {22.6f, 0, 23, 17}, {0, 16.7f, 23, 17},          {7, 7, 3, 3}};
   for (const auto& box : boxes) {
     const auto p = MaskDecoder::BoxPixels(box, w, h);
     std::vector<uint8_t> ref(h * w, 0);
@@ -114,7 +114,7 @@ TEST(MaskDecoder, TargetRleIsUnionInsideBox) {
 // downscales and letterbox crops, all-background and all-foreground included.
 TEST(MaskDecoder, MatchesOpenCvNearestResize) {
   std::mt19937 rng(3);
-  const std::vector<std::array<int, 2>> origs = {{1920, 1080}, {1280, 720}, {23, 17}, {64, 64},
+  const std::vector<std::array<int, 2>> origs = {{1920, 1080}, {1280, 720}, {23, 17},    {64, 64},
                                                  {640, 480},   {7, 300},    {1000, 999}, {3, 2}};
   for (const auto mode : {pre::ResizeMode::kStretch, pre::ResizeMode::kLetterbox}) {
     for (const int in : {64, 128, 256, 640}) {
@@ -169,10 +169,10 @@ TEST(MaskDecoder, TargetRadarTakesMedianInsideMask) {
   }
   MaskDecoder masks;
   masks.DecodeUnion(seg.data(), 2, g);
-  std::vector<PreparedSample::ProjectedPoint> pts = {
-      {2.5f, 2.5f, 10, -1}, {3.9f, 5.9f, 20, -3}, {4.0f, 4.0f, 40, 5}, {5.2f, 3.3f, 30, 1},
-      {1.5f, 2.5f, 99, 99},   // outside the mask
-      {6.5f, 6.5f, 99, 99}};  // outside
+  std::vector<PreparedSample::ProjectedPoint> pts = {{2.5f, 2.5f, 10, -1}, {3.9f, 5.9f, 20, -3},
+                                                     {4.0f, 4.0f, 40, 5},  {5.2f, 3.3f, 30, 1},
+                                                     {1.5f, 2.5f, 99, 99},   // outside the mask
+                                                     {6.5f, 6.5f, 99, 99}};  // outside
   TargetRadar r = masks.TargetRadarStats({0, 0, 8, 8}, pts);
   EXPECT_EQ(r.count, 4);
   EXPECT_FLOAT_EQ(r.median_range_m, 25);      // (20 + 30) / 2
@@ -180,15 +180,24 @@ TEST(MaskDecoder, TargetRadarTakesMedianInsideMask) {
   r = masks.TargetRadarStats({2, 2, 4, 4}, pts);
   EXPECT_EQ(r.count, 1);
   EXPECT_FLOAT_EQ(r.median_range_m, 10);
+  EXPECT_FALSE(r.from_box);
+  // No mask pixel in this box: the points inside the box are used, and it says so.
   r = masks.TargetRadarStats({6, 6, 8, 8}, pts);
+  EXPECT_EQ(r.count, 1);
+  EXPECT_TRUE(r.from_box);
+  EXPECT_FLOAT_EQ(r.median_range_m, 99);
+  r = masks.TargetRadarStats({0, 6, 2, 8}, pts);  // no mask and no point
   EXPECT_EQ(r.count, 0);
+  EXPECT_FALSE(r.from_box);
   EXPECT_EQ(r.median_range_m, 0);
 }
 
 TEST(BoxDecoder, NmsSuppressesOverlapsStably) {
   BoxDecoder d;
-  std::vector<Detection> dets = {{{0, 0, 10, 10}, 0.5f}, {{1, 1, 10, 10}, 0.9f},
-                                 {{20, 20, 30, 30}, 0.5f}, {{0, 0, 10, 10}, 0.5f}};
+  std::vector<Detection> dets = {{{0, 0, 10, 10}, 0.5f},
+                                 {{1, 1, 10, 10}, 0.9f},
+                                 {{20, 20, 30, 30}, 0.5f},
+                                 {{0, 0, 10, 10}, 0.5f}};
   std::vector<int> keep;
   d.Nms(dets, 0.7f, 100, &keep);
   EXPECT_EQ(keep, (std::vector<int>{1, 2}));
