@@ -2,7 +2,7 @@
 # loopback, in-process with the fake backend (server_e2e_test), or the daemon binaries as
 # subprocesses (server_process_test: health, SIGTERM drain, a real Prometheus scraping
 # it, and the real engine on a tiny exported model when both exist), plus the Python
-# client test against potamoi-server-fake.
+# tests: the client against potamoi-server-fake, hostile inputs against potamoi-server.
 if(TARGET potamoi::server_fake_backend)
   find_program(POTAMOI_PROMETHEUS prometheus)
   find_program(POTAMOI_OPENSSL openssl)
@@ -28,7 +28,9 @@ if(TARGET potamoi::server_fake_backend)
     add_dependencies(server_process_test potamoi-server)
   endif()
 
+  # test_python_client.py against the fake backend, test_hostile_inputs.py against the
+  # real daemon on a tiny exported model.
   potamoi_py_test(NAME server_python_client_test DIR ${CMAKE_CURRENT_SOURCE_DIR}/python
-    LABELS server TIMEOUT 120
-    ENV "POTAMOI_PYTHON_STUBS=${POTAMOI_PYTHON_STUBS_DIR};POTAMOI_SERVER_FAKE=$<TARGET_FILE:potamoi-server-fake>")
+    LABELS server TIMEOUT 300
+    ENV "POTAMOI_PYTHON_STUBS=${POTAMOI_PYTHON_STUBS_DIR};POTAMOI_SERVER_FAKE=$<TARGET_FILE:potamoi-server-fake>;POTAMOI_SERVER=${_server_bin}")
 endif()
