@@ -81,6 +81,22 @@ class DynamicBatcherTest : public ::testing::Test {
     auto it = log_.rejected.find(id);
     return it == log_.rejected.end() ? absl::OkStatus() : it->second;
   }
+  // With max batch 1 and one instance: pumps `n` times, each time finishing the single
+  // batch that must have formed, and returns the request ids in the order they ran.
+  std::vector<uint64_t> DrainOneBatchAtATime(int n) {
+    std::vector<uint64_t> order;
+    for (int i = 0; i < n; ++i) {
+      const int batches = batcher_->Pump().batches;
+      if (batches != 1) {
+        ADD_FAILURE() << "pass " << i << ": " << batches << " batches, expected 1";
+        break;
+      }
+      Batch b = std::move(executor_.Take().at(0));
+      order.push_back(b.requests.at(0)->id());
+      batcher_->OnBatchDone(b.instance, absl::Milliseconds(1));
+    }
+    return order;
+  }
   static BatchPolicy Policy(int max_batch, absl::Duration delay, int instances = 1) {
     BatchPolicy p;
     p.max_batch_size = max_batch;
@@ -279,13 +295,7 @@ TEST_F(DynamicBatcherTest, StreamFramesGoFirst) {
   ASSERT_TRUE(Add(1, Priority::kBulk).ok());
   ASSERT_TRUE(Add(2, Priority::kBulk).ok());
   ASSERT_TRUE(Add(3, Priority::kStream).ok());
-  std::vector<uint64_t> order;
-  for (int i = 0; i < 3; ++i) {
-    ASSERT_EQ(batcher_->Pump().batches, 1) << "pass " << i;
-    Batch b = std::move(executor_.Take().at(0));
-    order.push_back(b.requests.at(0)->id());
-    batcher_->OnBatchDone(b.instance, absl::Milliseconds(1));
-  }
+  const std::vector<uint64_t> order = DrainOneBatchAtATime(3);
   EXPECT_THAT(order, ElementsAre(3, 1, 2));
 }
 
@@ -298,13 +308,7 @@ TEST_F(DynamicBatcherTest, AgingLetsOldBulkRequestsAhead) {
   ASSERT_TRUE(Add(2, Priority::kStream).ok());  // rank t0 + 0: ties go to the stream
   clock_.Advance(absl::Milliseconds(1));
   ASSERT_TRUE(Add(3, Priority::kStream).ok());  // rank t0 + 1 ms: the bulk request wins
-  std::vector<uint64_t> order;
-  for (int i = 0; i < 3; ++i) {
-    ASSERT_EQ(batcher_->Pump().batches, 1) << "pass " << i;
-    Batch b = std::move(executor_.Take().at(0));
-    order.push_back(b.requests.at(0)->id());
-    batcher_->OnBatchDone(b.instance, absl::Milliseconds(1));
-  }
+  const std::vector<uint64_t> order = DrainOneBatchAtATime(3);
   EXPECT_THAT(order, ElementsAre(2, 1, 3));
 }
 
