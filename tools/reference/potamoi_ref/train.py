@@ -314,7 +314,9 @@ def train(args, log=print):
             break
     summary = {"iterations": it, "epoch": epoch, "last": last_path, "stopped_early": stopped,
                "final_loss": history[-1]["loss"] if history else None}
-    if not os.path.exists(best_path) and os.path.exists(last_path):
+    # No validation ever picked a best (best_fitness < 0): best.pt is the latest weights,
+    # also after a --resume that continued a run whose best.pt was the earlier last.pt.
+    if best < 0 and os.path.exists(last_path):
         shutil.copyfile(last_path, best_path)
     summary["best"] = best_path
     if val_ds is not None and not args.no_final_eval:

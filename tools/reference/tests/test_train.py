@@ -100,6 +100,11 @@ class SmokeTrainTest(unittest.TestCase):
             torch.testing.assert_close(b["model"][k], v, rtol=1e-5, atol=1e-6, msg=k)
         torch.testing.assert_close(b["loss"]["weighting.log_vars"], a["loss"]["weighting.log_vars"])
         self.assertAlmostEqual(a["history"][-1]["loss"], b["history"][-1]["loss"], places=5)
+        # Without validation, best.pt follows last.pt across the resume (not the first stage's).
+        best = torch.load(os.path.join(part, "best.pt"))
+        self.assertEqual(best["iteration"], 2)
+        for k, v in b["model"].items():
+            torch.testing.assert_close(best["model"][k], v, rtol=0, atol=0, msg=k)
 
         # The checkpoint is what the reference's checkpoint/export code reads.
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
