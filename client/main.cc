@@ -26,7 +26,8 @@ void AddGlobalFlags(CLI::App& app, potamoi::client::GlobalOptions* g) {
   app.add_option("--token", c.token, "bearer token, sent as 'authorization: Bearer <token>'");
   app.add_option("--deadline-ms", c.deadline_ms, "deadline per call, retries included; 0 = none")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--retries", c.retry.max_attempts, "attempts per call on UNAVAILABLE (1 = no retry)")
+  app.add_option("--retries", c.retry.max_attempts,
+                 "attempts per call on UNAVAILABLE (1 = no retry)")
       ->check(CLI::Range(1, 20))
       ->capture_default_str();
   app.add_option("--backoff-ms", c.retry.initial_backoff_ms, "first retry delay")

@@ -3,9 +3,9 @@
 #include <limits>
 #include <utility>
 
-#include "data/internal/text.h"
 #include "data/internal/json_fields.h"
 #include "data/internal/status_macros.h"
+#include "data/internal/text.h"
 
 namespace potamoi::data {
 namespace {
@@ -68,8 +68,8 @@ absl::StatusOr<std::vector<uint32_t>> AsCounts(const Json& v, std::string_view p
     return counts;
   }
   if (!v.is_array()) {
-    return FieldError(path, internal::Cat("expected a string or a list of run lengths, got ",
-                                         v.type_name()));
+    return FieldError(
+        path, internal::Cat("expected a string or a list of run lengths, got ", v.type_name()));
   }
   std::vector<uint32_t> counts;
   counts.reserve(v.size());
@@ -88,8 +88,7 @@ absl::StatusOr<Target> ReadTarget(const Json& v, const std::string& path) {
   if (!v.is_object()) return FieldError(path, "expected an object");
   Target t;
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "instance", AsInt, &t.instance));
-  POTAMOI_DATA_RETURN_IF_ERROR(
-      ReadRequired(v, path, "category", AsEnum<Category>, &t.category));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "category", AsEnum<Category>, &t.category));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "box", AsBox, &t.box));
   POTAMOI_DATA_ASSIGN_OR_RETURN(const Json* mask, RequireField(v, path, "mask"));
   POTAMOI_DATA_ASSIGN_OR_RETURN(t.mask, RleFromJson(*mask, FieldPath(path, "mask")));
@@ -100,8 +99,7 @@ absl::StatusOr<SceneObject> ReadObject(const Json& v, const std::string& path) {
   if (!v.is_object()) return FieldError(path, "expected an object");
   SceneObject o;
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "instance", AsInt, &o.instance));
-  POTAMOI_DATA_RETURN_IF_ERROR(
-      ReadRequired(v, path, "category", AsEnum<Category>, &o.category));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "category", AsEnum<Category>, &o.category));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, path, "color", AsString, &o.color));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, path, "size", AsEnum<SizeClass>, &o.size));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, path, "distance_m", AsFloat, &o.distance_m));
@@ -134,8 +132,7 @@ absl::StatusOr<Query> ReadQuery(const Json& v) {
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "category", AsEnum<Category>, &q.category));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "color", AsString, &q.color));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "size", AsEnum<SizeClass>, &q.size));
-  POTAMOI_DATA_RETURN_IF_ERROR(
-      ReadFilter(v, "image_region", AsEnum<ImageRegion>, &q.image_region));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "image_region", AsEnum<ImageRegion>, &q.image_region));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "motion", AsEnum<Motion>, &q.motion));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "max_distance_m", AsFloat, &q.max_distance_m));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "min_distance_m", AsFloat, &q.min_distance_m));
@@ -147,8 +144,7 @@ absl::StatusOr<Query> ReadQuery(const Json& v) {
   return q;
 }
 
-absl::Status ReadArray(const Json& obj, std::string_view key, bool required,
-                       const Json** out) {
+absl::Status ReadArray(const Json& obj, std::string_view key, bool required, const Json** out) {
   *out = FindField(obj, key);
   if (*out == nullptr) {
     return required ? FieldError(key, "missing") : absl::OkStatus();
@@ -168,8 +164,7 @@ absl::StatusOr<Annotation> ReadAnnotation(const Json& v) {
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, "", "prompt", AsString, &a.prompt));
   POTAMOI_DATA_RETURN_IF_ERROR(
       ReadRequired(v, "", "sentence_pattern", AsEnum<SentencePattern>, &a.sentence_pattern));
-  POTAMOI_DATA_RETURN_IF_ERROR(
-      ReadRequired(v, "", "query_type", AsEnum<QueryType>, &a.query_type));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, "", "query_type", AsEnum<QueryType>, &a.query_type));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, "", "waterway", AsEnum<Waterway>, &a.waterway));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, "", "lighting", AsEnum<Lighting>, &a.lighting));
   POTAMOI_DATA_ASSIGN_OR_RETURN(const Json* size, RequireField(v, "", "image_size"));
@@ -179,7 +174,8 @@ absl::StatusOr<Annotation> ReadAnnotation(const Json& v) {
   const Json* list = nullptr;
   POTAMOI_DATA_RETURN_IF_ERROR(ReadArray(v, "targets", /*required=*/true, &list));
   for (size_t i = 0; i < list->size(); ++i) {
-    POTAMOI_DATA_ASSIGN_OR_RETURN(Target t, ReadTarget((*list)[i], internal::Cat("targets[", i, "]")));
+    POTAMOI_DATA_ASSIGN_OR_RETURN(Target t,
+                                  ReadTarget((*list)[i], internal::Cat("targets[", i, "]")));
     a.targets.push_back(std::move(t));
   }
   POTAMOI_DATA_ASSIGN_OR_RETURN(const Json* mask, RequireField(v, "", "mask"));
@@ -201,7 +197,7 @@ absl::Status CheckMask(const RleMask& m, const Annotation& a, std::string_view p
   if (m.height != a.image_height || m.width != a.image_width) {
     return FieldError(internal::Cat(path, ".size"),
                       internal::Cat("expected [", a.image_height, ", ", a.image_width,
-                                   "] (image_size), got [", m.height, ", ", m.width, "]"));
+                                    "] (image_size), got [", m.height, ", ", m.width, "]"));
   }
   if (absl::Status s = Validate(m); !s.ok()) {
     return FieldError(internal::Cat(path, ".counts"), internal::Piece(s.message()));
@@ -260,7 +256,7 @@ absl::Status ValidateAnnotation(const Annotation& a) {
   }
   if (a.image_height <= 0 || a.image_width <= 0) {
     return FieldError("image_size", internal::Cat("expected positive [height, width], got [",
-                                                 a.image_height, ", ", a.image_width, "]"));
+                                                  a.image_height, ", ", a.image_width, "]"));
   }
   for (size_t i = 0; i < a.targets.size(); ++i) {
     POTAMOI_DATA_RETURN_IF_ERROR(
@@ -272,9 +268,9 @@ absl::Status ValidateAnnotation(const Annotation& a) {
   const RleMask expected = masks.empty() ? EmptyMask(a.image_height, a.image_width) : Union(masks);
   const uint64_t inter = IntersectionArea(expected, a.mask);
   if (inter != expected.Area() || inter != a.mask.Area()) {
-    return FieldError("mask", internal::Cat("is not the union of the target masks (area ",
-                                           a.mask.Area(), ", union area ", expected.Area(),
-                                           ", overlap ", inter, ")"));
+    return FieldError("mask",
+                      internal::Cat("is not the union of the target masks (area ", a.mask.Area(),
+                                    ", union area ", expected.Area(), ", overlap ", inter, ")"));
   }
   if (a.query.has_value() && a.query->count < 0) return FieldError("query.count", "must be >= 0");
   return absl::OkStatus();

@@ -3,15 +3,14 @@
 #include <cmath>
 #include <vector>
 
-#include "data/internal/text.h"
 #include "data/internal/file_util.h"
 #include "data/internal/number_text.h"
 #include "data/internal/status_macros.h"
+#include "data/internal/text.h"
 
 namespace potamoi::data {
 
-bool Calibration::Project(double x, double y, double z, double* u, double* v,
-                          double* depth) const {
+bool Calibration::Project(double x, double y, double z, double* u, double* v, double* depth) const {
   const double p[4] = {x, y, z, 1.0};
   double cam[4];
   for (int r = 0; r < 4; ++r) {
@@ -51,8 +50,8 @@ Intrinsics GetIntrinsics(const Calibration& calib) {
   return Intrinsics{.fx = p[0], .fy = p[5], .cx = p[2], .cy = p[6]};
 }
 
-bool ProjectToPixel(const Calibration& calib, double x, double y, double z, int width,
-                    int height, int* u, int* v) {
+bool ProjectToPixel(const Calibration& calib, double x, double y, double z, int width, int height,
+                    int* u, int* v) {
   double fu, fv;
   if (!calib.Project(x, y, z, &fu, &fv, nullptr)) return false;
   // nearbyint in the default mode rounds half to even, as numpy.round does.
@@ -76,22 +75,19 @@ void AppendLine(std::string_view name, const std::array<double, N>& values, std:
 template <size_t N>
 absl::Status ParseLine(std::string_view line, std::string_view source, int line_no,
                        std::string_view what, std::array<double, N>* values) {
-  std::vector<std::string_view> tokens =
-      internal::SplitWhitespace(line);
+  std::vector<std::string_view> tokens = internal::SplitWhitespace(line);
   if (!tokens.empty() && !internal::ParseDouble(tokens.front()).has_value()) {
     tokens.erase(tokens.begin());
   }
   if (tokens.size() != N) {
-    return absl::InvalidArgumentError(internal::Cat(source, ":", line_no, ": ", what,
-                                                   ": expected ", N, " numbers, got ",
-                                                   tokens.size()));
+    return absl::InvalidArgumentError(internal::Cat(source, ":", line_no, ": ", what, ": expected ",
+                                                    N, " numbers, got ", tokens.size()));
   }
   for (size_t i = 0; i < N; ++i) {
     const std::optional<double> v = internal::ParseDouble(tokens[i]);
     if (!v.has_value()) {
-      return absl::InvalidArgumentError(internal::Cat(source, ":", line_no, ": ", what,
-                                                     ": value ", i, " '", tokens[i],
-                                                     "' is not a number"));
+      return absl::InvalidArgumentError(internal::Cat(source, ":", line_no, ": ", what, ": value ",
+                                                      i, " '", tokens[i], "' is not a number"));
     }
     (*values)[i] = *v;
   }

@@ -44,8 +44,8 @@ Intrinsics GetIntrinsics(const Calibration& calib);
 // Projects a radar-frame point and rounds to a pixel (round half to even, like numpy.round).
 // Returns true and sets *u, *v (either may be null) when depth > 0 and the rounded pixel
 // lies in [0, width) x [0, height); otherwise returns false and leaves them untouched.
-bool ProjectToPixel(const Calibration& calib, double x, double y, double z, int width,
-                    int height, int* u, int* v);
+bool ProjectToPixel(const Calibration& calib, double x, double y, double z, int width, int height,
+                    int* u, int* v);
 
 // Text form of a calib file. Numbers use the shortest representation that parses back to
 // the same double, so Format -> Parse is exact and the output is deterministic.

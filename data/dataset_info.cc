@@ -1,10 +1,10 @@
 // dataset.json: DatasetInfo <-> text (part of dataset_io.h).
 #include <limits>
 
-#include "data/internal/text.h"
 #include "data/dataset_io.h"
 #include "data/internal/json_fields.h"
 #include "data/internal/status_macros.h"
+#include "data/internal/text.h"
 
 namespace potamoi::data {
 
@@ -34,8 +34,8 @@ absl::StatusOr<DatasetInfo> ParseDatasetInfo(std::string_view text) {
   POTAMOI_DATA_ASSIGN_OR_RETURN(const Json* format, internal::RequireField(j, "", "format"));
   POTAMOI_DATA_ASSIGN_OR_RETURN(info.format, internal::AsString(*format, "format"));
   if (info.format != kDatasetFormat) {
-    return absl::InvalidArgumentError(internal::Cat(
-        "dataset.json: format: expected '", kDatasetFormat, "', got '", info.format, "'"));
+    return absl::InvalidArgumentError(internal::Cat("dataset.json: format: expected '",
+                                                    kDatasetFormat, "', got '", info.format, "'"));
   }
   if (const Json* v = internal::FindField(j, "generator")) {
     POTAMOI_DATA_ASSIGN_OR_RETURN(info.generator, internal::AsString(*v, "generator"));

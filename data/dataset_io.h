@@ -87,8 +87,8 @@ class DatasetWriter {
  private:
   DatasetWriter(std::filesystem::path root, DatasetInfo info)
       : root_(std::move(root)), info_(std::move(info)) {}
-  absl::Status WriteFrameFiles(std::string_view frame_id, std::string_view jpeg_bytes,
-                               int height, int width, const std::vector<RadarPoint>& radar,
+  absl::Status WriteFrameFiles(std::string_view frame_id, std::string_view jpeg_bytes, int height,
+                               int width, const std::vector<RadarPoint>& radar,
                                const Calibration& calib);
   absl::Status CheckOpen() const;
 
@@ -96,7 +96,7 @@ class DatasetWriter {
   DatasetInfo info_;
   std::map<std::string, std::pair<int, int>, std::less<>> frame_sizes_;  // id -> (h, w)
   std::map<std::string, std::string, std::less<>> sample_frames_;        // id -> frame
-  std::set<std::string> split_ids_[3];                                  // by Split
+  std::set<std::string> split_ids_[3];                                   // by Split
   bool finished_ = false;
 };
 

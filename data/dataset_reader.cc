@@ -1,11 +1,11 @@
 // DatasetReader (dataset_io.h).
-#include "data/internal/text.h"
 #include "data/annotation_json.h"
 #include "data/calibration.h"
 #include "data/dataset_io.h"
 #include "data/internal/file_util.h"
 #include "data/internal/layout.h"
 #include "data/internal/status_macros.h"
+#include "data/internal/text.h"
 #include "data/radar_csv.h"
 #include "opencv2/core.hpp"
 #include "opencv2/imgcodecs.hpp"
@@ -31,8 +31,8 @@ absl::StatusOr<std::vector<std::string>> ReadSplit(const std::filesystem::path& 
     line = internal::Strip(line);
     if (line.empty()) continue;
     if (!IsValidId(line)) {
-      return absl::InvalidArgumentError(internal::Cat(path.string(), ":", line_no, ": id '", line,
-                                                     "' is not [A-Za-z0-9_-]+"));
+      return absl::InvalidArgumentError(
+          internal::Cat(path.string(), ":", line_no, ": id '", line, "' is not [A-Za-z0-9_-]+"));
     }
     ids.emplace_back(line);
   }
@@ -83,11 +83,12 @@ absl::StatusOr<Annotation> DatasetReader::ReadAnnotation(std::string_view id) co
   POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, internal::ReadFile(path));
   absl::StatusOr<Annotation> a = ParseAnnotation(text);
   if (!a.ok()) {
-    return absl::Status(a.status().code(), internal::Cat(path.string(), ": ", a.status().message()));
+    return absl::Status(a.status().code(),
+                        internal::Cat(path.string(), ": ", a.status().message()));
   }
   if (a->id != id) {
-    return absl::InvalidArgumentError(
-        internal::Cat(path.string(), ": id: expected '", id, "' (the file name), got '", a->id, "'"));
+    return absl::InvalidArgumentError(internal::Cat(path.string(), ": id: expected '", id,
+                                                    "' (the file name), got '", a->id, "'"));
   }
   return a;
 }
@@ -134,10 +135,10 @@ absl::StatusOr<Sample> DatasetReader::ReadSample(std::string_view id,
   if (parts.image) {
     POTAMOI_DATA_ASSIGN_OR_RETURN(s.image, ReadImage(frame));
     if (s.image.rows != s.annotation.image_height || s.image.cols != s.annotation.image_width) {
-      return absl::InvalidArgumentError(internal::Cat(
-          ImagePath(frame).string(), ": image is ", s.image.rows, "x", s.image.cols,
-          " (rows x cols) but sample '", id, "' has image_size [", s.annotation.image_height,
-          ", ", s.annotation.image_width, "]"));
+      return absl::InvalidArgumentError(
+          internal::Cat(ImagePath(frame).string(), ": image is ", s.image.rows, "x", s.image.cols,
+                        " (rows x cols) but sample '", id, "' has image_size [",
+                        s.annotation.image_height, ", ", s.annotation.image_width, "]"));
     }
   }
   if (parts.radar) {

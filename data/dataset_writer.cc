@@ -1,13 +1,13 @@
 // DatasetWriter (dataset_io.h).
 #include <system_error>
 
-#include "data/internal/text.h"
 #include "data/annotation_json.h"
 #include "data/calibration.h"
 #include "data/dataset_io.h"
 #include "data/internal/file_util.h"
 #include "data/internal/layout.h"
 #include "data/internal/status_macros.h"
+#include "data/internal/text.h"
 #include "data/radar_csv.h"
 #include "opencv2/core.hpp"
 #include "opencv2/imgcodecs.hpp"
@@ -28,8 +28,8 @@ absl::Status CheckFrameId(std::string_view frame_id) {
 absl::StatusOr<DatasetWriter> DatasetWriter::Create(const std::filesystem::path& root,
                                                     const DatasetInfo& info) {
   if (info.format != kDatasetFormat) {
-    return absl::InvalidArgumentError(
-        internal::Cat("DatasetInfo.format: expected '", kDatasetFormat, "', got '", info.format, "'"));
+    return absl::InvalidArgumentError(internal::Cat("DatasetInfo.format: expected '",
+                                                    kDatasetFormat, "', got '", info.format, "'"));
   }
   for (std::string_view dir : internal::kSubdirs) {
     std::error_code ec;
@@ -55,13 +55,13 @@ absl::Status DatasetWriter::WriteFrame(std::string_view frame_id, const cv::Mat&
   POTAMOI_DATA_RETURN_IF_ERROR(CheckOpen());
   POTAMOI_DATA_RETURN_IF_ERROR(CheckFrameId(frame_id));
   if (bgr_image.empty() || bgr_image.type() != CV_8UC3) {
-    return absl::InvalidArgumentError(internal::Cat(
-        "frame '", frame_id, "': expected a non-empty CV_8UC3 BGR image, got type ",
-        bgr_image.type(), " size ", bgr_image.cols, "x", bgr_image.rows));
+    return absl::InvalidArgumentError(
+        internal::Cat("frame '", frame_id, "': expected a non-empty CV_8UC3 BGR image, got type ",
+                      bgr_image.type(), " size ", bgr_image.cols, "x", bgr_image.rows));
   }
   if (jpeg_quality < 1 || jpeg_quality > 100) {
-    return absl::InvalidArgumentError(
-        internal::Cat("frame '", frame_id, "': jpeg_quality must be in [1, 100], got ", jpeg_quality));
+    return absl::InvalidArgumentError(internal::Cat(
+        "frame '", frame_id, "': jpeg_quality must be in [1, 100], got ", jpeg_quality));
   }
   std::vector<uchar> jpeg;
   try {
@@ -107,8 +107,7 @@ absl::Status DatasetWriter::WriteFrameFiles(std::string_view frame_id, std::stri
   POTAMOI_DATA_RETURN_IF_ERROR(
       internal::WriteFileAtomically(internal::ImageFile(root_, frame_id), jpeg_bytes));
   POTAMOI_DATA_RETURN_IF_ERROR(WriteRadarCsv(internal::RadarFile(root_, frame_id), radar));
-  POTAMOI_DATA_RETURN_IF_ERROR(
-      WriteCalibrationFile(internal::CalibFile(root_, frame_id), calib));
+  POTAMOI_DATA_RETURN_IF_ERROR(WriteCalibrationFile(internal::CalibFile(root_, frame_id), calib));
   frame_sizes_.emplace(std::string(frame_id), std::make_pair(height, width));
   return absl::OkStatus();
 }
@@ -116,8 +115,7 @@ absl::Status DatasetWriter::WriteFrameFiles(std::string_view frame_id, std::stri
 absl::Status DatasetWriter::WriteSample(const Annotation& annotation) {
   POTAMOI_DATA_RETURN_IF_ERROR(CheckOpen());
   if (absl::Status s = ValidateAnnotation(annotation); !s.ok()) {
-    return absl::InvalidArgumentError(
-        internal::Cat("sample '", annotation.id, "': ", s.message()));
+    return absl::InvalidArgumentError(internal::Cat("sample '", annotation.id, "': ", s.message()));
   }
   if (sample_frames_.find(annotation.id) != sample_frames_.end()) {
     return absl::AlreadyExistsError(internal::Cat("sample '", annotation.id, "' already written"));
@@ -125,10 +123,10 @@ absl::Status DatasetWriter::WriteSample(const Annotation& annotation) {
   if (auto it = frame_sizes_.find(annotation.frame); it != frame_sizes_.end()) {
     const auto [h, w] = it->second;
     if (h != annotation.image_height || w != annotation.image_width) {
-      return absl::InvalidArgumentError(internal::Cat(
-          "sample '", annotation.id, "': image_size [", annotation.image_height, ", ",
-          annotation.image_width, "] differs from frame '", annotation.frame, "' [", h, ", ", w,
-          "]"));
+      return absl::InvalidArgumentError(
+          internal::Cat("sample '", annotation.id, "': image_size [", annotation.image_height, ", ",
+                        annotation.image_width, "] differs from frame '", annotation.frame, "' [",
+                        h, ", ", w, "]"));
     }
   }
   POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, SerializeAnnotation(annotation));

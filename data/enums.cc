@@ -22,22 +22,52 @@ constexpr std::array<std::string_view, 3> kSizeClassNames = {"small", "medium", 
 constexpr std::array<std::string_view, 4> kMotionNames = {"approaching", "moving_away",
                                                           "stationary", "crossing"};
 constexpr std::array<std::string_view, 3> kImageRegionNames = {"left", "center", "right"};
-constexpr std::array<std::string_view, 6> kSuperlativeNames = {
-    "none", "nearest", "farthest", "fastest", "leftmost", "rightmost"};
+constexpr std::array<std::string_view, 6> kSuperlativeNames = {"none",    "nearest",  "farthest",
+                                                               "fastest", "leftmost", "rightmost"};
 static_assert(kCategoryNames.size() == kNumCategories);
 
 template <typename Enum>
 struct Names;
-template <> struct Names<Category> { static constexpr const auto& kTable = kCategoryNames; };
-template <> struct Names<SentencePattern> { static constexpr const auto& kTable = kSentencePatternNames; };
-template <> struct Names<QueryType> { static constexpr const auto& kTable = kQueryTypeNames; };
-template <> struct Names<Waterway> { static constexpr const auto& kTable = kWaterwayNames; };
-template <> struct Names<Lighting> { static constexpr const auto& kTable = kLightingNames; };
-template <> struct Names<Split> { static constexpr const auto& kTable = kSplitNames; };
-template <> struct Names<SizeClass> { static constexpr const auto& kTable = kSizeClassNames; };
-template <> struct Names<Motion> { static constexpr const auto& kTable = kMotionNames; };
-template <> struct Names<ImageRegion> { static constexpr const auto& kTable = kImageRegionNames; };
-template <> struct Names<Superlative> { static constexpr const auto& kTable = kSuperlativeNames; };
+template <>
+struct Names<Category> {
+  static constexpr const auto& kTable = kCategoryNames;
+};
+template <>
+struct Names<SentencePattern> {
+  static constexpr const auto& kTable = kSentencePatternNames;
+};
+template <>
+struct Names<QueryType> {
+  static constexpr const auto& kTable = kQueryTypeNames;
+};
+template <>
+struct Names<Waterway> {
+  static constexpr const auto& kTable = kWaterwayNames;
+};
+template <>
+struct Names<Lighting> {
+  static constexpr const auto& kTable = kLightingNames;
+};
+template <>
+struct Names<Split> {
+  static constexpr const auto& kTable = kSplitNames;
+};
+template <>
+struct Names<SizeClass> {
+  static constexpr const auto& kTable = kSizeClassNames;
+};
+template <>
+struct Names<Motion> {
+  static constexpr const auto& kTable = kMotionNames;
+};
+template <>
+struct Names<ImageRegion> {
+  static constexpr const auto& kTable = kImageRegionNames;
+};
+template <>
+struct Names<Superlative> {
+  static constexpr const auto& kTable = kSuperlativeNames;
+};
 
 template <typename Enum>
 std::string_view NameOf(Enum v) {

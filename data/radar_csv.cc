@@ -4,10 +4,10 @@
 #include <cmath>
 #include <optional>
 
-#include "data/internal/text.h"
 #include "data/internal/file_util.h"
 #include "data/internal/number_text.h"
 #include "data/internal/status_macros.h"
+#include "data/internal/text.h"
 
 namespace potamoi::data {
 namespace {
@@ -57,9 +57,12 @@ const std::array<Column, 15> kColumns = {
 
 std::string FormatField(const Column& col, const RadarPoint& p) {
   switch (col.kind) {
-    case Kind::kDouble: return internal::FormatDouble(p.*(col.d));
-    case Kind::kFloat: return internal::FormatFloat(p.*(col.f));
-    case Kind::kInt: return internal::Cat(p.*(col.i));
+    case Kind::kDouble:
+      return internal::FormatDouble(p.*(col.d));
+    case Kind::kFloat:
+      return internal::FormatFloat(p.*(col.f));
+    case Kind::kInt:
+      return internal::Cat(p.*(col.i));
   }
   return "";
 }
@@ -147,8 +150,8 @@ absl::StatusOr<std::vector<RadarPoint>> ParseRadarCsv(std::string_view text,
     }
     if (fields.size() != num_fields) {
       return absl::InvalidArgumentError(internal::Cat(source, ":", line_no, ": expected ",
-                                                     num_fields, " fields (as the header), got ",
-                                                     fields.size()));
+                                                      num_fields, " fields (as the header), got ",
+                                                      fields.size()));
     }
     RadarPoint p;
     for (size_t c = 0; c < kColumns.size(); ++c) {

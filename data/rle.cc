@@ -31,8 +31,7 @@ std::vector<Interval> ForegroundIntervals(const RleMask& rle) {
 }
 
 // Rebuilds counts from sorted, disjoint, non-touching intervals within [0, total).
-std::vector<uint32_t> CountsFromIntervals(const std::vector<Interval>& intervals,
-                                          uint64_t total) {
+std::vector<uint32_t> CountsFromIntervals(const std::vector<Interval>& intervals, uint64_t total) {
   std::vector<uint32_t> counts;
   uint64_t pos = 0;
   for (const auto& [begin, end] : intervals) {
@@ -136,8 +135,8 @@ absl::StatusOr<std::vector<uint32_t>> DecompressCounts(std::string_view text) {
       const unsigned char ch = static_cast<unsigned char>(text[p]);
       if (ch < 48 || ch > 48 + 63) {
         return absl::InvalidArgumentError(absl::StrFormat(
-            "RLE counts string: invalid character 0x%02x at position %d (expected '0'..'o')",
-            ch, p));
+            "RLE counts string: invalid character 0x%02x at position %d (expected '0'..'o')", ch,
+            p));
       }
       if (k == kMaxChunks) {
         return absl::InvalidArgumentError(absl::StrFormat(
@@ -172,9 +171,9 @@ absl::Status Validate(const RleMask& rle) {
   for (uint32_t c : rle.counts) sum += c;
   const uint64_t total = NumPixels(rle);
   if (sum != total) {
-    return absl::InvalidArgumentError(absl::StrCat("RLE counts sum to ", sum, ", expected ",
-                                                   total, " (", rle.height, " x ", rle.width,
-                                                   ") over ", rle.counts.size(), " runs"));
+    return absl::InvalidArgumentError(absl::StrCat("RLE counts sum to ", sum, ", expected ", total,
+                                                   " (", rle.height, " x ", rle.width, ") over ",
+                                                   rle.counts.size(), " runs"));
   }
   return absl::OkStatus();
 }

@@ -123,7 +123,7 @@ struct Annotation {
   Lighting lighting = Lighting::kDay;
   int image_height = 0, image_width = 0;
   std::vector<Target> targets;
-  RleMask mask;  // union of the target masks
+  RleMask mask;                      // union of the target masks
   std::vector<SceneObject> objects;  // empty when the source has none
   std::optional<Query> query;
 

@@ -67,7 +67,8 @@ absl::StatusOr<std::unique_ptr<power::PowerMonitor>> StartPower(const ServerConf
   o.watts_per_busy_core = c.power_watts_per_core;
   o.idle_watts = c.power_idle_watts;
   o.poll_interval = absl::Milliseconds(c.power_poll_ms);
-  return power::PowerMonitor::Create(o, [&m](const power::PowerSample& s) { RecordPowerSample(m, s); });
+  return power::PowerMonitor::Create(
+      o, [&m](const power::PowerSample& s) { RecordPowerSample(m, s); });
 }
 
 void PublishModel(metrics::Metrics& m, const engine::ModelInfo& info) {

@@ -67,7 +67,8 @@ absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& work
                                      const LevelSpec& spec, const LoadOptions& options,
                                      const ProgressFn& progress) {
   if (spec.concurrency < 1) {
-    return absl::InvalidArgumentError(absl::StrCat("concurrency must be >= 1, got ", spec.concurrency));
+    return absl::InvalidArgumentError(
+        absl::StrCat("concurrency must be >= 1, got ", spec.concurrency));
   }
   if (spec.open_loop) {
     absl::StatusOr<ArrivalSchedule> s = ArrivalSchedule::Create(spec.arrivals, spec.rate, 0);
@@ -84,7 +85,8 @@ absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& work
   const Clock::time_point start = Clock::now();
   const Clock::time_point hard_end = start + FromSeconds(options.max_duration_s);
   auto report = [&](const std::string& text) {
-    if (progress) progress(std::min(1.0, Seconds(Clock::now() - start) / options.max_duration_s), text);
+    if (progress)
+      progress(std::min(1.0, Seconds(Clock::now() - start) / options.max_duration_s), text);
   };
   driver->Start();
 
@@ -98,8 +100,8 @@ absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& work
     const Clock::time_point w_end = Clock::now();
     // A window cut short by the hard end or the budget still counts if it is not tiny.
     if (!go_on && Seconds(w_end - w_start) < 0.25 * options.window_s && !windows.empty()) break;
-    windows.push_back(Summarize(recorder.Between(w_start, w_end), Seconds(w_end - w_start),
-                                options.slo_ms));
+    windows.push_back(
+        Summarize(recorder.Between(w_start, w_end), Seconds(w_end - w_start), options.slo_ms));
     bounds.emplace_back(w_start, w_end);
     char text[128];
     std::snprintf(text, sizeof(text), "%s window %zu/%d  %.1f req/s  p50 %.1f ms",
@@ -118,8 +120,8 @@ absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& work
   result.measured_windows = std::min(result.windows, std::max(1, options.stable_windows));
   Clock::time_point m_start = start;
   if (!bounds.empty()) m_start = bounds[bounds.size() - result.measured_windows].first;
-  result.summary = Summarize(recorder.Between(m_start, measured_end), Seconds(measured_end - m_start),
-                             options.slo_ms);
+  result.summary = Summarize(recorder.Between(m_start, measured_end),
+                             Seconds(measured_end - m_start), options.slo_ms);
   result.sent = driver->sent();
   result.late = driver->late();
   result.elapsed_s = Seconds(Clock::now() - start);

@@ -41,8 +41,8 @@ struct Workload {
 
 struct LevelSpec {
   bool open_loop = false;
-  int concurrency = 1;                 // closed loop: workers; open-loop stream: streams
-  double rate = 0;                     // open loop: requests (frames) per second
+  int concurrency = 1;                // closed loop: workers; open-loop stream: streams
+  double rate = 0;                    // open loop: requests (frames) per second
   std::string arrivals = "constant";  // open loop: constant | poisson
 
   static LevelSpec Closed(int concurrency);
@@ -67,13 +67,13 @@ struct LoadOptions {
 
 struct LevelResult {
   LevelSpec spec;
-  Summary summary;      // over the measured windows
-  int windows = 0;      // measurement windows run
+  Summary summary;  // over the measured windows
+  int windows = 0;  // measurement windows run
   int measured_windows = 0;
   bool stable = false;
-  int64_t sent = 0;     // requests sent in the whole level
-  int64_t late = 0;     // open loop: sent more than 1 ms after their scheduled time
-  double elapsed_s = 0; // the whole level, warm-up included
+  int64_t sent = 0;      // requests sent in the whole level
+  int64_t late = 0;      // open loop: sent more than 1 ms after their scheduled time
+  double elapsed_s = 0;  // the whole level, warm-up included
 };
 
 // fraction of the level done (by time), and a short status text.

@@ -24,8 +24,8 @@ std::string Offered(const LevelResult& r) {
 output::Table SummaryTable(const std::vector<LevelResult>& results, double slo_ms) {
   std::vector<std::string> head = {"level", "req/s"};
   if (slo_ms > 0) head.push_back(absl::StrCat("good/s@", FormatFixed(slo_ms, 0), "ms"));
-  for (const char* h : {"p50 ms", "p90 ms", "p95 ms", "p99 ms", "queue ms", "infer ms",
-                        "batch", "mJ/req", "ok", "errors", "stable"}) {
+  for (const char* h : {"p50 ms", "p90 ms", "p95 ms", "p99 ms", "queue ms", "infer ms", "batch",
+                        "mJ/req", "ok", "errors", "stable"}) {
     head.push_back(h);
   }
   output::Table t(head);
@@ -48,21 +48,40 @@ output::Table SummaryTable(const std::vector<LevelResult>& results, double slo_m
 }
 
 output::Table FullTable(const std::vector<LevelResult>& results) {
-  output::Table t({"level", "mode", "offered", "arrivals", "windows", "measured_windows",
-                   "stable", "seconds", "sent", "late", "completed", "ok", "dropped",
-                   "throughput_rps", "goodput_rps", "within_slo", "p50_ms", "p90_ms", "p95_ms",
-                   "p99_ms", "mean_ms", "min_ms", "max_ms", "queue_ms", "preprocess_ms",
-                   "inference_ms", "postprocess_ms", "server_total_ms", "batch_size",
-                   "energy_j_per_req", "errors"});
+  output::Table t({"level",          "mode",
+                   "offered",        "arrivals",
+                   "windows",        "measured_windows",
+                   "stable",         "seconds",
+                   "sent",           "late",
+                   "completed",      "ok",
+                   "dropped",        "throughput_rps",
+                   "goodput_rps",    "within_slo",
+                   "p50_ms",         "p90_ms",
+                   "p95_ms",         "p99_ms",
+                   "mean_ms",        "min_ms",
+                   "max_ms",         "queue_ms",
+                   "preprocess_ms",  "inference_ms",
+                   "postprocess_ms", "server_total_ms",
+                   "batch_size",     "energy_j_per_req",
+                   "errors"});
   for (const LevelResult& r : results) {
     const Summary& s = r.summary;
-    std::vector<std::string> row = {
-        r.spec.Label(), r.spec.open_loop ? "open" : "closed", Offered(r),
-        r.spec.open_loop ? r.spec.arrivals : "", std::to_string(r.windows),
-        std::to_string(r.measured_windows), r.stable ? "1" : "0", FormatFixed(s.seconds, 3),
-        std::to_string(r.sent), std::to_string(r.late), std::to_string(s.completed),
-        std::to_string(s.ok), std::to_string(s.dropped), FormatFixed(s.throughput_rps, 3),
-        FormatFixed(s.goodput_rps, 3), std::to_string(s.within_slo)};
+    std::vector<std::string> row = {r.spec.Label(),
+                                    r.spec.open_loop ? "open" : "closed",
+                                    Offered(r),
+                                    r.spec.open_loop ? r.spec.arrivals : "",
+                                    std::to_string(r.windows),
+                                    std::to_string(r.measured_windows),
+                                    r.stable ? "1" : "0",
+                                    FormatFixed(s.seconds, 3),
+                                    std::to_string(r.sent),
+                                    std::to_string(r.late),
+                                    std::to_string(s.completed),
+                                    std::to_string(s.ok),
+                                    std::to_string(s.dropped),
+                                    FormatFixed(s.throughput_rps, 3),
+                                    FormatFixed(s.goodput_rps, 3),
+                                    std::to_string(s.within_slo)};
     for (double v : {s.latency_ms.p50, s.latency_ms.p90, s.latency_ms.p95, s.latency_ms.p99,
                      s.latency_ms.mean, s.latency_ms.min, s.latency_ms.max, s.queue_ms,
                      s.preprocess_ms, s.inference_ms, s.postprocess_ms, s.server_total_ms}) {
@@ -106,12 +125,14 @@ nlohmann::ordered_json ResultsToJson(const std::vector<LevelResult>& results,
     l["throughput_rps"] = s.throughput_rps;
     l["goodput_rps"] = s.goodput_rps;
     l["within_slo"] = s.within_slo;
-    l["latency_ms"] = {{"p50", s.latency_ms.p50}, {"p90", s.latency_ms.p90},
-                       {"p95", s.latency_ms.p95}, {"p99", s.latency_ms.p99},
+    l["latency_ms"] = {{"p50", s.latency_ms.p50},   {"p90", s.latency_ms.p90},
+                       {"p95", s.latency_ms.p95},   {"p99", s.latency_ms.p99},
                        {"mean", s.latency_ms.mean}, {"min", s.latency_ms.min},
                        {"max", s.latency_ms.max}};
-    l["server_ms"] = {{"queue", s.queue_ms}, {"preprocess", s.preprocess_ms},
-                      {"inference", s.inference_ms}, {"postprocess", s.postprocess_ms},
+    l["server_ms"] = {{"queue", s.queue_ms},
+                      {"preprocess", s.preprocess_ms},
+                      {"inference", s.inference_ms},
+                      {"postprocess", s.postprocess_ms},
                       {"total", s.server_total_ms}};
     l["batch_size"] = s.batch_size;
     l["energy_joules_per_request"] = s.energy_joules;

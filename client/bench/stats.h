@@ -32,7 +32,7 @@ struct RequestRecord {
   Clock::time_point scheduled;  // closed loop: = sent
   Clock::time_point sent;
   Clock::time_point done;
-  int status_code = 0;  // grpc::StatusCode / google.rpc.Code
+  int status_code = 0;   // grpc::StatusCode / google.rpc.Code
   bool dropped = false;  // stream frame superseded (DROP_POLICY_LATEST_ONLY)
   // Server-side timings from the response (OK only).
   double queue_ms = 0, preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0, total_ms = 0;
@@ -76,7 +76,7 @@ struct Summary {
   // Means over ok requests of the server's Timings.
   double queue_ms = 0, preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0;
   double server_total_ms = 0, batch_size = 0;
-  double energy_joules = 0;  // mean per answered request
+  double energy_joules = 0;               // mean per answered request
   std::map<std::string, int64_t> errors;  // status name -> count (non-OK only)
 };
 

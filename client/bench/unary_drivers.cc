@@ -67,8 +67,8 @@ class ClosedUnaryDriver : public Driver {
 
 class OpenUnaryDriver : public Driver {
  public:
-  OpenUnaryDriver(rpc::Connection& conn, const Workload& w, const LoadOptions& o,
-                  Recorder& rec, ArrivalSchedule schedule)
+  OpenUnaryDriver(rpc::Connection& conn, const Workload& w, const LoadOptions& o, Recorder& rec,
+                  ArrivalSchedule schedule)
       : Driver(conn, w, o, rec), schedule_(std::move(schedule)) {}
 
   void Start() override {
@@ -80,9 +80,8 @@ class OpenUnaryDriver : public Driver {
     cv_.notify_all();
     dispatcher_.join();
     std::unique_lock<std::mutex> lock(mu_);
-    const auto drain_until =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(options_.drain_s));
+    const auto drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                std::chrono::duration<double>(options_.drain_s));
     cv_.wait_until(lock, drain_until, [this] { return in_flight_.empty(); });
     for (Call* c : in_flight_) c->ctx.TryCancel();
     cv_.wait(lock, [this] { return in_flight_.empty(); });

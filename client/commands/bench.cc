@@ -55,7 +55,8 @@ class BenchCommand : public Command {
     cmd->add_option("--max-duration-s", load_.max_duration_s, "per level, warm-up included")
         ->check(CLI::Range(0.1, 3600.0))
         ->capture_default_str();
-    cmd->add_option("--max-requests", load_.max_requests, "per level, warm-up included (0 = no bound)")
+    cmd->add_option("--max-requests", load_.max_requests,
+                    "per level, warm-up included (0 = no bound)")
         ->check(CLI::NonNegativeNumber);
     cmd->add_option("--max-inflight", load_.max_inflight, "open loop: outstanding requests at most")
         ->check(CLI::Range(1, 100000))
@@ -83,16 +84,16 @@ class BenchCommand : public Command {
     inputs_description_ = loaded.description;
     load_.streaming = mode_ == "stream";
     const bench::Workload workload = BuildWorkload(inputs);
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(
-        std::unique_ptr<rpc::Connection> conn,
-        Connect(global, global.connection.connect_timeout_ms));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn,
+                                    Connect(global, global.connection.connect_timeout_ms));
     PrintHeader(*conn);
 
     output::ProgressBar bar(!no_progress_ && output::ProgressBar().enabled());
     std::vector<bench::LevelResult> results;
     for (size_t i = 0; i < levels.size(); ++i) {
       auto progress = [&](double f, const std::string& text) {
-        bar.Update((i + f) / levels.size(), absl::StrCat("level ", i + 1, "/", levels.size(), "  ", text));
+        bar.Update((i + f) / levels.size(),
+                   absl::StrCat("level ", i + 1, "/", levels.size(), "  ", text));
       };
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(bench::LevelResult r,
                                       bench::RunLevel(*conn, workload, levels[i], load_, progress));
@@ -113,7 +114,8 @@ class BenchCommand : public Command {
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<double> cs, bench::ParseSweep(concurrency_, 1));
       for (double c : cs) {
         if (c != static_cast<int>(c) || c > 1024) {
-          return absl::InvalidArgumentError(absl::StrCat("concurrency must be an integer in [1, 1024], got ", c));
+          return absl::InvalidArgumentError(
+              absl::StrCat("concurrency must be an integer in [1, 1024], got ", c));
         }
         levels.push_back(bench::LevelSpec::Closed(static_cast<int>(c)));
       }
@@ -139,7 +141,8 @@ class BenchCommand : public Command {
         rpc::FillCalibration(inputs.front().calibration, c.mutable_calibration());
       }
       *c.mutable_options() = options;
-      c.set_drop_policy(drop_policy_ == "queue" ? v1::DROP_POLICY_QUEUE : v1::DROP_POLICY_LATEST_ONLY);
+      c.set_drop_policy(drop_policy_ == "queue" ? v1::DROP_POLICY_QUEUE
+                                                : v1::DROP_POLICY_LATEST_ONLY);
       c.set_max_queued_frames(max_queued_);
       c.set_stream_id("potamoi-client-bench");
     }
@@ -153,10 +156,12 @@ class BenchCommand : public Command {
     const bool have_info = conn.stub(0)->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info).ok();
     model_ = have_info ? absl::StrCat(info.name(), " ", info.version()) : "unknown";
     std::cout << "bench: " << absl::StrJoin(conn.options().targets, ", ") << "  model " << model_;
-    if (have_info) std::cout << " (" << info.input_width() << "x" << info.input_height()
-                             << ", max batch " << info.max_batch_size() << ")";
+    if (have_info)
+      std::cout << " (" << info.input_width() << "x" << info.input_height() << ", max batch "
+                << info.max_batch_size() << ")";
     std::cout << "\n  inputs: " << inputs_description_ << "\n  mode: " << mode_
-              << (rate_.empty() ? "  closed loop" : absl::StrCat("  open loop, ", arrivals_, " arrivals"))
+              << (rate_.empty() ? "  closed loop"
+                                : absl::StrCat("  open loop, ", arrivals_, " arrivals"))
               << "  warm-up " << load_.warmup_s << " s, windows " << load_.window_s << " s until "
               << load_.stable_windows << " within " << load_.stability_pct << "% (max "
               << load_.max_windows << "), level bound " << load_.max_duration_s << " s";
@@ -171,20 +176,25 @@ class BenchCommand : public Command {
       if (!out) return absl::InternalError(absl::StrCat(csv_, ": cannot write"));
     }
     if (!json_.empty()) {
-      nlohmann::ordered_json config = {
-          {"model", model_},          {"mode", mode_},
-          {"inputs", inputs_description_},
-          {"warmup_s", load_.warmup_s}, {"window_s", load_.window_s},
-          {"stability_pct", load_.stability_pct}, {"stable_windows", load_.stable_windows},
-          {"max_windows", load_.max_windows}, {"max_duration_s", load_.max_duration_s},
-          {"max_requests", load_.max_requests}, {"slo_ms", load_.slo_ms}};
+      nlohmann::ordered_json config = {{"model", model_},
+                                       {"mode", mode_},
+                                       {"inputs", inputs_description_},
+                                       {"warmup_s", load_.warmup_s},
+                                       {"window_s", load_.window_s},
+                                       {"stability_pct", load_.stability_pct},
+                                       {"stable_windows", load_.stable_windows},
+                                       {"max_windows", load_.max_windows},
+                                       {"max_duration_s", load_.max_duration_s},
+                                       {"max_requests", load_.max_requests},
+                                       {"slo_ms", load_.slo_ms}};
       std::ofstream out(json_);
       out << bench::ResultsToJson(results, config).dump(2) << "\n";
       if (!out) return absl::InternalError(absl::StrCat(json_, ": cannot write"));
     }
     if (!plot_.empty()) {
       POTAMOI_CLIENT_RETURN_IF_ERROR(output::WritePng(
-          plot_, bench::LatencyThroughputPlot(results, absl::StrCat("potamoi bench: ", model_, ", ", mode_))));
+          plot_, bench::LatencyThroughputPlot(
+                     results, absl::StrCat("potamoi bench: ", model_, ", ", mode_))));
     }
     return absl::OkStatus();
   }

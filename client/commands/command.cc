@@ -10,7 +10,8 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--score-threshold", flags->score_threshold,
                   "minimum box score in (0, 1); 0 = server default (0.25)")
       ->check(CLI::Range(0.0f, 1.0f));
-  app->add_option("--max-targets", flags->max_targets, "at most this many targets; 0 = server default");
+  app->add_option("--max-targets", flags->max_targets,
+                  "at most this many targets; 0 = server default");
   app->add_option("--mask-output", flags->mask_output, "masks to return")
       ->check(CLI::IsMember({"none", "union", "per-target"}));
   app->add_option("--nms-iou", flags->nms_iou, "NMS IoU threshold; 0 = server default (0.7)")
@@ -32,8 +33,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
   return o;
 }
 
-absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global,
-                                                         int wait_ms) {
+absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global, int wait_ms) {
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> c,
                                   rpc::Connection::Create(global.connection));
   if (wait_ms > 0 && !c->WaitForReady(std::chrono::milliseconds(wait_ms))) {

@@ -52,8 +52,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags);
 
 // Connects and, with `wait_ms` > 0, waits for the channels (Unavailable when they do not
 // come up in time).
-absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global,
-                                                         int wait_ms);
+absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global, int wait_ms);
 
 // grpc::Status -> absl::Status with the same code and "<what>: <message>".
 absl::Status FromGrpc(const grpc::Status& s, const std::string& what);

@@ -25,7 +25,8 @@ namespace {
 class EvalCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* cmd = app.add_subcommand("eval", "score a dataset split (AP50, AP50-95, AR50-95, mIoU)");
+    CLI::App* cmd =
+        app.add_subcommand("eval", "score a dataset split (AP50, AP50-95, AR50-95, mIoU)");
     cmd->add_option("--dataset", dataset_, "WaterVG-format dataset directory")->required();
     cmd->add_option("--split", split_, "split to evaluate")
         ->check(CLI::IsMember({"train", "val", "test"}))
@@ -49,11 +50,13 @@ class EvalCommand : public Command {
   }
 
   absl::Status Run(const GlobalOptions& global) override {
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(data::DatasetReader reader, data::DatasetReader::Open(dataset_));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(data::DatasetReader reader,
+                                    data::DatasetReader::Open(dataset_));
     const data::Split split = *data::Parse<data::Split>(split_);
     std::vector<std::string> ids = reader.ids(split);
     if (limit_ > 0 && ids.size() > limit_) ids.resize(limit_);
-    if (ids.empty()) return absl::FailedPreconditionError(absl::StrCat("split '", split_, "' is empty"));
+    if (ids.empty())
+      return absl::FailedPreconditionError(absl::StrCat("split '", split_, "' is empty"));
 
     std::vector<data::Annotation> annotations;
     for (const std::string& id : ids) {
@@ -71,7 +74,8 @@ class EvalCommand : public Command {
         POTAMOI_CLIENT_RETURN_IF_ERROR(eval::WritePredictions(predictions_out_, predictions));
       }
     }
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(eval::EvalReport report, eval::Evaluate(annotations, predictions));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(eval::EvalReport report,
+                                    eval::Evaluate(annotations, predictions));
     std::cout << "eval: " << dataset_ << " split " << split_ << ", " << annotations.size()
               << " samples\n\n"
               << eval::FormatReportText(report);
@@ -110,7 +114,8 @@ class EvalCommand : public Command {
           if (failures++ == 0) first_error = p.status();
         }
         const size_t n = ++done;
-        bar.Update(static_cast<double>(n) / ids.size(), absl::StrCat(n, "/", ids.size(), " samples"));
+        bar.Update(static_cast<double>(n) / ids.size(),
+                   absl::StrCat(n, "/", ids.size(), " samples"));
       }
     };
     std::vector<std::thread> threads;
@@ -121,10 +126,10 @@ class EvalCommand : public Command {
       if (r.has_value()) out->push_back(*std::move(r));
     }
     if (failures == 0) return absl::OkStatus();
-    return absl::Status(first_error.code(),
-                        absl::StrCat(failures, " of ", ids.size(),
-                                     " requests failed (scored as unanswered); first: ",
-                                     first_error.message()));
+    return absl::Status(
+        first_error.code(),
+        absl::StrCat(failures, " of ", ids.size(),
+                     " requests failed (scored as unanswered); first: ", first_error.message()));
   }
 
   static absl::StatusOr<eval::Prediction> PredictOne(rpc::Connection& conn,

@@ -44,8 +44,8 @@ class GroundCommand : public Command {
     int attempts = 0;
     const auto start = std::chrono::steady_clock::now();
     grpc::Status s = conn->Ground(request, &response, &attempts);
-    const double ms = std::chrono::duration<double, std::milli>(
-                          std::chrono::steady_clock::now() - start).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (!s.ok()) {
       return FromGrpc(s, absl::StrCat("Ground (", attempts, " attempt(s))"));
     }

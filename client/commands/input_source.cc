@@ -101,8 +101,9 @@ void AddInputFlags(CLI::App* app, InputFlags* f) {
   app->add_option("--split", f->split, "dataset split, or all (an empty one falls back to another)")
       ->check(CLI::IsMember({"train", "val", "test", "all"}))
       ->capture_default_str();
-  app->add_option("--frames-dir", f->frames_dir,
-                  "directory of images, each with an optional same-stem .csv radar file and .txt calib");
+  app->add_option(
+      "--frames-dir", f->frames_dir,
+      "directory of images, each with an optional same-stem .csv radar file and .txt calib");
   app->add_option("--image", f->image, "one camera frame");
   app->add_option("--radar", f->radar, "radar CSV for --image");
   app->add_option("--calib", f->calib, "calibration for --image (or every --frames-dir frame)");
@@ -110,14 +111,16 @@ void AddInputFlags(CLI::App* app, InputFlags* f) {
   app->add_option("--synthetic", f->synthetic, "generate this many scenes with tools/synth")
       ->check(CLI::Range(0, 10000));
   app->add_option("--synth-width", f->synth_width, "synthetic frame width")->capture_default_str();
-  app->add_option("--synth-height", f->synth_height, "synthetic frame height")->capture_default_str();
+  app->add_option("--synth-height", f->synth_height, "synthetic frame height")
+      ->capture_default_str();
   app->add_option("--synth-seed", f->synth_seed, "synthetic generator seed")->capture_default_str();
   app->add_option("--limit", f->limit, "load at most this many inputs (0 = all)")
       ->capture_default_str();
 }
 
 absl::StatusOr<LoadedInputs> LoadInputs(const InputFlags& f, bool per_frame) {
-  const int sources = !f.dataset.empty() + !f.frames_dir.empty() + !f.image.empty() + (f.synthetic > 0);
+  const int sources =
+      !f.dataset.empty() + !f.frames_dir.empty() + !f.image.empty() + (f.synthetic > 0);
   if (sources != 1) {
     return absl::InvalidArgumentError(
         "give exactly one input source: --dataset, --frames-dir, --image or --synthetic N");

@@ -12,16 +12,16 @@
 namespace potamoi::client {
 
 struct InputFlags {
-  std::string dataset;            // WaterVG-format dataset
-  std::string split = "val";      // with --dataset: train | val | test | all; an empty split
-                                  // falls back to test, train, val
-  std::string frames_dir;         // images (+ same-stem radar CSV / calib txt)
+  std::string dataset;              // WaterVG-format dataset
+  std::string split = "val";        // with --dataset: train | val | test | all; an empty split
+                                    // falls back to test, train, val
+  std::string frames_dir;           // images (+ same-stem radar CSV / calib txt)
   std::string image, radar, calib;  // one frame; --calib also serves --frames-dir
-  std::string prompt;             // overrides the samples' prompts
-  int synthetic = 0;              // generate this many scenes
+  std::string prompt;               // overrides the samples' prompts
+  int synthetic = 0;                // generate this many scenes
   int synth_width = 640, synth_height = 360;
   uint64_t synth_seed = 1;
-  int limit = 16;                 // at most this many inputs (0 = all)
+  int limit = 16;  // at most this many inputs (0 = all)
 };
 
 // Adds --dataset, --split, --frames-dir, --image, --radar, --calib, --prompt, --synthetic,

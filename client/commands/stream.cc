@@ -45,7 +45,9 @@ class StreamCommand : public Command {
 
   CLI::App* Register(CLI::App& app) override {
     CLI::App* cmd = app.add_subcommand("stream", "stream frames over GroundStream at a frame rate");
-    cmd->add_option("--fps", fps_, "frames per second")->check(CLI::Range(0.01, 1000.0))->capture_default_str();
+    cmd->add_option("--fps", fps_, "frames per second")
+        ->check(CLI::Range(0.01, 1000.0))
+        ->capture_default_str();
     cmd->add_option("--drop-policy", drop_policy_, "server-side policy when frames pile up")
         ->check(CLI::IsMember({"latest", "queue"}))
         ->capture_default_str();
@@ -98,7 +100,8 @@ class StreamCommand : public Command {
       if (!quiet_) PrintFrame(r, inputs[r.input]);
       if (!overlay_dir_.empty() && r.status_code == 0 && !r.dropped) {
         const std::string name = absl::StrCat(r.sequence, "_", inputs[r.input].id, ".png");
-        absl::Status s = WriteOverlay(std::filesystem::path(overlay_dir_) / name, inputs[r.input], resp.result());
+        absl::Status s = WriteOverlay(std::filesystem::path(overlay_dir_) / name, inputs[r.input],
+                                      resp.result());
         if (!s.ok()) std::cerr << "stream: overlay " << name << ": " << s << "\n";
       }
     }
@@ -114,7 +117,8 @@ class StreamCommand : public Command {
     PrintSummary(seconds);
     POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
     if (!st.ok() && answered < total) return FromGrpc(st, "GroundStream");
-    if (!config_ok) return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
+    if (!config_ok)
+      return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
     return absl::OkStatus();
   }
 
@@ -124,7 +128,8 @@ class StreamCommand : public Command {
     c.set_prompt(first.prompt);
     if (first.has_calibration) rpc::FillCalibration(first.calibration, c.mutable_calibration());
     *c.mutable_options() = ToGroundOptions(flags_);
-    c.set_drop_policy(drop_policy_ == "queue" ? v1::DROP_POLICY_QUEUE : v1::DROP_POLICY_LATEST_ONLY);
+    c.set_drop_policy(drop_policy_ == "queue" ? v1::DROP_POLICY_QUEUE
+                                              : v1::DROP_POLICY_LATEST_ONLY);
     c.set_max_queued_frames(max_queued_);
     c.set_stream_id("potamoi-client-stream");
     return c;
@@ -152,7 +157,8 @@ class StreamCommand : public Command {
       prompt = inputs[k].prompt;
       v1::StreamRequest req;
       const int64_t now_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                                 std::chrono::system_clock::now().time_since_epoch()).count();
+                                 std::chrono::system_clock::now().time_since_epoch())
+                                 .count();
       *req.mutable_frame() = rpc::BuildFrame(inputs[k], i + 1, now_us, new_prompt);
       {
         std::lock_guard<std::mutex> lock(mu_);
@@ -181,9 +187,10 @@ class StreamCommand : public Command {
   }
 
   void PrintHeader(size_t total) const {
-    std::cout << "stream: " << total << " frames from " << inputs_description_ << " at "
-              << fps_ << " fps, drop policy " << drop_policy_ << "\n"
-              << "   seq  frame                 status            latency ms  targets  queue ms  server ms\n";
+    std::cout << "stream: " << total << " frames from " << inputs_description_ << " at " << fps_
+              << " fps, drop policy " << drop_policy_ << "\n"
+              << "   seq  frame                 status            latency ms  targets  queue ms  "
+                 "server ms\n";
   }
 
   void PrintFrame(const FrameRecord& r, const rpc::FrameInput& in) const {
@@ -228,18 +235,27 @@ class StreamCommand : public Command {
     if (json_.empty()) return absl::OkStatus();
     nlohmann::ordered_json frames = nlohmann::ordered_json::array();
     for (const FrameRecord& r : records_) {
-      frames.push_back({{"sequence", r.sequence}, {"frame", inputs[r.input].id},
-                        {"answered", r.answered}, {"status", bench::StatusCodeName(r.status_code)},
-                        {"status_message", r.status_message}, {"dropped", r.dropped},
-                        {"superseded_by", r.superseded_by}, {"latency_ms", r.latency_ms},
-                        {"targets", r.targets}, {"queue_ms", r.queue_ms},
+      frames.push_back({{"sequence", r.sequence},
+                        {"frame", inputs[r.input].id},
+                        {"answered", r.answered},
+                        {"status", bench::StatusCodeName(r.status_code)},
+                        {"status_message", r.status_message},
+                        {"dropped", r.dropped},
+                        {"superseded_by", r.superseded_by},
+                        {"latency_ms", r.latency_ms},
+                        {"targets", r.targets},
+                        {"queue_ms", r.queue_ms},
                         {"server_total_ms", r.server_total_ms}});
     }
-    nlohmann::ordered_json j = {
-        {"fps", fps_}, {"drop_policy", drop_policy_}, {"seconds", seconds},
-        {"latency_ms", {{"p50", summary_.p50}, {"p90", summary_.p90}, {"p99", summary_.p99},
-                        {"max", summary_.max}}},
-        {"frames", std::move(frames)}};
+    nlohmann::ordered_json j = {{"fps", fps_},
+                                {"drop_policy", drop_policy_},
+                                {"seconds", seconds},
+                                {"latency_ms",
+                                 {{"p50", summary_.p50},
+                                  {"p90", summary_.p90},
+                                  {"p99", summary_.p99},
+                                  {"max", summary_.max}}},
+                                {"frames", std::move(frames)}};
     std::ofstream out(json_);
     out << j.dump(2) << "\n";
     if (!out) return absl::InternalError(absl::StrCat(json_, ": cannot write"));

@@ -11,8 +11,8 @@ namespace {
 
 // Per-sample matching result for one IoU threshold, in the sample's score order.
 struct SampleMatches {
-  std::vector<double> scores;               // [n_dt] sorted, cut to max_dets
-  std::vector<std::vector<bool>> matched;   // [n_iou][n_dt]
+  std::vector<double> scores;              // [n_dt] sorted, cut to max_dets
+  std::vector<std::vector<bool>> matched;  // [n_iou][n_dt]
   int num_ground_truth = 0;
 };
 
@@ -66,8 +66,7 @@ SampleMatches MatchSample(const SampleBoxes& sample, const CocoParams& params) {
 // COCOeval.accumulate for one IoU threshold: precision at the recall thresholds and the
 // final recall, given the merged (score-sorted) match flags.
 void AccumulateThreshold(const std::vector<bool>& tps, int n_gt,
-                         const std::vector<double>& recall_thresholds, double* ap,
-                         double* recall) {
+                         const std::vector<double>& recall_thresholds, double* ap, double* recall) {
   const size_t nd = tps.size();
   std::vector<double> rc(nd), pr(nd);
   double tp = 0, fp = 0;

@@ -49,10 +49,10 @@ CocoParams DefaultCocoParams();
 
 struct CocoResult {
   // -1 (pycocotools' "undefined") when no sample has a ground-truth box.
-  double ap = -1;    // mean over all IoU thresholds (AP50-95 with the defaults)
-  double ap50 = -1;  // at IoU 0.50 (-1 also when 0.5 is not among the thresholds)
-  double ap75 = -1;  // at IoU 0.75 (likewise)
-  double ar = -1;    // mean recall over all IoU thresholds (AR50-95 @ max_dets)
+  double ap = -1;                      // mean over all IoU thresholds (AP50-95 with the defaults)
+  double ap50 = -1;                    // at IoU 0.50 (-1 also when 0.5 is not among the thresholds)
+  double ap75 = -1;                    // at IoU 0.75 (likewise)
+  double ar = -1;                      // mean recall over all IoU thresholds (AR50-95 @ max_dets)
   std::vector<double> ap_per_iou;      // [n_iou], -1 when undefined
   std::vector<double> recall_per_iou;  // [n_iou], -1 when undefined
   int num_ground_truth = 0;

@@ -123,8 +123,8 @@ std::string GroupTable(const std::string& title, const std::vector<GroupMetrics>
   output::Table t({title, "samples", "targets", "AP50", "AP50-95", "AR50-95", "mIoU"});
   for (const GroupMetrics& g : groups) {
     t.AddRow({g.name, std::to_string(g.num_samples), std::to_string(g.boxes.num_ground_truth),
-              Percent(g.boxes.ap50, true), Percent(g.boxes.ap, true),
-              Percent(g.boxes.ar, true), Percent(g.miou(), false)});
+              Percent(g.boxes.ap50, true), Percent(g.boxes.ap, true), Percent(g.boxes.ar, true),
+              Percent(g.miou(), false)});
   }
   return t.ToMarkdown();
 }
@@ -156,10 +156,10 @@ absl::StatusOr<EvalReport> Evaluate(const std::vector<data::Annotation>& annotat
   report.overall = Aggregate("all", all, params);
   report.by_sentence_pattern = GroupBy<data::SentencePattern>(
       scored, [](const Scored& s) { return s.pattern; }, params);
-  report.by_query_type =
-      GroupBy<data::QueryType>(scored, [](const Scored& s) { return s.query_type; }, params);
-  report.by_waterway =
-      GroupBy<data::Waterway>(scored, [](const Scored& s) { return s.waterway; }, params);
+  report.by_query_type = GroupBy<data::QueryType>(
+      scored, [](const Scored& s) { return s.query_type; }, params);
+  report.by_waterway = GroupBy<data::Waterway>(
+      scored, [](const Scored& s) { return s.waterway; }, params);
   return report;
 }
 

@@ -42,8 +42,8 @@ struct EvalReport {
   std::vector<GroupMetrics> by_sentence_pattern;  // enum order, only values present
   std::vector<GroupMetrics> by_query_type;        // likewise
   std::vector<GroupMetrics> by_waterway;          // likewise
-  int missing_predictions = 0;  // annotations without a prediction
-  int extra_predictions = 0;    // predictions without an annotation
+  int missing_predictions = 0;                    // annotations without a prediction
+  int extra_predictions = 0;                      // predictions without an annotation
 };
 
 // InvalidArgument when a predicted mask's size differs from its annotation's image size

@@ -14,9 +14,7 @@ double SafeRatio(uint64_t num, uint64_t den) {
                   : static_cast<double>(num) / static_cast<double>(den);
 }
 
-bool IsEmpty(const data::RleMask& m) {
-  return m.counts.empty() || (m.height == 0 && m.width == 0);
-}
+bool IsEmpty(const data::RleMask& m) { return m.counts.empty() || (m.height == 0 && m.width == 0); }
 
 }  // namespace
 
@@ -56,10 +54,9 @@ absl::StatusOr<MaskConfusion> CompareMasks(const data::RleMask& ground_truth,
   }
   POTAMOI_CLIENT_RETURN_IF_ERROR(data::Validate(prediction));
   if (prediction.height != ground_truth.height || prediction.width != ground_truth.width) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("predicted mask: expected size [", ground_truth.height, ", ",
-                     ground_truth.width, "], got [", prediction.height, ", ",
-                     prediction.width, "]"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "predicted mask: expected size [", ground_truth.height, ", ", ground_truth.width,
+        "], got [", prediction.height, ", ", prediction.width, "]"));
   }
   const uint64_t pred_area = prediction.Area();
   const uint64_t inter = data::IntersectionArea(ground_truth, prediction);

@@ -5,8 +5,8 @@
 //
 // Usage:
 //   MaskConfusion total;
-//   for (...) { POTAMOI_CLIENT_ASSIGN_OR_RETURN(MaskConfusion c, CompareMasks(gt, pred)); total.Add(c); }
-//   double miou = total.MeanIou();
+//   for (...) { POTAMOI_CLIENT_ASSIGN_OR_RETURN(MaskConfusion c, CompareMasks(gt, pred));
+//   total.Add(c); } double miou = total.MeanIou();
 //
 // Thread-safe: pure functions and a value type.
 #pragma once
@@ -25,9 +25,7 @@ struct MaskConfusion {
   uint64_t true_positive = 0;   // foreground in both
 
   void Add(const MaskConfusion& other);
-  uint64_t total() const {
-    return true_negative + false_positive + false_negative + true_positive;
-  }
+  uint64_t total() const { return true_negative + false_positive + false_negative + true_positive; }
   // NaN when the class appears in neither the ground truth nor the prediction.
   double BackgroundIou() const;
   double ForegroundIou() const;

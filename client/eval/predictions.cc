@@ -79,8 +79,8 @@ absl::StatusOr<Prediction> ParsePrediction(std::string_view line) {
   if (targets != j.end() && !targets->is_null()) {
     if (!targets->is_array()) return FieldError("targets", "expected an array");
     for (size_t i = 0; i < targets->size(); ++i) {
-      POTAMOI_CLIENT_ASSIGN_OR_RETURN(
-          PredictedTarget t, ParseTarget((*targets)[i], absl::StrCat("targets[", i, "]")));
+      POTAMOI_CLIENT_ASSIGN_OR_RETURN(PredictedTarget t,
+                                      ParseTarget((*targets)[i], absl::StrCat("targets[", i, "]")));
       p.targets.push_back(t);
     }
   }

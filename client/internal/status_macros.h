@@ -17,10 +17,11 @@
 #define POTAMOI_CLIENT_CONCAT(a, b) POTAMOI_CLIENT_CONCAT_INNER(a, b)
 
 // POTAMOI_CLIENT_ASSIGN_OR_RETURN(auto x, Foo()); `lhs` may be a declaration.
-#define POTAMOI_CLIENT_ASSIGN_OR_RETURN(lhs, expr) \
-  POTAMOI_CLIENT_ASSIGN_OR_RETURN_IMPL(POTAMOI_CLIENT_CONCAT(potamoi_client_or_, __LINE__), lhs, expr)
+#define POTAMOI_CLIENT_ASSIGN_OR_RETURN(lhs, expr)                                               \
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN_IMPL(POTAMOI_CLIENT_CONCAT(potamoi_client_or_, __LINE__), lhs, \
+                                       expr)
 
 #define POTAMOI_CLIENT_ASSIGN_OR_RETURN_IMPL(tmp, lhs, expr) \
-  auto tmp = (expr);                                          \
-  if (!tmp.ok()) return std::move(tmp).status();              \
+  auto tmp = (expr);                                         \
+  if (!tmp.ok()) return std::move(tmp).status();             \
   lhs = std::move(tmp).value()

@@ -9,7 +9,7 @@
 namespace potamoi::client::output {
 namespace {
 
-const cv::Scalar kPalette[] = {{200, 90, 30}, {40, 160, 40}, {30, 30, 210},
+const cv::Scalar kPalette[] = {{200, 90, 30},  {40, 160, 40}, {30, 30, 210},
                                {160, 40, 160}, {0, 150, 200}, {90, 90, 90}};
 const cv::Scalar kInk(40, 40, 40);
 const cv::Scalar kGrid(225, 225, 225);

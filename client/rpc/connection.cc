@@ -42,8 +42,7 @@ grpc::Status WithRetries(Connection& c, int* attempts_out, Call call) {
   const ConnectionOptions& o = c.options();
   const int max_attempts = std::max(1, o.retry.max_attempts);
   const bool has_deadline = o.deadline_ms > 0;
-  const auto deadline =
-      std::chrono::system_clock::now() + std::chrono::milliseconds(o.deadline_ms);
+  const auto deadline = std::chrono::system_clock::now() + std::chrono::milliseconds(o.deadline_ms);
   thread_local std::mt19937_64 rng(std::random_device{}());
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   grpc::Status status;
@@ -83,8 +82,7 @@ absl::StatusOr<std::string> ReadFileToString(const std::string& path) {
   return ss.str();
 }
 
-absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(
-    const ConnectionOptions& options) {
+absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(const ConnectionOptions& options) {
   if (options.targets.empty()) return absl::InvalidArgumentError("no --target given");
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ChannelCredentials> creds,
                                   MakeCredentials(options));

@@ -28,7 +28,8 @@ absl::StatusOr<FrameInput> LoadFileInput(const std::filesystem::path& image,
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(in.image_bytes, ReadFileToString(image.string()));
   absl::StatusOr<cv::Mat> decoded = DecodeImage(in.image_bytes);
   if (!decoded.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(image.string(), ": ", decoded.status().message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(image.string(), ": ", decoded.status().message()));
   }
   in.image_width = decoded->cols;
   in.image_height = decoded->rows;

@@ -72,8 +72,8 @@ absl::StatusOr<bool> AsBool(const Json& v, std::string_view path) {
 absl::StatusOr<BoxXyxy> AsBox(const Json& v, std::string_view path) {
   if (!v.is_array() || v.size() != 4) {
     return FieldError(path, internal::Cat("expected [x1, y1, x2, y2] (4 numbers), got ",
-                                         v.is_array() ? internal::Cat(v.size(), " elements")
-                                                      : std::string(TypeName(v))));
+                                          v.is_array() ? internal::Cat(v.size(), " elements")
+                                                       : std::string(TypeName(v))));
   }
   BoxXyxy box;
   for (size_t i = 0; i < 4; ++i) {

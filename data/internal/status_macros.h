@@ -7,9 +7,9 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
-#define POTAMOI_DATA_RETURN_IF_ERROR(expr)            \
-  do {                                                \
-    ::absl::Status potamoi_data_status_ = (expr);     \
+#define POTAMOI_DATA_RETURN_IF_ERROR(expr)                       \
+  do {                                                           \
+    ::absl::Status potamoi_data_status_ = (expr);                \
     if (!potamoi_data_status_.ok()) return potamoi_data_status_; \
   } while (false)
 
@@ -21,6 +21,6 @@
   POTAMOI_DATA_ASSIGN_OR_RETURN_IMPL(POTAMOI_DATA_CONCAT(potamoi_data_or_, __LINE__), lhs, expr)
 
 #define POTAMOI_DATA_ASSIGN_OR_RETURN_IMPL(tmp, lhs, expr) \
-  auto tmp = (expr);                                        \
-  if (!tmp.ok()) return std::move(tmp).status();            \
+  auto tmp = (expr);                                       \
+  if (!tmp.ok()) return std::move(tmp).status();           \
   lhs = std::move(tmp).value()

@@ -19,8 +19,7 @@ inline std::string_view Piece(const std::string& s) { return s; }
 inline std::string_view Piece(absl::string_view s) { return {s.data(), s.size()}; }
 inline std::string_view Piece(char c) = delete;  // ambiguous intent: use a string
 template <std::integral T>
-  requires(!std::same_as<T, char> && !std::same_as<T, bool>)
-std::string Piece(T v) {
+requires(!std::same_as<T, char> && !std::same_as<T, bool>) std::string Piece(T v) {
   return std::to_string(v);
 }
 
@@ -51,7 +50,9 @@ inline std::vector<std::string_view> Split(std::string_view s, char sep) {
   }
 }
 
-inline bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
+inline bool IsSpace(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
+}
 
 inline std::string_view Strip(std::string_view s) {
   while (!s.empty() && IsSpace(s.front())) s.remove_prefix(1);

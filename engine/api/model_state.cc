@@ -53,7 +53,8 @@ ModelInfo BuildInfo(const Model& m) {
   info.vision_only = m.vision_only();
   info.parameters = m.total_parameters();
   info.macs_per_sample = m.total_macs();
-  for (const ModuleStats& s : m.module_stats()) info.modules.push_back({s.name, s.parameters, s.macs});
+  for (const ModuleStats& s : m.module_stats())
+    info.modules.push_back({s.name, s.parameters, s.macs});
   return info;
 }
 
@@ -79,7 +80,8 @@ absl::StatusOr<std::shared_ptr<ModelState>> CreateModelState(std::shared_ptr<con
   state->rvp = std::make_unique<pre::RvpBuilder>(*pc);
   const auto bytes = model->tokenizer_model();
   if (bytes.empty()) {
-    return absl::InvalidArgumentError("model has no 'tokenizer.model' tensor (SentencePiece model)");
+    return absl::InvalidArgumentError(
+        "model has no 'tokenizer.model' tensor (SentencePiece model)");
   }
   auto tok = tokenizer::Tokenizer::FromModelBytes(
       std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),

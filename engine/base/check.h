@@ -20,8 +20,8 @@ namespace potamoi::internal {
 
 }  // namespace potamoi::internal
 
-#define POTAMOI_CHECK(cond)                                             \
-  do {                                                                  \
+#define POTAMOI_CHECK(cond)                                                   \
+  do {                                                                        \
     if (!(cond)) ::potamoi::internal::CheckFailed(__FILE__, __LINE__, #cond); \
   } while (0)
 

@@ -17,18 +17,17 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
-#define POTAMOI_RETURN_IF_ERROR(expr)                      \
-  do {                                                     \
-    const ::absl::Status potamoi_status_ = (expr);         \
-    if (!potamoi_status_.ok()) return potamoi_status_;     \
+#define POTAMOI_RETURN_IF_ERROR(expr)                  \
+  do {                                                 \
+    const ::absl::Status potamoi_status_ = (expr);     \
+    if (!potamoi_status_.ok()) return potamoi_status_; \
   } while (0)
 
 #define POTAMOI_INTERNAL_CONCAT2(a, b) a##b
 #define POTAMOI_INTERNAL_CONCAT(a, b) POTAMOI_INTERNAL_CONCAT2(a, b)
 
 #define POTAMOI_ASSIGN_OR_RETURN(lhs, expr) \
-  POTAMOI_INTERNAL_ASSIGN_OR_RETURN(        \
-      POTAMOI_INTERNAL_CONCAT(potamoi_statusor_, __LINE__), lhs, expr)
+  POTAMOI_INTERNAL_ASSIGN_OR_RETURN(POTAMOI_INTERNAL_CONCAT(potamoi_statusor_, __LINE__), lhs, expr)
 
 #define POTAMOI_INTERNAL_ASSIGN_OR_RETURN(tmp, lhs, expr) \
   auto tmp = (expr);                                      \

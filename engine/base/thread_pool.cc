@@ -55,8 +55,7 @@ void ThreadPool::WorkerLoop(int worker) {
   }
 }
 
-void ThreadPool::ParallelForRange(int64_t n,
-                                  absl::FunctionRef<void(int64_t, int64_t, int)> fn) {
+void ThreadPool::ParallelForRange(int64_t n, absl::FunctionRef<void(int64_t, int64_t, int)> fn) {
   if (n <= 0) return;
   const int parts = static_cast<int>(std::min<int64_t>(n, n_threads_));
   // Inline when there is nothing to share or when called from inside a task.

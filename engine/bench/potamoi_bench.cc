@@ -11,6 +11,8 @@
 // mean / p50 / p99 / min, samples/s, GFLOP/s (2 x the model's MACs per sample, without
 // the text encoder, whose output comes from the prompt cache in the timed loop), and
 // the mean time per stage (Engine::last_run_times), as text or --json.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -19,7 +21,6 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <unistd.h>
 #include <random>
 #include <string>
 #include <vector>
@@ -60,8 +61,9 @@ bool ExportRandom(const Flags& f, const std::string& out) {
     config_arg = out + ".config.json";
     std::ofstream(config_arg) << cfg.dump(1);
   }
-  const std::string cmd = "/usr/bin/python3 " + ShellQuote(f.source_dir + "/tools/reference/export.py") +
-                          " --config " + ShellQuote(config_arg) + " --random-init --seed " +
+  const std::string cmd = "/usr/bin/python3 " +
+                          ShellQuote(f.source_dir + "/tools/reference/export.py") + " --config " +
+                          ShellQuote(config_arg) + " --random-init --seed " +
                           std::to_string(f.seed) + " --out " + ShellQuote(out) + " > /dev/null";
   return std::system(cmd.c_str()) == 0;
 }
@@ -112,8 +114,8 @@ int Run(const Flags& f) {
   }
   const auto& info = potamoi::engine::GetModelInfo(**model);
   if (f.resolution > 0 && (info.input_width != f.resolution || info.input_height != f.resolution)) {
-    std::cerr << "potamoi-bench: the model's input is " << info.input_width << "x" << info.input_height
-              << ", not --resolution " << f.resolution << "\n";
+    std::cerr << "potamoi-bench: the model's input is " << info.input_width << "x"
+              << info.input_height << ", not --resolution " << f.resolution << "\n";
     return 1;
   }
   Engine engine(*model, {.n_threads = f.threads, .max_batch_size = f.batch});
@@ -123,7 +125,8 @@ int Run(const Flags& f) {
   const std::vector<uint8_t> frame = SyntheticFrame(w0, h0, &rng);
   std::vector<potamoi::engine::RadarPoint> points;
   std::uniform_real_distribution<float> ux(-30, 30), uz(2, 120), uv(-5, 5), up(0, 30);
-  for (int i = 0; i < 400; ++i) points.push_back({ux(rng), ux(rng) / 10, uz(rng), uv(rng), up(rng), -1});
+  for (int i = 0; i < 400; ++i)
+    points.push_back({ux(rng), ux(rng) / 10, uz(rng), uv(rng), up(rng), -1});
   auto calib = potamoi::engine::MakeCalibration(
       std::vector<double>{1000, 0, 960, 0, 1000, 540, 0, 0, 1},
       std::vector<double>{1, 0, 0, 0, 0, 1, 0, 0.5, 0, 0, 1, 0, 0, 0, 0, 1});
@@ -178,31 +181,37 @@ int Run(const Flags& f) {
   double prep = 0;
   for (double v : prepare_ms) prep += v / prepare_ms.size();
 
-  nlohmann::json j = {{"model", info.name},       {"version", info.version},
+  nlohmann::json j = {{"model", info.name},
+                      {"version", info.version},
                       {"input", {info.input_height, info.input_width}},
-                      {"batch", f.batch},         {"threads", f.threads},
-                      {"iters", f.iters},         {"warmup", f.warmup},
+                      {"batch", f.batch},
+                      {"threads", f.threads},
+                      {"iters", f.iters},
+                      {"warmup", f.warmup},
                       {"macs_per_sample", info.macs_per_sample},
                       {"forward_macs_per_sample", forward_macs},
                       {"parameters", info.parameters},
                       {"latency_ms", {{"mean", mean}, {"p50", p50}, {"p99", p99}, {"min", min}}},
-                      {"samples_per_s", samples_per_s}, {"gflops", gflops},
+                      {"samples_per_s", samples_per_s},
+                      {"gflops", gflops},
                       {"prepare_ms_per_sample", prep}};
-  for (const auto& name : stage_order) j["stages_ms"].push_back({{"name", name}, {"ms", stage_ms[name]}});
+  for (const auto& name : stage_order)
+    j["stages_ms"].push_back({{"name", name}, {"ms", stage_ms[name]}});
   j["samples_ms"] = latency_ms;
   if (f.json) {
     std::cout << j.dump(1) << "\n";
   } else {
     std::printf("model %s (%s), input %dx%d, batch %d, threads %d, %d iters after %d warm-up\n",
-                info.name.c_str(), info.version.c_str(), info.input_width, info.input_height, f.batch,
-                f.threads, f.iters, f.warmup);
+                info.name.c_str(), info.version.c_str(), info.input_width, info.input_height,
+                f.batch, f.threads, f.iters, f.warmup);
     std::printf("  parameters %.2fM, %.3f GMAC/sample (%.3f without the text encoder)\n",
                 info.parameters / 1e6, info.macs_per_sample / 1e9, forward_macs / 1e9);
     std::printf("  latency ms: mean %.2f  p50 %.2f  p99 %.2f  min %.2f\n", mean, p50, p99, min);
     std::printf("  %.2f samples/s, %.2f GFLOP/s; Prepare %.2f ms/sample (1920x1080 + 400 points)\n",
                 samples_per_s, gflops, prep);
     std::printf("  per stage (mean ms):\n");
-    for (const auto& name : stage_order) std::printf("    %-24s %9.3f\n", name.c_str(), stage_ms[name]);
+    for (const auto& name : stage_order)
+      std::printf("    %-24s %9.3f\n", name.c_str(), stage_ms[name]);
   }
   if (!f.out_json.empty()) std::ofstream(f.out_json) << j.dump(1) << "\n";
   return 0;
@@ -215,7 +224,8 @@ int main(int argc, char** argv) {
   Flags f;
   if (const char* s = std::getenv("POTAMOI_SOURCE_DIR")) f.source_dir = s;
   auto* model = app.add_option("--model", f.model, "model file (.safetensors from export.py)");
-  auto* config = app.add_option("--config", f.config, "config name for --random (tools/reference/configs)");
+  auto* config =
+      app.add_option("--config", f.config, "config name for --random (tools/reference/configs)");
   app.add_flag("--random", f.random, "export a random-weight model of --config with export.py");
   app.add_option("--resolution", f.resolution, "square input size for --random (multiple of 64)");
   app.add_option("--batch", f.batch, "samples per Run")->check(CLI::Range(1, 64));

@@ -13,8 +13,10 @@ absl::StatusOr<Arw> Arw::Build(const WeightFile& w, int stage, int channels) {
   m.stage_ = stage;
   m.channels_ = channels;
   const std::string p = absl::StrCat("arw.", stage, ".");
-  POTAMOI_ASSIGN_OR_RETURN(m.proj_, LoadConv(w, p + "proj", channels, channels, 1, 1, 1, Activation::kGelu));
-  POTAMOI_ASSIGN_OR_RETURN(m.spatial_, LoadConv(w, p + "spatial", channels, 1, 1, 1, 1, Activation::kGelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.proj_,
+                           LoadConv(w, p + "proj", channels, channels, 1, 1, 1, Activation::kGelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.spatial_,
+                           LoadConv(w, p + "spatial", channels, 1, 1, 1, 1, Activation::kGelu));
   return m;
 }
 

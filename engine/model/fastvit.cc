@@ -2,9 +2,8 @@
 
 #include <cmath>
 
-#include "engine/base/check.h"
-
 #include "absl/strings/str_cat.h"
+#include "engine/base/check.h"
 #include "engine/base/status_macros.h"
 #include "engine/ops/attention.h"
 
@@ -14,9 +13,12 @@ absl::StatusOr<FastVit> FastVit::Build(const ModelConfig& cfg, const WeightFile&
   const ImageEncoderConfig& ie = cfg.image;
   FastVit m;
   const int c0 = ie.dims[0];
-  POTAMOI_ASSIGN_OR_RETURN(m.stem_[0], LoadConv(w, "img.stem.0", 3, c0, 3, 2, 1, Activation::kGelu));
-  POTAMOI_ASSIGN_OR_RETURN(m.stem_[1], LoadConv(w, "img.stem.1", c0, c0, 3, 2, c0, Activation::kGelu));
-  POTAMOI_ASSIGN_OR_RETURN(m.stem_[2], LoadConv(w, "img.stem.2", c0, c0, 1, 1, 1, Activation::kGelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.stem_[0],
+                           LoadConv(w, "img.stem.0", 3, c0, 3, 2, 1, Activation::kGelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.stem_[1],
+                           LoadConv(w, "img.stem.1", c0, c0, 3, 2, c0, Activation::kGelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.stem_[2],
+                           LoadConv(w, "img.stem.2", c0, c0, 1, 1, 1, Activation::kGelu));
   for (int s = 0; s < 4; ++s) {
     Stage& st = m.stages_[s];
     const int c = ie.dims[s];
@@ -25,13 +27,16 @@ absl::StatusOr<FastVit> FastVit::Build(const ModelConfig& cfg, const WeightFile&
     st.channels = c;
     if (s > 0) {
       st.has_down = true;
-      POTAMOI_ASSIGN_OR_RETURN(st.down_lk, LoadConv(w, p + "down.lk", ie.dims[s - 1], c, ie.down_patch_size, 2,
-                                                    ie.dims[s - 1], Activation::kNone));
-      POTAMOI_ASSIGN_OR_RETURN(st.down_pw, LoadConv(w, p + "down.pw", c, c, 1, 1, 1, Activation::kGelu));
+      POTAMOI_ASSIGN_OR_RETURN(st.down_lk,
+                               LoadConv(w, p + "down.lk", ie.dims[s - 1], c, ie.down_patch_size, 2,
+                                        ie.dims[s - 1], Activation::kNone));
+      POTAMOI_ASSIGN_OR_RETURN(st.down_pw,
+                               LoadConv(w, p + "down.pw", c, c, 1, 1, 1, Activation::kGelu));
     }
     if (ie.repcpe[s]) {
       st.has_cpe = true;
-      POTAMOI_ASSIGN_OR_RETURN(st.cpe, LoadConv(w, p + "cpe", c, c, ie.cpe_kernel, 1, c, Activation::kNone));
+      POTAMOI_ASSIGN_OR_RETURN(
+          st.cpe, LoadConv(w, p + "cpe", c, c, ie.cpe_kernel, 1, c, Activation::kNone));
     }
     for (int j = 0; j < ie.layers[s]; ++j) {
       const std::string b = absl::StrCat(p, "blocks.", j, ".");
@@ -43,15 +48,18 @@ absl::StatusOr<FastVit> FastVit::Build(const ModelConfig& cfg, const WeightFile&
         POTAMOI_ASSIGN_OR_RETURN(blk.qkv, LoadLinearAsConv(w, b + "attn.qkv", c, 3 * c));
         POTAMOI_ASSIGN_OR_RETURN(blk.proj, LoadLinearAsConv(w, b + "attn.proj", c, c));
       } else {
-        POTAMOI_ASSIGN_OR_RETURN(blk.mixer, LoadConv(w, b + "mixer", c, c, ie.repmixer_kernel, 1, c, Activation::kNone));
+        POTAMOI_ASSIGN_OR_RETURN(
+            blk.mixer, LoadConv(w, b + "mixer", c, c, ie.repmixer_kernel, 1, c, Activation::kNone));
       }
-      POTAMOI_ASSIGN_OR_RETURN(blk.ffn.dw, LoadConv(w, b + "ffn.dw", c, c, 7, 1, c, Activation::kNone));
+      POTAMOI_ASSIGN_OR_RETURN(blk.ffn.dw,
+                               LoadConv(w, b + "ffn.dw", c, c, 7, 1, c, Activation::kNone));
       POTAMOI_ASSIGN_OR_RETURN(WeightTensor w1, w.Float(b + "ffn.fc1.weight", {hidden, c, 1, 1}));
       POTAMOI_ASSIGN_OR_RETURN(WeightTensor b1, w.Float(b + "ffn.fc1.bias", {hidden}));
       POTAMOI_ASSIGN_OR_RETURN(WeightTensor w2, w.Float(b + "ffn.fc2.weight", {c, hidden, 1, 1}));
       POTAMOI_ASSIGN_OR_RETURN(WeightTensor b2, w.Float(b + "ffn.fc2.bias", {c}));
-      POTAMOI_ASSIGN_OR_RETURN(blk.ffn.mlp,
-                               PointwiseMlp::Create(c, hidden, c, w1.data, b1.data, Activation::kGelu, w2.data, b2.data));
+      POTAMOI_ASSIGN_OR_RETURN(
+          blk.ffn.mlp, PointwiseMlp::Create(c, hidden, c, w1.data, b1.data, Activation::kGelu,
+                                            w2.data, b2.data));
       st.blocks.push_back(std::move(blk));
     }
   }
@@ -74,7 +82,11 @@ void FastVit::RunAttention(const ForwardContext& ctx, const Block& b, const Tens
   const int64_t qkv_stride = 3 * c * tokens;
   const float* base = qkv.data();
   MultiHeadAttention(ctx.op,
-                     {.batch = n, .heads = b.heads, .lq = tokens, .lk = tokens, .head_dim = b.head_dim,
+                     {.batch = n,
+                      .heads = b.heads,
+                      .lq = tokens,
+                      .lk = tokens,
+                      .head_dim = b.head_dim,
                       .scale = 1.0f / std::sqrt(static_cast<float>(b.head_dim))},
                      {base, qkv_stride, tokens, TokenLayout::kChannelMajor},
                      {base + c * tokens, qkv_stride, tokens, TokenLayout::kChannelMajor},

@@ -35,8 +35,8 @@ class FastVit {
   };
   struct Block {
     bool attention = false;
-    Conv2d mixer;          // RepMixer
-    Conv2d qkv, proj;      // attention: 1x1 convs with Linear weights
+    Conv2d mixer;      // RepMixer
+    Conv2d qkv, proj;  // attention: 1x1 convs with Linear weights
     int heads = 0, head_dim = 0;
     Ffn ffn;
   };

@@ -23,6 +23,7 @@ class TextFusion {
 };
 
 // Builds the fusion of image stage `stage` (1..3) for cfg.mhsca.mode.
-absl::StatusOr<std::unique_ptr<TextFusion>> BuildTextFusion(const ModelConfig& cfg, const WeightFile& w, int stage);
+absl::StatusOr<std::unique_ptr<TextFusion>> BuildTextFusion(const ModelConfig& cfg,
+                                                            const WeightFile& w, int stage);
 
 }  // namespace potamoi::engine

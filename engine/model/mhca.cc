@@ -9,7 +9,8 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<std::unique_ptr<Mhca>> Mhca::Build(const ModelConfig& cfg, const WeightFile& w, int stage) {
+absl::StatusOr<std::unique_ptr<Mhca>> Mhca::Build(const ModelConfig& cfg, const WeightFile& w,
+                                                  int stage) {
   auto m = std::make_unique<Mhca>();
   const int c = cfg.image.dims[stage], hidden = cfg.text.hidden_size;
   m->stage_ = stage;
@@ -23,8 +24,10 @@ absl::StatusOr<std::unique_ptr<Mhca>> Mhca::Build(const ModelConfig& cfg, const 
   return m;
 }
 
-Tensor Mhca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tensor& text, const uint8_t* mask) const {
-  const int64_t b = fused.n(), c = channels_, n_tok = fused.plane(), l = text.dim(1), dh = c / heads_;
+Tensor Mhca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tensor& text,
+                     const uint8_t* mask) const {
+  const int64_t b = fused.n(), c = channels_, n_tok = fused.plane(), l = text.dim(1),
+                dh = c / heads_;
   const Tensor out = ctx.Alloc(fused.shape());
   ArenaScope scope(ctx.arena());
   const Tensor q = ctx.Alloc(fused.shape());
@@ -36,10 +39,17 @@ Tensor Mhca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tenso
   ctx.Tap(absl::StrCat("mhca", stage_, ".v"), v);
   const Tensor o = ctx.Alloc(fused.shape());
   MultiHeadAttention(ctx.op,
-                     {.batch = b, .heads = heads_, .lq = n_tok, .lk = l, .head_dim = dh,
-                      .scale = 1.0f / std::sqrt(static_cast<float>(dh)), .mask = mask, .mask_stride = l},
+                     {.batch = b,
+                      .heads = heads_,
+                      .lq = n_tok,
+                      .lk = l,
+                      .head_dim = dh,
+                      .scale = 1.0f / std::sqrt(static_cast<float>(dh)),
+                      .mask = mask,
+                      .mask_stride = l},
                      {q.data(), c * n_tok, n_tok, TokenLayout::kChannelMajor},
-                     {k.data(), l * c, c, TokenLayout::kTokenMajor}, {v.data(), l * c, c, TokenLayout::kTokenMajor},
+                     {k.data(), l * c, c, TokenLayout::kTokenMajor},
+                     {v.data(), l * c, c, TokenLayout::kTokenMajor},
                      {o.data(), c * n_tok, n_tok, TokenLayout::kChannelMajor});
   std::memcpy(out.data(), fused.data(), fused.numel() * sizeof(float));
   out_.Run(ctx.op, o, out, /*accumulate=*/true);

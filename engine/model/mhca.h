@@ -10,7 +10,8 @@ namespace potamoi::engine {
 
 class Mhca : public TextFusion {
  public:
-  static absl::StatusOr<std::unique_ptr<Mhca>> Build(const ModelConfig& cfg, const WeightFile& w, int stage);
+  static absl::StatusOr<std::unique_ptr<Mhca>> Build(const ModelConfig& cfg, const WeightFile& w,
+                                                     int stage);
   Tensor Forward(const ForwardContext& ctx, const Tensor& fused, const Tensor& text,
                  const uint8_t* mask) const override;
   uint64_t Macs(int h, int w, int l) const override;

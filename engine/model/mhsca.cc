@@ -12,7 +12,8 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<std::unique_ptr<TextFusion>> BuildTextFusion(const ModelConfig& cfg, const WeightFile& w, int stage) {
+absl::StatusOr<std::unique_ptr<TextFusion>> BuildTextFusion(const ModelConfig& cfg,
+                                                            const WeightFile& w, int stage) {
   if (cfg.mhsca.mode == "mhca") {
     POTAMOI_ASSIGN_OR_RETURN(auto m, Mhca::Build(cfg, w, stage));
     return std::unique_ptr<TextFusion>(std::move(m));
@@ -21,7 +22,8 @@ absl::StatusOr<std::unique_ptr<TextFusion>> BuildTextFusion(const ModelConfig& c
   return std::unique_ptr<TextFusion>(std::move(m));
 }
 
-absl::StatusOr<std::unique_ptr<Mhsca>> Mhsca::Build(const ModelConfig& cfg, const WeightFile& w, int stage) {
+absl::StatusOr<std::unique_ptr<Mhsca>> Mhsca::Build(const ModelConfig& cfg, const WeightFile& w,
+                                                    int stage) {
   auto m = std::make_unique<Mhsca>();
   const int c = cfg.image.dims[stage], hidden = cfg.text.hidden_size;
   m->stage_ = stage;
@@ -43,7 +45,8 @@ absl::StatusOr<std::unique_ptr<Mhsca>> Mhsca::Build(const ModelConfig& cfg, cons
   return m;
 }
 
-Tensor Mhsca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tensor& text, const uint8_t* mask) const {
+Tensor Mhsca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tensor& text,
+                      const uint8_t* mask) const {
   const int64_t b = fused.n(), c = channels_, h = fused.h(), w = fused.w(), n_tok = h * w;
   const int64_t l = text.dim(1), n_ag = static_cast<int64_t>(agent_) * agent_, dh = c / heads_;
   const Tensor out = ctx.Alloc(fused.shape());
@@ -75,16 +78,26 @@ Tensor Mhsca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tens
   const Tensor va = ctx.Alloc({b, c, agent_, agent_});
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
   MultiHeadAttention(ctx.op,
-                     {.batch = b, .heads = heads_, .lq = n_ag, .lk = l, .head_dim = dh, .scale = scale, .mask = mask,
+                     {.batch = b,
+                      .heads = heads_,
+                      .lq = n_ag,
+                      .lk = l,
+                      .head_dim = dh,
+                      .scale = scale,
+                      .mask = mask,
                       .mask_stride = l},
-                     {ag.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor}, {k.data(), l * c, c, TokenLayout::kTokenMajor},
-                     {v.data(), l * c, c, TokenLayout::kTokenMajor}, {va.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor});
-  const Tensor o = ctx.Alloc(fused.shape());
-  MultiHeadAttention(ctx.op, {.batch = b, .heads = heads_, .lq = n_tok, .lk = n_ag, .head_dim = dh, .scale = scale},
-                     {q.data(), c * n_tok, n_tok, TokenLayout::kChannelMajor},
                      {ag.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor},
-                     {va.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor},
-                     {o.data(), c * n_tok, n_tok, TokenLayout::kChannelMajor});
+                     {k.data(), l * c, c, TokenLayout::kTokenMajor},
+                     {v.data(), l * c, c, TokenLayout::kTokenMajor},
+                     {va.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor});
+  const Tensor o = ctx.Alloc(fused.shape());
+  MultiHeadAttention(
+      ctx.op,
+      {.batch = b, .heads = heads_, .lq = n_tok, .lk = n_ag, .head_dim = dh, .scale = scale},
+      {q.data(), c * n_tok, n_tok, TokenLayout::kChannelMajor},
+      {ag.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor},
+      {va.data(), c * n_ag, n_ag, TokenLayout::kChannelMajor},
+      {o.data(), c * n_tok, n_tok, TokenLayout::kChannelMajor});
   ScaleBiasChannel(ctx.op, o, out_scale_.data(), out_bias_.data(), fused, out);
   ctx.Tap(absl::StrCat("mhsca", stage_), out);
   return out;
@@ -93,7 +106,8 @@ Tensor Mhsca::Forward(const ForwardContext& ctx, const Tensor& fused, const Tens
 uint64_t Mhsca::Macs(int h, int w, int l) const {
   // As the reference counter: the depthwise 1x1 convs (N*C each), the K/V Linears and the
   // attention matmuls 2*n*L*C + 2*N*n*C.
-  const uint64_t n_tok = static_cast<uint64_t>(h) * w, c = channels_, n_ag = static_cast<uint64_t>(agent_) * agent_;
+  const uint64_t n_tok = static_cast<uint64_t>(h) * w, c = channels_,
+                 n_ag = static_cast<uint64_t>(agent_) * agent_;
   return 2 * n_tok * c + k_.Macs(l) + v_.Macs(l) + 2 * n_ag * l * c + 2 * n_tok * n_ag * c;
 }
 

@@ -17,14 +17,16 @@ namespace potamoi::engine {
 
 class Mhsca : public TextFusion {
  public:
-  static absl::StatusOr<std::unique_ptr<Mhsca>> Build(const ModelConfig& cfg, const WeightFile& w, int stage);
+  static absl::StatusOr<std::unique_ptr<Mhsca>> Build(const ModelConfig& cfg, const WeightFile& w,
+                                                      int stage);
   Tensor Forward(const ForwardContext& ctx, const Tensor& fused, const Tensor& text,
                  const uint8_t* mask) const override;
   uint64_t Macs(int h, int w, int l) const override;
 
  private:
   int stage_ = 0, channels_ = 0, heads_ = 0, agent_ = 7, hs_ = 0, ws_ = 0, max_tokens_ = 0;
-  std::vector<float> q_scale_, q_bias_, pos_q_, pos_t_, out_scale_, out_bias_;  // pos_q [C,Hs,Ws], pos_t [Lmax,C]
+  std::vector<float> q_scale_, q_bias_, pos_q_, pos_t_, out_scale_,
+      out_bias_;  // pos_q [C,Hs,Ws], pos_t [Lmax,C]
   Linear k_, v_;
 };
 

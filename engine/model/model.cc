@@ -11,7 +11,8 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<std::unique_ptr<Network>> Network::Build(const ModelConfig& cfg, const WeightFile& w) {
+absl::StatusOr<std::unique_ptr<Network>> Network::Build(const ModelConfig& cfg,
+                                                        const WeightFile& w) {
   auto net = std::make_unique<Network>();
   net->cfg = cfg;
   POTAMOI_ASSIGN_OR_RETURN(net->image, FastVit::Build(cfg, w));
@@ -19,7 +20,8 @@ absl::StatusOr<std::unique_ptr<Network>> Network::Build(const ModelConfig& cfg, 
     POTAMOI_ASSIGN_OR_RETURN(RadarEncoder r, RadarEncoder::Build(cfg, w));
     net->radar = std::move(r);
     for (int j = 0; j < 3; ++j) {
-      POTAMOI_ASSIGN_OR_RETURN(net->arw[j], Arw::Build(w, kFusedStages[j], cfg.image.dims[kFusedStages[j]]));
+      POTAMOI_ASSIGN_OR_RETURN(net->arw[j],
+                               Arw::Build(w, kFusedStages[j], cfg.image.dims[kFusedStages[j]]));
     }
   }
   POTAMOI_ASSIGN_OR_RETURN(net->text, Albert::Build(cfg, w));
@@ -41,7 +43,8 @@ namespace {
 uint64_t PrefixParams(const WeightFile& w, const std::string& prefix) {
   uint64_t n = 0;
   for (const auto& [name, e] : w.entries()) {
-    if (e.dtype == weights::DType::kU8 || name.compare(0, prefix.size() + 1, prefix + ".") != 0) continue;
+    if (e.dtype == weights::DType::kU8 || name.compare(0, prefix.size() + 1, prefix + ".") != 0)
+      continue;
     uint64_t numel = 1;
     for (int64_t d : e.dims) numel *= d;
     n += numel;
@@ -67,15 +70,19 @@ absl::StatusOr<std::shared_ptr<const Model>> Model::Load(const std::string& path
   m->version_ = get(weights::kMetaVersion);
   if (!meta.count(weights::kMetaConfig))
     return absl::InvalidArgumentError(absl::StrCat(path, ": __metadata__ has no 'config'"));
-  m->config_json_ = nlohmann::json::parse(get(weights::kMetaConfig), nullptr, /*allow_exceptions=*/false);
+  m->config_json_ =
+      nlohmann::json::parse(get(weights::kMetaConfig), nullptr, /*allow_exceptions=*/false);
   if (m->config_json_.is_discarded())
-    return absl::InvalidArgumentError(absl::StrCat(path, ": __metadata__ 'config' is not valid JSON"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": __metadata__ 'config' is not valid JSON"));
   auto cfg = ParseModelConfig(m->config_json_);
-  if (!cfg.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", cfg.status().message()));
+  if (!cfg.ok())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", cfg.status().message()));
   m->cfg_ = *std::move(cfg);
   if (m->name_.empty()) m->name_ = m->cfg_.name;
   auto net = Network::Build(m->cfg_, *m->weights_);
-  if (!net.ok()) return absl::Status(net.status().code(), absl::StrCat(path, ": ", net.status().message()));
+  if (!net.ok())
+    return absl::Status(net.status().code(), absl::StrCat(path, ": ", net.status().message()));
   m->network_ = *std::move(net);
   if (m->weights_->Has(weights::kTokenizerTensor)) {
     POTAMOI_ASSIGN_OR_RETURN(m->tokenizer_model_, m->weights_->Bytes(weights::kTokenizerTensor));
@@ -94,12 +101,14 @@ absl::StatusOr<std::shared_ptr<const Model>> Model::Load(const std::string& path
   if (n.radar) {
     add("rad", n.radar->Macs(h, w));
     uint64_t arw = 0;
-    for (int j = 0; j < 3; ++j) arw += n.arw[j].Macs(h >> (2 + kFusedStages[j]), w >> (2 + kFusedStages[j]));
+    for (int j = 0; j < 3; ++j)
+      arw += n.arw[j].Macs(h >> (2 + kFusedStages[j]), w >> (2 + kFusedStages[j]));
     add("arw", arw);
   }
   add("txt", n.text.Macs(l));
   uint64_t fusion = 0;
-  for (int j = 0; j < 3; ++j) fusion += n.fusion[j]->Macs(h >> (2 + kFusedStages[j]), w >> (2 + kFusedStages[j]), l);
+  for (int j = 0; j < 3; ++j)
+    fusion += n.fusion[j]->Macs(h >> (2 + kFusedStages[j]), w >> (2 + kFusedStages[j]), l);
   add(c.mhsca.mode, fusion);
   add("pan", n.pan.Macs(h / 8, w / 8));
   uint64_t rec = 0;
@@ -132,11 +141,12 @@ namespace {
 
 class Timer {
  public:
-  Timer(std::vector<ModuleTiming>* out, std::string name) : out_(out), name_(std::move(name)),
-                                                            start_(std::chrono::steady_clock::now()) {}
+  Timer(std::vector<ModuleTiming>* out, std::string name)
+      : out_(out), name_(std::move(name)), start_(std::chrono::steady_clock::now()) {}
   ~Timer() {
     const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
+            .count();
     out_->push_back({std::move(name_), ms});
   }
 
@@ -152,17 +162,21 @@ absl::Status Session::EncodeText(const int32_t* ids, int n_tokens, float* out) {
   return EncodeTextBatch(1, ids, nullptr, n_tokens, out);
 }
 
-absl::Status Session::EncodeTextBatch(int batch, const int32_t* ids, const uint8_t* mask, int l_max, float* out) {
+absl::Status Session::EncodeTextBatch(int batch, const int32_t* ids, const uint8_t* mask, int l_max,
+                                      float* out) {
   const ModelConfig& c = model_.cfg();
   if (batch < 1 || batch > max_batch_)
-    return absl::InvalidArgumentError(absl::StrCat("text batch ", batch, " outside [1, ", max_batch_, "]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("text batch ", batch, " outside [1, ", max_batch_, "]"));
   if (l_max < 1 || l_max > c.max_tokens)
-    return absl::InvalidArgumentError(absl::StrCat("text length ", l_max, " outside [1, ", c.max_tokens, "]"));
-  if (ids == nullptr || out == nullptr) return absl::InvalidArgumentError("EncodeText: null ids or output");
+    return absl::InvalidArgumentError(
+        absl::StrCat("text length ", l_max, " outside [1, ", c.max_tokens, "]"));
+  if (ids == nullptr || out == nullptr)
+    return absl::InvalidArgumentError("EncodeText: null ids or output");
   for (int64_t i = 0; i < static_cast<int64_t>(batch) * l_max; ++i)
     if (ids[i] < 0 || ids[i] >= c.text.vocab_size)
-      return absl::InvalidArgumentError(
-          absl::StrCat("token id ", ids[i], " at position ", i, " outside [0, ", c.text.vocab_size, ")"));
+      return absl::InvalidArgumentError(absl::StrCat("token id ", ids[i], " at position ", i,
+                                                     " outside [0, ", c.text.vocab_size, ")"));
   timings_.clear();
   try {
     arena_.Reset();
@@ -182,18 +196,23 @@ absl::Status Session::Forward(int batch, const float* image, const float* rvp, c
                               const uint8_t* text_mask, int l_max, Outputs* out) {
   const ModelConfig& c = model_.cfg();
   if (batch < 1 || batch > max_batch_)
-    return absl::InvalidArgumentError(absl::StrCat("batch ", batch, " outside [1, ", max_batch_, "]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("batch ", batch, " outside [1, ", max_batch_, "]"));
   if (l_max < 1 || l_max > c.max_tokens)
-    return absl::InvalidArgumentError(absl::StrCat("text length ", l_max, " outside [1, ", c.max_tokens, "]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("text length ", l_max, " outside [1, ", c.max_tokens, "]"));
   if (image == nullptr || text == nullptr || text_mask == nullptr || out == nullptr)
     return absl::InvalidArgumentError("Forward: null image, text, mask or output");
   if (c.vision_only && rvp != nullptr)
     return absl::InvalidArgumentError("Forward: radar map given to a vision-only model");
-  if (!c.vision_only && rvp == nullptr) return absl::InvalidArgumentError("Forward: fusion model needs a radar map");
+  if (!c.vision_only && rvp == nullptr)
+    return absl::InvalidArgumentError("Forward: fusion model needs a radar map");
   for (int b = 0; b < batch; ++b) {
     bool any = false;
     for (int t = 0; t < l_max; ++t) any = any || text_mask[b * l_max + t] != 0;
-    if (!any) return absl::InvalidArgumentError(absl::StrCat("Forward: sample ", b, " has no real text token"));
+    if (!any)
+      return absl::InvalidArgumentError(
+          absl::StrCat("Forward: sample ", b, " has no real text token"));
   }
   const Network& net = model_.network();
   const int64_t h = c.input_h, w = c.input_w;
@@ -218,14 +237,16 @@ absl::Status Session::Forward(int batch, const float* image, const float* rvp, c
         rads = net.radar->Forward(ctx, Tensor::View(rvp, {batch, 3, h, w}));
       }
       Timer t(&timings_, "arw");
-      for (int j = 0; j < 3; ++j) net.arw[j].ForwardAdd(ctx, rads[kFusedStages[j]], imgs[kFusedStages[j]]);
+      for (int j = 0; j < 3; ++j)
+        net.arw[j].ForwardAdd(ctx, rads[kFusedStages[j]], imgs[kFusedStages[j]]);
     }
     for (int i : kFusedStages) ctx.Tap(absl::StrCat("fused", i), imgs[i]);
     const Tensor txt = Tensor::View(text, {batch, l_max, c.text.hidden_size});
     std::array<Tensor, 3> ts;
     {
       Timer t(&timings_, c.mhsca.mode);
-      for (int j = 0; j < 3; ++j) ts[j] = net.fusion[j]->Forward(ctx, imgs[kFusedStages[j]], txt, text_mask);
+      for (int j = 0; j < 3; ++j)
+        ts[j] = net.fusion[j]->Forward(ctx, imgs[kFusedStages[j]], txt, text_mask);
     }
     std::array<Tensor, 4> ps;
     {

@@ -26,8 +26,8 @@ namespace potamoi::engine {
 using TapFn = std::function<void(std::string_view name, const Tensor& tensor)>;
 
 struct ForwardContext {
-  OpContext op;                 // pool + the session arena (activations and scratch)
-  const TapFn* tap = nullptr;   // debug hook, may be null or empty
+  OpContext op;                // pool + the session arena (activations and scratch)
+  const TapFn* tap = nullptr;  // debug hook, may be null or empty
 
   Arena& arena() const { return *op.scratch; }
   Tensor Alloc(const Shape& shape) const { return Tensor::Alloc(*op.scratch, shape); }
@@ -38,19 +38,21 @@ struct ForwardContext {
 };
 
 // Conv "<name>.weight" [cout, cin/groups, k, k] and "<name>.bias" [cout], padding k/2.
-absl::StatusOr<Conv2d> LoadConv(const WeightFile& w, const std::string& name, int cin, int cout, int k,
-                                int stride, int groups, Activation act);
+absl::StatusOr<Conv2d> LoadConv(const WeightFile& w, const std::string& name, int cin, int cout,
+                                int k, int stride, int groups, Activation act);
 // ConvTranspose2d "<name>.weight" [cin, cout, k, k], "<name>.bias" [cout], stride k.
-absl::StatusOr<ConvTranspose2d> LoadConvTranspose(const WeightFile& w, const std::string& name, int cin, int cout,
-                                                  int k);
+absl::StatusOr<ConvTranspose2d> LoadConvTranspose(const WeightFile& w, const std::string& name,
+                                                  int cin, int cout, int k);
 // Linear "<name>.weight" [out, in], "<name>.bias" [out].
 absl::StatusOr<Linear> LoadLinear(const WeightFile& w, const std::string& name, int in, int out,
                                   Activation act = Activation::kNone);
 // A 1x1 Conv2d from Linear-shaped weights "<name>.weight" [out, in] (channel-major tokens).
-absl::StatusOr<Conv2d> LoadLinearAsConv(const WeightFile& w, const std::string& name, int in, int out,
-                                        Activation act = Activation::kNone);
-absl::StatusOr<LayerNorm> LoadLayerNorm(const WeightFile& w, const std::string& name, int dim, float eps);
-absl::StatusOr<std::vector<float>> LoadFloats(const WeightFile& w, const std::string& name, const Shape& shape);
+absl::StatusOr<Conv2d> LoadLinearAsConv(const WeightFile& w, const std::string& name, int in,
+                                        int out, Activation act = Activation::kNone);
+absl::StatusOr<LayerNorm> LoadLayerNorm(const WeightFile& w, const std::string& name, int dim,
+                                        float eps);
+absl::StatusOr<std::vector<float>> LoadFloats(const WeightFile& w, const std::string& name,
+                                              const Shape& shape);
 
 // Conv2d output shape for an input shape (no validation).
 inline Shape ConvOut(const Conv2d& c, const Shape& in) { return c.OutputShape(in); }

@@ -23,7 +23,8 @@ namespace potamoi::engine {
 inline constexpr std::array<int, 3> kFusedStages = {1, 2, 3};
 
 struct Network {
-  static absl::StatusOr<std::unique_ptr<Network>> Build(const ModelConfig& cfg, const WeightFile& w);
+  static absl::StatusOr<std::unique_ptr<Network>> Build(const ModelConfig& cfg,
+                                                        const WeightFile& w);
 
   ModelConfig cfg;
   FastVit image;

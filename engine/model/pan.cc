@@ -8,11 +8,12 @@
 namespace potamoi::engine {
 namespace {
 
-absl::StatusOr<std::vector<Conv2d>> LoadRep(const WeightFile& w, const std::string& name, int cin, int cout, int n) {
+absl::StatusOr<std::vector<Conv2d>> LoadRep(const WeightFile& w, const std::string& name, int cin,
+                                            int cout, int n) {
   std::vector<Conv2d> rep;
   for (int j = 0; j < n; ++j) {
-    POTAMOI_ASSIGN_OR_RETURN(Conv2d c, LoadConv(w, absl::StrCat(name, ".", j), j == 0 ? cin : cout, cout, 3, 1, 1,
-                                                Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(Conv2d c, LoadConv(w, absl::StrCat(name, ".", j), j == 0 ? cin : cout,
+                                                cout, 3, 1, 1, Activation::kRelu));
     rep.push_back(std::move(c));
   }
   return rep;
@@ -21,7 +22,8 @@ absl::StatusOr<std::vector<Conv2d>> LoadRep(const WeightFile& w, const std::stri
 // Copies x into channels [c0, c0 + x.c()) of y.
 void CopyIntoSlice(const Tensor& x, const Tensor& y, int64_t c0) {
   for (int64_t b = 0; b < x.n(); ++b)
-    std::memcpy(y.sample_data(b) + c0 * y.plane(), x.sample_data(b), x.sample_numel() * sizeof(float));
+    std::memcpy(y.sample_data(b) + c0 * y.plane(), x.sample_data(b),
+                x.sample_numel() * sizeof(float));
 }
 
 }  // namespace
@@ -38,16 +40,20 @@ absl::StatusOr<Pan> Pan::Build(const ModelConfig& cfg, const WeightFile& w) {
   POTAMOI_ASSIGN_OR_RETURN(m.r3_, LoadConv(w, "pan.r3", p.n3, p.r3, 1, 1, 1, Activation::kRelu));
   POTAMOI_ASSIGN_OR_RETURN(m.up3_, LoadConvTranspose(w, "pan.up3", p.r3, p.r3, 2));
   POTAMOI_ASSIGN_OR_RETURN(m.p2_, LoadRep(w, "pan.p2", p.r3 + d[1], p.p2, n));
-  POTAMOI_ASSIGN_OR_RETURN(m.down2_, LoadConv(w, "pan.down2", p.p2, p.down2, 3, 2, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.down2_,
+                           LoadConv(w, "pan.down2", p.p2, p.down2, 3, 2, 1, Activation::kRelu));
   POTAMOI_ASSIGN_OR_RETURN(m.p3_, LoadRep(w, "pan.p3", p.down2 + p.r3, p.p3, n));
-  POTAMOI_ASSIGN_OR_RETURN(m.down3_, LoadConv(w, "pan.down3", p.p3, p.down3, 3, 2, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.down3_,
+                           LoadConv(w, "pan.down3", p.p3, p.down3, 3, 2, 1, Activation::kRelu));
   POTAMOI_ASSIGN_OR_RETURN(m.p4_, LoadRep(w, "pan.p4", p.down3 + p.r4, p.p4, n));
-  POTAMOI_ASSIGN_OR_RETURN(m.down4_, LoadConv(w, "pan.down4", p.p4, p.down4, 3, 2, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.down4_,
+                           LoadConv(w, "pan.down4", p.p4, p.down4, 3, 2, 1, Activation::kRelu));
   POTAMOI_ASSIGN_OR_RETURN(m.p5_, LoadRep(w, "pan.p5", p.down4, p.p5, n));
   return m;
 }
 
-void Pan::RunRep(const ForwardContext& ctx, const std::vector<Conv2d>& rep, const Tensor& x, const Tensor& y) const {
+void Pan::RunRep(const ForwardContext& ctx, const std::vector<Conv2d>& rep, const Tensor& x,
+                 const Tensor& y) const {
   ArenaScope scope(ctx.arena());
   Tensor src = x;
   for (size_t j = 0; j < rep.size(); ++j) {

@@ -16,13 +16,15 @@ namespace potamoi::engine {
 class Pan {
  public:
   static absl::StatusOr<Pan> Build(const ModelConfig& cfg, const WeightFile& w);
-  std::array<Tensor, 4> Forward(const ForwardContext& ctx, const Tensor& t2, const Tensor& t3, const Tensor& t4) const;
+  std::array<Tensor, 4> Forward(const ForwardContext& ctx, const Tensor& t2, const Tensor& t3,
+                                const Tensor& t4) const;
   uint64_t Macs(int h2, int w2) const;  // h2, w2: the stride-8 size
   std::array<int, 4> out_channels() const { return {cfg_.p2, cfg_.p3, cfg_.p4, cfg_.p5}; }
 
  private:
   // Runs a RepBlock chain from x into y (temporaries in the arena).
-  void RunRep(const ForwardContext& ctx, const std::vector<Conv2d>& rep, const Tensor& x, const Tensor& y) const;
+  void RunRep(const ForwardContext& ctx, const std::vector<Conv2d>& rep, const Tensor& x,
+              const Tensor& y) const;
   static uint64_t RepMacs(const std::vector<Conv2d>& rep, Shape s);
 
   PanConfig cfg_;

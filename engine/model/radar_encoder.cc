@@ -9,15 +9,20 @@ absl::StatusOr<RadarEncoder> RadarEncoder::Build(const ModelConfig& cfg, const W
   const RadarEncoderConfig& rc = cfg.radar;
   RadarEncoder m;
   const int s0 = rc.stem_dims[0], s1 = rc.stem_dims[1];
-  POTAMOI_ASSIGN_OR_RETURN(m.stem_[0], LoadConv(w, "rad.stem.0", 3, s0, 3, 2, 1, Activation::kRelu));
-  POTAMOI_ASSIGN_OR_RETURN(m.stem_[1], LoadConv(w, "rad.stem.1", s0, s1, 3, 2, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.stem_[0],
+                           LoadConv(w, "rad.stem.0", 3, s0, 3, 2, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.stem_[1],
+                           LoadConv(w, "rad.stem.1", s0, s1, 3, 2, 1, Activation::kRelu));
   int cin = s1;
   for (int s = 0; s < 4; ++s) {
     const std::string p = absl::StrCat("rad.stages.", s, ".");
     const int c = rc.dims[s];
-    POTAMOI_ASSIGN_OR_RETURN(m.stages_[s][0], LoadConv(w, p + "0", cin, cin, 3, 1, 1, Activation::kRelu));
-    POTAMOI_ASSIGN_OR_RETURN(m.stages_[s][1], LoadConv(w, p + "1", cin, cin, 1, 1, 1, Activation::kRelu));
-    POTAMOI_ASSIGN_OR_RETURN(m.stages_[s][2], LoadConv(w, p + "2", cin, c, 3, rc.strides[s], 1, Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(m.stages_[s][0],
+                             LoadConv(w, p + "0", cin, cin, 3, 1, 1, Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(m.stages_[s][1],
+                             LoadConv(w, p + "1", cin, cin, 1, 1, 1, Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(m.stages_[s][2],
+                             LoadConv(w, p + "2", cin, c, 3, rc.strides[s], 1, Activation::kRelu));
     cin = c;
   }
   return m;

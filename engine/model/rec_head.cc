@@ -5,7 +5,8 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<RecHead> RecHead::Build(const ModelConfig& cfg, const WeightFile& w, int level, int in_channels) {
+absl::StatusOr<RecHead> RecHead::Build(const ModelConfig& cfg, const WeightFile& w, int level,
+                                       int in_channels) {
   const RecHeadConfig& rh = cfg.rec;
   RecHead m;
   m.level_ = level;
@@ -15,18 +16,25 @@ absl::StatusOr<RecHead> RecHead::Build(const ModelConfig& cfg, const WeightFile&
   m.box_out_ = 4 * rh.reg_max;
   m.cls_out_ = rh.nc;
   const std::string p = absl::StrCat("rec.", level, ".");
-  POTAMOI_ASSIGN_OR_RETURN(Conv2d box0, LoadConv(w, p + "box.0", in_channels, rh.c2, 3, 1, 1, Activation::kSilu));
-  POTAMOI_ASSIGN_OR_RETURN(Conv2d cls0, LoadConv(w, p + "cls.0", in_channels, rh.c3, 3, 1, 1, Activation::kSilu));
-  std::vector<float> wt(box0.weight().begin(), box0.weight().end()), bias(box0.bias().begin(), box0.bias().end());
+  POTAMOI_ASSIGN_OR_RETURN(
+      Conv2d box0, LoadConv(w, p + "box.0", in_channels, rh.c2, 3, 1, 1, Activation::kSilu));
+  POTAMOI_ASSIGN_OR_RETURN(
+      Conv2d cls0, LoadConv(w, p + "cls.0", in_channels, rh.c3, 3, 1, 1, Activation::kSilu));
+  std::vector<float> wt(box0.weight().begin(), box0.weight().end()),
+      bias(box0.bias().begin(), box0.bias().end());
   wt.insert(wt.end(), cls0.weight().begin(), cls0.weight().end());
   bias.insert(bias.end(), cls0.bias().begin(), cls0.bias().end());
   Conv2dParams fp = box0.params();
   fp.out_channels = rh.c2 + rh.c3;
   POTAMOI_ASSIGN_OR_RETURN(m.first_, Conv2d::Create(fp, wt, bias));
-  POTAMOI_ASSIGN_OR_RETURN(m.box1_, LoadConv(w, p + "box.1", rh.c2, rh.c2, 3, 1, 1, Activation::kSilu));
-  POTAMOI_ASSIGN_OR_RETURN(m.box2_, LoadConv(w, p + "box.2", rh.c2, m.box_out_, 1, 1, 1, Activation::kNone));
-  POTAMOI_ASSIGN_OR_RETURN(m.cls1_, LoadConv(w, p + "cls.1", rh.c3, rh.c3, 3, 1, 1, Activation::kSilu));
-  POTAMOI_ASSIGN_OR_RETURN(m.cls2_, LoadConv(w, p + "cls.2", rh.c3, m.cls_out_, 1, 1, 1, Activation::kNone));
+  POTAMOI_ASSIGN_OR_RETURN(m.box1_,
+                           LoadConv(w, p + "box.1", rh.c2, rh.c2, 3, 1, 1, Activation::kSilu));
+  POTAMOI_ASSIGN_OR_RETURN(m.box2_,
+                           LoadConv(w, p + "box.2", rh.c2, m.box_out_, 1, 1, 1, Activation::kNone));
+  POTAMOI_ASSIGN_OR_RETURN(m.cls1_,
+                           LoadConv(w, p + "cls.1", rh.c3, rh.c3, 3, 1, 1, Activation::kSilu));
+  POTAMOI_ASSIGN_OR_RETURN(m.cls2_,
+                           LoadConv(w, p + "cls.2", rh.c3, m.cls_out_, 1, 1, 1, Activation::kNone));
   return m;
 }
 
@@ -39,7 +47,8 @@ void RecHead::Forward(const ForwardContext& ctx, const Tensor& x, const Tensor& 
   box1_.Run(ctx.op, a.ChannelSlice(0, c2_), t.ChannelSlice(0, c2_));
   cls1_.Run(ctx.op, a.ChannelSlice(c2_, c2_ + c3_), t.ChannelSlice(c2_, c2_ + c3_));
   box2_.Run(ctx.op, t.ChannelSlice(0, c2_), out.ChannelSlice(0, box_out_));
-  cls2_.Run(ctx.op, t.ChannelSlice(c2_, c2_ + c3_), out.ChannelSlice(box_out_, box_out_ + cls_out_));
+  cls2_.Run(ctx.op, t.ChannelSlice(c2_, c2_ + c3_),
+            out.ChannelSlice(box_out_, box_out_ + cls_out_));
   ctx.Tap(absl::StrCat("rec", level_), out);
 }
 

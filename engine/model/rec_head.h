@@ -14,7 +14,8 @@ namespace potamoi::engine {
 
 class RecHead {
  public:
-  static absl::StatusOr<RecHead> Build(const ModelConfig& cfg, const WeightFile& w, int level, int in_channels);
+  static absl::StatusOr<RecHead> Build(const ModelConfig& cfg, const WeightFile& w, int level,
+                                       int in_channels);
   // x [B, C_l, H, W] -> out [B, 4*reg_max + nc, H, W] (preallocated).
   void Forward(const ForwardContext& ctx, const Tensor& x, const Tensor& out) const;
   uint64_t Macs(int h, int w) const;

@@ -18,30 +18,35 @@ absl::StatusOr<ResHead> ResHead::Build(const ModelConfig& cfg, const WeightFile&
   m.cm_ = rh.cm_out_ch;
   m.bins_ = rh.cm_bins;
   for (size_t k = 0; k < rh.cm_bins.size(); ++k) {
-    POTAMOI_ASSIGN_OR_RETURN(Conv2d c, LoadConv(w, absl::StrCat("res.sppm.bins.", k), pan_channels[2], rh.cm_out_ch,
-                                                1, 1, 1, Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(
+        Conv2d c, LoadConv(w, absl::StrCat("res.sppm.bins.", k), pan_channels[2], rh.cm_out_ch, 1,
+                           1, 1, Activation::kRelu));
     m.bin_convs_.push_back(std::move(c));
   }
-  POTAMOI_ASSIGN_OR_RETURN(m.sppm_out_, LoadConv(w, "res.sppm.out", rh.cm_out_ch, rh.cm_out_ch, 3, 1, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.sppm_out_, LoadConv(w, "res.sppm.out", rh.cm_out_ch, rh.cm_out_ch, 3,
+                                                 1, 1, Activation::kRelu));
   const auto& arm = rh.arm_out_chs;
   for (int a = 0; a < 3; ++a) {
     const int cx = pan_channels[a], cy = a == 2 ? rh.cm_out_ch : arm[a + 1], cout = arm[a];
     const std::string p = absl::StrCat("res.arm.", a, ".");
     Arm& r = m.arms_[a];
-    POTAMOI_ASSIGN_OR_RETURN(r.conv_x, LoadConv(w, p + "conv_x", cx, cy, 3, 1, 1, Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(r.conv_x,
+                             LoadConv(w, p + "conv_x", cx, cy, 3, 1, 1, Activation::kRelu));
     POTAMOI_ASSIGN_OR_RETURN(r.att0, LoadConv(w, p + "att_0", 4, 2, 3, 1, 1, Activation::kRelu));
     POTAMOI_ASSIGN_OR_RETURN(r.att1, LoadConv(w, p + "att_1", 2, 1, 3, 1, 1, Activation::kSigmoid));
-    POTAMOI_ASSIGN_OR_RETURN(r.conv_out, LoadConv(w, p + "conv_out", cy, cout, 3, 1, 1, Activation::kRelu));
+    POTAMOI_ASSIGN_OR_RETURN(r.conv_out,
+                             LoadConv(w, p + "conv_out", cy, cout, 3, 1, 1, Activation::kRelu));
   }
-  POTAMOI_ASSIGN_OR_RETURN(m.head_conv_, LoadConv(w, "res.head.conv", arm[0], rh.seg_head_inter_chs[0], 3, 1, 1,
-                                                  Activation::kRelu));
-  POTAMOI_ASSIGN_OR_RETURN(m.head_cls_, LoadConv(w, "res.head.cls", rh.seg_head_inter_chs[0], rh.num_classes, 1, 1, 1,
-                                                 Activation::kNone));
+  POTAMOI_ASSIGN_OR_RETURN(
+      m.head_conv_,
+      LoadConv(w, "res.head.conv", arm[0], rh.seg_head_inter_chs[0], 3, 1, 1, Activation::kRelu));
+  POTAMOI_ASSIGN_OR_RETURN(m.head_cls_, LoadConv(w, "res.head.cls", rh.seg_head_inter_chs[0],
+                                                 rh.num_classes, 1, 1, 1, Activation::kNone));
   return m;
 }
 
-void ResHead::Forward(const ForwardContext& ctx, const Tensor& p2, const Tensor& p3, const Tensor& p4,
-                      const Tensor& seg) const {
+void ResHead::Forward(const ForwardContext& ctx, const Tensor& p2, const Tensor& p3,
+                      const Tensor& p4, const Tensor& seg) const {
   ArenaScope scope(ctx.arena());
   const int64_t b = p4.n();
   // SPPM.
@@ -108,8 +113,8 @@ uint64_t ResHead::Macs(int h2, int w2) const {
     const Arm& arm = arms_[a];
     const Shape s{1, arm.conv_x.params().in_channels, h2 >> a, w2 >> a};
     const Shape sy{1, arm.conv_x.params().out_channels, h2 >> a, w2 >> a};
-    macs += arm.conv_x.Macs(s) + arm.att0.Macs({1, 4, s[2], s[3]}) + arm.att1.Macs({1, 2, s[2], s[3]}) +
-            arm.conv_out.Macs(sy);
+    macs += arm.conv_x.Macs(s) + arm.att0.Macs({1, 4, s[2], s[3]}) +
+            arm.att1.Macs({1, 2, s[2], s[3]}) + arm.conv_out.Macs(sy);
   }
   const Shape y0{1, arms_[0].conv_out.params().out_channels, h2, w2};
   macs += head_conv_.Macs(y0) + head_cls_.Macs({1, head_conv_.params().out_channels, h2, w2});

@@ -27,7 +27,9 @@ std::string_view ActivationName(Activation act);
 
 // x[i] = act(x[i] + bias), one thread. bias = 0 gives the plain activation.
 void BiasActivation(Activation act, float* x, int64_t n, float bias = 0.0f);
-inline void ApplyActivation(Activation act, float* x, int64_t n) { BiasActivation(act, x, n, 0.0f); }
+inline void ApplyActivation(Activation act, float* x, int64_t n) {
+  BiasActivation(act, x, n, 0.0f);
+}
 // In place over the whole tensor, split over ctx.pool.
 void ApplyActivation(const OpContext& ctx, Activation act, const Tensor& x);
 

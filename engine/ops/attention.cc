@@ -9,21 +9,25 @@
 namespace potamoi::engine {
 
 void MultiHeadAttention(const OpContext& ctx, const AttentionParams& p, const AttentionOperand& q,
-                        const AttentionOperand& k, const AttentionOperand& v, const AttentionOutput& o) {
+                        const AttentionOperand& k, const AttentionOperand& v,
+                        const AttentionOutput& o) {
   POTAMOI_CHECK(ctx.scratch != nullptr);
   POTAMOI_DCHECK(k.layout == v.layout);
   const int64_t dh = p.head_dim, lk = p.lk;
   const int threads = ctx.n_threads();
   // Query blocks: scores of ~64K floats, and enough blocks to occupy the pool.
-  int64_t block = std::clamp<int64_t>((1 << 16) / std::max<int64_t>(lk, 1), 16, std::max<int64_t>(p.lq, 1));
+  int64_t block =
+      std::clamp<int64_t>((1 << 16) / std::max<int64_t>(lk, 1), 16, std::max<int64_t>(p.lq, 1));
   const int64_t bh = p.batch * p.heads;
-  if (bh < threads) block = std::min(block, std::max<int64_t>(16, (p.lq * bh + threads - 1) / threads));
+  if (bh < threads)
+    block = std::min(block, std::max<int64_t>(16, (p.lq * bh + threads - 1) / threads));
   block = std::min(block, p.lq);
   const int64_t blocks = (p.lq + block - 1) / block;
   ArenaScope scope(*ctx.scratch);
   const int64_t sf = (block * lk + 15) / 16 * 16;
   float* sbufs = ctx.scratch->AllocFloats(sf * threads);
-  const bool q_tok = q.layout == TokenLayout::kTokenMajor, kv_tok = k.layout == TokenLayout::kTokenMajor;
+  const bool q_tok = q.layout == TokenLayout::kTokenMajor,
+             kv_tok = k.layout == TokenLayout::kTokenMajor;
   const bool o_tok = o.layout == TokenLayout::kTokenMajor;
 
   ParallelForRange(ctx.pool, bh * blocks, [&](int64_t t0, int64_t t1, int worker) {
@@ -32,7 +36,8 @@ void MultiHeadAttention(const OpContext& ctx, const AttentionParams& p, const At
       const int64_t b = t / (p.heads * blocks), h = (t / blocks) % p.heads;
       const int64_t r0 = (t % blocks) * block, rows = std::min(p.lq, r0 + block) - r0;
       // Head views: token-major head h starts at column h*dh; channel-major at row h*dh.
-      const float* qh = q.data + b * q.batch_stride + (q_tok ? r0 * q.ld + h * dh : h * dh * q.ld + r0);
+      const float* qh =
+          q.data + b * q.batch_stride + (q_tok ? r0 * q.ld + h * dh : h * dh * q.ld + r0);
       const float* kh = k.data + b * k.batch_stride + (kv_tok ? h * dh : h * dh * k.ld);
       const float* vh = v.data + b * v.batch_stride + (kv_tok ? h * dh : h * dh * v.ld);
       float* oh = o.data + b * o.batch_stride + (o_tok ? r0 * o.ld + h * dh : h * dh * o.ld + r0);

@@ -45,6 +45,7 @@ struct AttentionParams {
 };
 
 void MultiHeadAttention(const OpContext& ctx, const AttentionParams& p, const AttentionOperand& q,
-                        const AttentionOperand& k, const AttentionOperand& v, const AttentionOutput& o);
+                        const AttentionOperand& k, const AttentionOperand& v,
+                        const AttentionOutput& o);
 
 }  // namespace potamoi::engine

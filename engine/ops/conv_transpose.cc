@@ -8,8 +8,8 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<ConvTranspose2d> ConvTranspose2d::Create(int in_channels, int out_channels, int kernel,
-                                                        std::span<const float> weight,
+absl::StatusOr<ConvTranspose2d> ConvTranspose2d::Create(int in_channels, int out_channels,
+                                                        int kernel, std::span<const float> weight,
                                                         std::span<const float> bias) {
   if (in_channels <= 0 || out_channels <= 0 || kernel <= 0)
     return absl::InvalidArgumentError("conv_transpose2d: sizes must be positive");
@@ -18,15 +18,16 @@ absl::StatusOr<ConvTranspose2d> ConvTranspose2d::Create(int in_channels, int out
     return absl::InvalidArgumentError(
         absl::StrCat("conv_transpose2d: weight has ", weight.size(), " values, expected ", want));
   if (!bias.empty() && bias.size() != static_cast<size_t>(out_channels))
-    return absl::InvalidArgumentError(
-        absl::StrCat("conv_transpose2d: bias has ", bias.size(), " values, expected ", out_channels));
+    return absl::InvalidArgumentError(absl::StrCat("conv_transpose2d: bias has ", bias.size(),
+                                                   " values, expected ", out_channels));
   ConvTranspose2d c;
   c.in_ = in_channels;
   c.out_ = out_channels;
   c.k_ = kernel;
   c.weight_.assign(weight.begin(), weight.end());
   c.has_bias_ = !bias.empty();
-  c.bias_ = c.has_bias_ ? std::vector<float>(bias.begin(), bias.end()) : std::vector<float>(out_channels, 0.0f);
+  c.bias_ = c.has_bias_ ? std::vector<float>(bias.begin(), bias.end())
+                        : std::vector<float>(out_channels, 0.0f);
   return c;
 }
 
@@ -45,8 +46,9 @@ void ConvTranspose2d::Run(const OpContext& ctx, const Tensor& x, const Tensor& y
   const int threads = ctx.n_threads();
   // Row blocks: ~256K floats of Z each, and enough blocks for the pool.
   int64_t rows = std::max<int64_t>(1, (1 << 18) / std::max<int64_t>(1, w * ncol));
-  rows = std::clamp<int64_t>(std::min(rows, (h + (threads + images - 1) / images - 1) /
-                                                ((threads + images - 1) / images)), 1, h);
+  rows = std::clamp<int64_t>(
+      std::min(rows, (h + (threads + images - 1) / images - 1) / ((threads + images - 1) / images)),
+      1, h);
   const int64_t blocks = (h + rows - 1) / rows;
   ArenaScope scope(*ctx.scratch);
   const int64_t zf = (rows * w * ncol + 15) / 16 * 16;

@@ -21,7 +21,8 @@ class ConvTranspose2d {
   ConvTranspose2d() = default;
   // InvalidArgument for non-positive sizes or mismatched weight / bias sizes.
   static absl::StatusOr<ConvTranspose2d> Create(int in_channels, int out_channels, int kernel,
-                                                std::span<const float> weight, std::span<const float> bias);
+                                                std::span<const float> weight,
+                                                std::span<const float> bias);
   absl::Status CheckInput(const Shape& input) const;
   Shape OutputShape(const Shape& in) const { return {in[0], out_, in[2] * k_, in[3] * k_}; }
   void Run(const OpContext& ctx, const Tensor& x, const Tensor& y) const;

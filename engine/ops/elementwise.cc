@@ -13,16 +13,18 @@ constexpr int64_t kGrain = 1 << 14;
 template <typename Fn>
 void Chunked(const OpContext& ctx, int64_t n, Fn fn) {
   const int64_t chunks = (n + kGrain - 1) / kGrain;
-  ParallelForRange(ctx.pool, chunks, [&](int64_t c0, int64_t c1, int) { fn(c0 * kGrain, std::min(n, c1 * kGrain)); });
+  ParallelForRange(ctx.pool, chunks,
+                   [&](int64_t c0, int64_t c1, int) { fn(c0 * kGrain, std::min(n, c1 * kGrain)); });
 }
 
 // fn(plane_index, begin, end) over the N*C planes of an NCHW tensor.
 template <typename Fn>
 void Planes(const OpContext& ctx, const Tensor& x, Fn fn) {
   const int64_t planes = x.n() * x.c(), hw = x.plane();
-  ParallelForRange(x.numel() >= kGrain ? ctx.pool : nullptr, planes, [&](int64_t p0, int64_t p1, int) {
-    for (int64_t p = p0; p < p1; ++p) fn(p, p * hw, (p + 1) * hw);
-  });
+  ParallelForRange(x.numel() >= kGrain ? ctx.pool : nullptr, planes,
+                   [&](int64_t p0, int64_t p1, int) {
+                     for (int64_t p = p0; p < p1; ++p) fn(p, p * hw, (p + 1) * hw);
+                   });
 }
 
 }  // namespace
@@ -65,7 +67,8 @@ void MulSpatial(const OpContext& ctx, const Tensor& x, const Tensor& s, const Te
   });
 }
 
-void Blend(const OpContext& ctx, const Tensor& x, const Tensor& y, const Tensor& alpha, const Tensor& out) {
+void Blend(const OpContext& ctx, const Tensor& x, const Tensor& y, const Tensor& alpha,
+           const Tensor& out) {
   POTAMOI_DCHECK(x.numel() == y.numel() && alpha.c() == 1 && alpha.plane() == x.plane());
   const int64_t c = x.c(), hw = x.plane();
   const float *px = x.data(), *py = y.data();

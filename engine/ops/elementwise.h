@@ -19,7 +19,8 @@ void Add(const OpContext& ctx, const Tensor& a, const Tensor& b, const Tensor& y
 void Mul(const OpContext& ctx, const Tensor& a, const Tensor& b, const Tensor& y);
 void MulChannel(const OpContext& ctx, const Tensor& x, const float* s, const Tensor& y);
 void MulSpatial(const OpContext& ctx, const Tensor& x, const Tensor& s, const Tensor& y);
-void Blend(const OpContext& ctx, const Tensor& x, const Tensor& y, const Tensor& alpha, const Tensor& out);
+void Blend(const OpContext& ctx, const Tensor& x, const Tensor& y, const Tensor& alpha,
+           const Tensor& out);
 // y = (x + add)*scale[c] + bias[c] per channel of NCHW x; `add` is skipped when empty.
 void ScaleBiasChannel(const OpContext& ctx, const Tensor& x, const float* scale, const float* bias,
                       const Tensor& add, const Tensor& y);

@@ -5,15 +5,15 @@
 namespace potamoi::engine {
 namespace internal {
 
-using GemmFn = void (*)(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*, int64_t, float*,
-                        int64_t, bool);
-void GemmEigenBase(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*, int64_t, float*,
-                   int64_t, bool);
+using GemmFn = void (*)(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*,
+                        int64_t, float*, int64_t, bool);
+void GemmEigenBase(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*,
+                   int64_t, float*, int64_t, bool);
 #if POTAMOI_GEMM_DISPATCH
-void GemmEigenAvx2(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*, int64_t, float*,
-                   int64_t, bool);
-void GemmEigenAvx512(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*, int64_t, float*,
-                     int64_t, bool);
+void GemmEigenAvx2(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*,
+                   int64_t, float*, int64_t, bool);
+void GemmEigenAvx512(bool, bool, int64_t, int64_t, int64_t, const float*, int64_t, const float*,
+                     int64_t, float*, int64_t, bool);
 #endif
 
 namespace {
@@ -26,10 +26,12 @@ struct Variant {
 Variant Select() {
 #if POTAMOI_GEMM_DISPATCH
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl") &&
-      __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("fma"))
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+      __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("fma"))
     return {GemmEigenAvx512, "avx512"};
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return {GemmEigenAvx2, "avx2"};
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
+    return {GemmEigenAvx2, "avx2"};
 #endif
   return {GemmEigenBase, "base"};
 }
@@ -44,8 +46,8 @@ const Variant& Selected() {
 
 const char* GemmIsa() { return internal::Selected().name; }
 
-void GemmSingle(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda,
-                const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate) {
+void GemmSingle(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a,
+                int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate) {
   if (m <= 0 || n <= 0) return;
   if (k <= 0) {
     if (!accumulate)
@@ -55,9 +57,9 @@ void GemmSingle(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, con
   internal::Selected().fn(trans_a, trans_b, m, n, k, a, lda, b, ldb, c, ldc, accumulate);
 }
 
-void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a,
-          int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate,
-          GemmEpilogue epilogue) {
+void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k,
+          const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+          bool accumulate, GemmEpilogue epilogue) {
   const int threads = NumThreads(pool);
   // Below ~2 MFLOP the fork/join costs more than it saves.
   const bool split = threads > 1 && m * n * k >= (1 << 20);
@@ -87,9 +89,11 @@ void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, in
   ParallelForRange(pool, parts, run);
 }
 
-void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a,
-          int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate) {
-  Gemm(pool, trans_a, trans_b, m, n, k, a, lda, b, ldb, c, ldc, accumulate, [](int64_t, int64_t, int64_t, int64_t) {});
+void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k,
+          const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+          bool accumulate) {
+  Gemm(pool, trans_a, trans_b, m, n, k, a, lda, b, ldb, c, ldc, accumulate,
+       [](int64_t, int64_t, int64_t, int64_t) {});
 }
 
 }  // namespace potamoi::engine

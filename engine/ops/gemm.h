@@ -24,15 +24,16 @@ namespace potamoi::engine {
 // flags). Chosen once at first use from the CPU (x86-64 builds have all three compiled in).
 const char* GemmIsa();
 
-void GemmSingle(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda,
-                const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate);
+void GemmSingle(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a,
+                int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate);
 
 using GemmEpilogue = absl::FunctionRef<void(int64_t m0, int64_t m1, int64_t n0, int64_t n1)>;
 
-void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a,
-          int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate,
-          GemmEpilogue epilogue);
-void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a,
-          int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc, bool accumulate);
+void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k,
+          const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+          bool accumulate, GemmEpilogue epilogue);
+void Gemm(ThreadPool* pool, bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k,
+          const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t ldc,
+          bool accumulate);
 
 }  // namespace potamoi::engine

@@ -6,21 +6,26 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<Linear> Linear::Create(int in_features, int out_features, std::span<const float> weight,
-                                      std::span<const float> bias, Activation act) {
-  if (in_features <= 0 || out_features <= 0) return absl::InvalidArgumentError("linear: sizes must be positive");
+absl::StatusOr<Linear> Linear::Create(int in_features, int out_features,
+                                      std::span<const float> weight, std::span<const float> bias,
+                                      Activation act) {
+  if (in_features <= 0 || out_features <= 0)
+    return absl::InvalidArgumentError("linear: sizes must be positive");
   if (weight.size() != static_cast<size_t>(in_features) * out_features)
-    return absl::InvalidArgumentError(absl::StrCat("linear: weight has ", weight.size(), " values, expected ",
-                                                   static_cast<int64_t>(in_features) * out_features));
+    return absl::InvalidArgumentError(
+        absl::StrCat("linear: weight has ", weight.size(), " values, expected ",
+                     static_cast<int64_t>(in_features) * out_features));
   if (!bias.empty() && bias.size() != static_cast<size_t>(out_features))
-    return absl::InvalidArgumentError(absl::StrCat("linear: bias has ", bias.size(), " values, expected ", out_features));
+    return absl::InvalidArgumentError(
+        absl::StrCat("linear: bias has ", bias.size(), " values, expected ", out_features));
   Linear l;
   l.in_ = in_features;
   l.out_ = out_features;
   l.act_ = act;
   l.weight_.assign(weight.begin(), weight.end());
   l.has_bias_ = !bias.empty();
-  l.bias_ = l.has_bias_ ? std::vector<float>(bias.begin(), bias.end()) : std::vector<float>(out_features, 0.0f);
+  l.bias_ = l.has_bias_ ? std::vector<float>(bias.begin(), bias.end())
+                        : std::vector<float>(out_features, 0.0f);
   return l;
 }
 
@@ -42,7 +47,8 @@ absl::StatusOr<Linear> Linear::Stack(std::span<const Linear* const> parts) {
 
 absl::Status Linear::CheckInput(const Shape& in) const {
   if (in.rank() < 1 || in[in.rank() - 1] != in_)
-    return absl::InvalidArgumentError(absl::StrCat("linear: expected input [..., ", in_, "], got ", in.ToString()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("linear: expected input [..., ", in_, "], got ", in.ToString()));
   return absl::OkStatus();
 }
 
@@ -52,8 +58,8 @@ void Linear::Run(const OpContext& ctx, const Tensor& x, const Tensor& y, bool ac
   Run(ctx, x.numel() / in_, x.data(), in_, y.data(), out_, accumulate);
 }
 
-void Linear::Run(const OpContext& ctx, int64_t rows, const float* x, int64_t ldx, float* y, int64_t ldy,
-                 bool accumulate) const {
+void Linear::Run(const OpContext& ctx, int64_t rows, const float* x, int64_t ldx, float* y,
+                 int64_t ldy, bool accumulate) const {
   POTAMOI_DCHECK(!accumulate || act_ == Activation::kNone);
   // Column-major view: Y^T[out, rows] = W[out, in] * X^T[in, rows]; W row-major = (col-major
   // [in, out])^T.

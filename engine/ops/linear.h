@@ -20,8 +20,9 @@ namespace potamoi::engine {
 class Linear {
  public:
   Linear() = default;
-  static absl::StatusOr<Linear> Create(int in_features, int out_features, std::span<const float> weight,
-                                       std::span<const float> bias, Activation act = Activation::kNone);
+  static absl::StatusOr<Linear> Create(int in_features, int out_features,
+                                       std::span<const float> weight, std::span<const float> bias,
+                                       Activation act = Activation::kNone);
   // Concatenates the output features of several layers with the same input size (e.g.
   // q, k, v into one [3D, in] GEMM).
   static absl::StatusOr<Linear> Stack(std::span<const Linear* const> parts);

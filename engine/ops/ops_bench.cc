@@ -27,7 +27,8 @@ std::vector<float> Random(size_t n, uint32_t seed) {
 }
 
 void SetFlops(benchmark::State& state, double macs) {
-  state.counters["GFLOPS"] = benchmark::Counter(2 * macs * state.iterations() / 1e9, benchmark::Counter::kIsRate);
+  state.counters["GFLOPS"] =
+      benchmark::Counter(2 * macs * state.iterations() / 1e9, benchmark::Counter::kIsRate);
 }
 
 // Plain Eigen: C[m, n] = A[m, k] * B[k, n], column-major, one thread.
@@ -42,11 +43,11 @@ void BM_EigenGemm(benchmark::State& state) {
 }
 // GEMM shapes of the convs below: (M = pixels, N = out channels, K = in*k*k).
 BENCHMARK(BM_EigenGemm)
-    ->Args({6400, 128, 1152})   // conv3x3 128->128 @80x80
-    ->Args({1600, 256, 2304})   // conv3x3 256->256 @40x40
-    ->Args({1600, 1024, 256})   // conv1x1 256->1024 @40x40 (ffn fc1)
-    ->Args({25600, 64, 256})    // conv1x1 256->64 @160x160 (ffn fc2)
-    ->Args({400, 400, 32})      // attention scores, one head
+    ->Args({6400, 128, 1152})  // conv3x3 128->128 @80x80
+    ->Args({1600, 256, 2304})  // conv3x3 256->256 @40x40
+    ->Args({1600, 1024, 256})  // conv1x1 256->1024 @40x40 (ffn fc1)
+    ->Args({25600, 64, 256})   // conv1x1 256->64 @160x160 (ffn fc2)
+    ->Args({400, 400, 32})     // attention scores, one head
     ->Unit(benchmark::kMillisecond);
 
 void BM_Conv(benchmark::State& state) {
@@ -55,8 +56,14 @@ void BM_Conv(benchmark::State& state) {
   ThreadPool pool(threads);
   Arena arena;
   OpContext ctx{&pool, &arena};
-  auto conv = Conv2d::Create({.in_channels = cin, .out_channels = cout, .kernel_h = k, .kernel_w = k,
-                              .pad_h = k / 2, .pad_w = k / 2, .groups = groups, .act = Activation::kRelu},
+  auto conv = Conv2d::Create({.in_channels = cin,
+                              .out_channels = cout,
+                              .kernel_h = k,
+                              .kernel_w = k,
+                              .pad_h = k / 2,
+                              .pad_w = k / 2,
+                              .groups = groups,
+                              .act = Activation::kRelu},
                              Random(size_t(cout) * (cin / groups) * k * k, 1), Random(cout, 2));
   std::vector<float> x = Random(size_t(cin) * hw * hw, 3), y(size_t(cout) * hw * hw);
   const Tensor xt(x.data(), {1, cin, hw, hw}), yt(y.data(), {1, cout, hw, hw});
@@ -75,7 +82,7 @@ BENCHMARK(BM_Conv)
     ->Args({256, 1024, 40, 1, 1, 1})
     ->Args({256, 1024, 40, 1, 1, 2})
     ->Args({256, 64, 160, 1, 1, 1})
-    ->Args({64, 64, 160, 7, 64, 1})    // depthwise 7x7 (ffn dw, stage 1)
+    ->Args({64, 64, 160, 7, 64, 1})  // depthwise 7x7 (ffn dw, stage 1)
     ->Args({64, 64, 160, 7, 64, 2})
     ->Args({256, 256, 40, 7, 256, 1})  // depthwise 7x7, stage 3
     ->Args({64, 64, 160, 3, 64, 1})    // depthwise 3x3 (RepMixer)
@@ -83,12 +90,13 @@ BENCHMARK(BM_Conv)
 
 // FastViT ConvFFN core, stage 3: 256 -> 1024 -> 256 at 40x40 (fused, pixel-chunked).
 void BM_PointwiseMlp(benchmark::State& state) {
-  const int c = state.range(0), hidden = state.range(1), hw = state.range(2), threads = state.range(3);
+  const int c = state.range(0), hidden = state.range(1), hw = state.range(2),
+            threads = state.range(3);
   ThreadPool pool(threads);
   Arena arena;
   OpContext ctx{&pool, &arena};
-  auto mlp = PointwiseMlp::Create(c, hidden, c, Random(size_t(c) * hidden, 1), Random(hidden, 2), Activation::kGelu,
-                                  Random(size_t(c) * hidden, 3), Random(c, 4));
+  auto mlp = PointwiseMlp::Create(c, hidden, c, Random(size_t(c) * hidden, 1), Random(hidden, 2),
+                                  Activation::kGelu, Random(size_t(c) * hidden, 3), Random(c, 4));
   std::vector<float> x = Random(size_t(c) * hw * hw, 5), y(x.size());
   const Tensor xt(x.data(), {1, c, hw, hw}), yt(y.data(), {1, c, hw, hw});
   for (auto _ : state) {
@@ -107,20 +115,21 @@ BENCHMARK(BM_PointwiseMlp)
 // FastViT stage-4 self attention at 640 (N = 400 tokens, 16 heads of 32, channel-major)
 // and ALBERT (L = 50, 12 heads of 64, token-major).
 void BM_Attention(benchmark::State& state) {
-  const int n = state.range(0), heads = state.range(1), dh = state.range(2), channel_major = state.range(3),
-            threads = state.range(4);
+  const int n = state.range(0), heads = state.range(1), dh = state.range(2),
+            channel_major = state.range(3), threads = state.range(4);
   ThreadPool pool(threads);
   Arena arena;
   OpContext ctx{&pool, &arena};
   const int d = heads * dh;
-  std::vector<float> q = Random(size_t(n) * d, 1), k = Random(size_t(n) * d, 2), v = Random(size_t(n) * d, 3),
-                     o(size_t(n) * d);
+  std::vector<float> q = Random(size_t(n) * d, 1), k = Random(size_t(n) * d, 2),
+                     v = Random(size_t(n) * d, 3), o(size_t(n) * d);
   const TokenLayout lay = channel_major ? TokenLayout::kChannelMajor : TokenLayout::kTokenMajor;
   const int64_t ld = channel_major ? n : d;
   for (auto _ : state) {
-    MultiHeadAttention(ctx, {.batch = 1, .heads = heads, .lq = n, .lk = n, .head_dim = dh, .scale = 0.1f},
-                       {q.data(), 0, ld, lay}, {k.data(), 0, ld, lay}, {v.data(), 0, ld, lay},
-                       {o.data(), 0, ld, lay});
+    MultiHeadAttention(
+        ctx, {.batch = 1, .heads = heads, .lq = n, .lk = n, .head_dim = dh, .scale = 0.1f},
+        {q.data(), 0, ld, lay}, {k.data(), 0, ld, lay}, {v.data(), 0, ld, lay},
+        {o.data(), 0, ld, lay});
     benchmark::DoNotOptimize(o.data());
   }
   SetFlops(state, 2.0 * n * n * d);

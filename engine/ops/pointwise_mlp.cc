@@ -19,14 +19,18 @@ constexpr int64_t kHiddenChunkFloats = POTAMOI_MLP_CHUNK;
 
 }  // namespace
 
-absl::StatusOr<PointwiseMlp> PointwiseMlp::Create(int in, int hidden, int out, std::span<const float> w1,
+absl::StatusOr<PointwiseMlp> PointwiseMlp::Create(int in, int hidden, int out,
+                                                  std::span<const float> w1,
                                                   std::span<const float> b1, Activation act,
-                                                  std::span<const float> w2, std::span<const float> b2) {
-  if (in <= 0 || hidden <= 0 || out <= 0) return absl::InvalidArgumentError("pointwise_mlp: sizes must be positive");
-  if (w1.size() != static_cast<size_t>(in) * hidden || w2.size() != static_cast<size_t>(hidden) * out ||
-      b1.size() != static_cast<size_t>(hidden) || b2.size() != static_cast<size_t>(out))
-    return absl::InvalidArgumentError(absl::StrCat("pointwise_mlp: weight sizes do not match ", in, "->", hidden,
-                                                   "->", out));
+                                                  std::span<const float> w2,
+                                                  std::span<const float> b2) {
+  if (in <= 0 || hidden <= 0 || out <= 0)
+    return absl::InvalidArgumentError("pointwise_mlp: sizes must be positive");
+  if (w1.size() != static_cast<size_t>(in) * hidden ||
+      w2.size() != static_cast<size_t>(hidden) * out || b1.size() != static_cast<size_t>(hidden) ||
+      b2.size() != static_cast<size_t>(out))
+    return absl::InvalidArgumentError(
+        absl::StrCat("pointwise_mlp: weight sizes do not match ", in, "->", hidden, "->", out));
   PointwiseMlp m;
   m.in_ = in;
   m.hidden_ = hidden;
@@ -39,8 +43,10 @@ absl::StatusOr<PointwiseMlp> PointwiseMlp::Create(int in, int hidden, int out, s
   return m;
 }
 
-void PointwiseMlp::Run(const OpContext& ctx, const Tensor& x, const Tensor& y, bool accumulate) const {
-  POTAMOI_DCHECK(x.rank() == 4 && x.c() == in_ && y.c() == out_ && x.plane() == y.plane() && x.n() == y.n());
+void PointwiseMlp::Run(const OpContext& ctx, const Tensor& x, const Tensor& y,
+                       bool accumulate) const {
+  POTAMOI_DCHECK(x.rank() == 4 && x.c() == in_ && y.c() == out_ && x.plane() == y.plane() &&
+                 x.n() == y.n());
   POTAMOI_CHECK(ctx.scratch != nullptr);
   const int64_t images = x.n(), hw = x.plane();
   const int threads = ctx.n_threads();
@@ -64,7 +70,8 @@ void PointwiseMlp::Run(const OpContext& ctx, const Tensor& x, const Tensor& y, b
       GemmSingle(false, false, len, hidden_, in_, xb, hw, w1_.data(), in_, h, len, false);
       for (int64_t j = 0; j < hidden_; ++j) BiasActivation(act_, h + j * len, len, b1_[j]);
       GemmSingle(false, false, len, out_, hidden_, h, len, w2_.data(), hidden_, yb, hw, accumulate);
-      for (int64_t o = 0; o < out_; ++o) BiasActivation(Activation::kNone, yb + o * hw, len, b2_[o]);
+      for (int64_t o = 0; o < out_; ++o)
+        BiasActivation(Activation::kNone, yb + o * hw, len, b2_[o]);
     }
   });
 }

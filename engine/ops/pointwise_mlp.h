@@ -23,8 +23,8 @@ class PointwiseMlp {
  public:
   PointwiseMlp() = default;
   static absl::StatusOr<PointwiseMlp> Create(int in, int hidden, int out, std::span<const float> w1,
-                                             std::span<const float> b1, Activation act, std::span<const float> w2,
-                                             std::span<const float> b2);
+                                             std::span<const float> b1, Activation act,
+                                             std::span<const float> w2, std::span<const float> b2);
   // x [N, in, H, W] -> y [N, out, H, W]; both contiguous per sample. Scratch: ctx.scratch.
   void Run(const OpContext& ctx, const Tensor& x, const Tensor& y, bool accumulate = false) const;
 
@@ -32,7 +32,9 @@ class PointwiseMlp {
   int hidden() const { return hidden_; }
   int out() const { return out_; }
   uint64_t parameters() const { return w1_.size() + b1_.size() + w2_.size() + b2_.size(); }
-  uint64_t Macs(int64_t pixels) const { return static_cast<uint64_t>(pixels) * hidden_ * (in_ + out_); }
+  uint64_t Macs(int64_t pixels) const {
+    return static_cast<uint64_t>(pixels) * hidden_ * (in_ + out_);
+  }
 
  private:
   int in_ = 0, hidden_ = 0, out_ = 0;

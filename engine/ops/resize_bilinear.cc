@@ -36,23 +36,25 @@ void ResizeBilinear(const OpContext& ctx, const Tensor& x, const Tensor& y, bool
   float* xl = ctx.scratch->AllocFloats(ow);
   AxisTable(h, oh, yi0, yi1, yl);
   AxisTable(w, ow, xi0, xi1, xl);
-  ParallelForRange(y.numel() >= (1 << 14) ? ctx.pool : nullptr, x.n() * x.c(), [&](int64_t p0, int64_t p1, int) {
-    for (int64_t pl = p0; pl < p1; ++pl) {
-      const float* src = x.data() + pl * h * w;
-      float* dst = y.data() + pl * oh * ow;
-      for (int64_t i = 0; i < oh; ++i) {
-        const float* ra = src + yi0[i] * w;
-        const float* rb = src + yi1[i] * w;
-        const float ly = yl[i], hy = 1.0f - ly;
-        float* d = dst + i * ow;
-        for (int64_t j = 0; j < ow; ++j) {
-          const float lx = xl[j], hx = 1.0f - lx;
-          const float v = hy * (hx * ra[xi0[j]] + lx * ra[xi1[j]]) + ly * (hx * rb[xi0[j]] + lx * rb[xi1[j]]);
-          d[j] = accumulate ? d[j] + v : v;
-        }
-      }
-    }
-  });
+  ParallelForRange(y.numel() >= (1 << 14) ? ctx.pool : nullptr, x.n() * x.c(),
+                   [&](int64_t p0, int64_t p1, int) {
+                     for (int64_t pl = p0; pl < p1; ++pl) {
+                       const float* src = x.data() + pl * h * w;
+                       float* dst = y.data() + pl * oh * ow;
+                       for (int64_t i = 0; i < oh; ++i) {
+                         const float* ra = src + yi0[i] * w;
+                         const float* rb = src + yi1[i] * w;
+                         const float ly = yl[i], hy = 1.0f - ly;
+                         float* d = dst + i * ow;
+                         for (int64_t j = 0; j < ow; ++j) {
+                           const float lx = xl[j], hx = 1.0f - lx;
+                           const float v = hy * (hx * ra[xi0[j]] + lx * ra[xi1[j]]) +
+                                           ly * (hx * rb[xi0[j]] + lx * rb[xi1[j]]);
+                           d[j] = accumulate ? d[j] + v : v;
+                         }
+                       }
+                     }
+                   });
 }
 
 }  // namespace potamoi::engine

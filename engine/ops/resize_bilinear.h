@@ -10,6 +10,7 @@
 namespace potamoi::engine {
 
 // x [N, C, H, W] -> y [N, C, oh, ow]. Scratch: ctx.scratch (small index tables).
-void ResizeBilinear(const OpContext& ctx, const Tensor& x, const Tensor& y, bool accumulate = false);
+void ResizeBilinear(const OpContext& ctx, const Tensor& x, const Tensor& y,
+                    bool accumulate = false);
 
 }  // namespace potamoi::engine

@@ -32,7 +32,9 @@ void SoftmaxRows(float* x, int64_t rows, int64_t cols, float scale, const uint8_
 void Softmax(const OpContext& ctx, const Tensor& x, float scale) {
   const int64_t cols = x.dim(x.rank() - 1), rows = x.numel() / cols;
   ParallelForRange(x.numel() >= (1 << 15) ? ctx.pool : nullptr, rows,
-                   [&](int64_t r0, int64_t r1, int) { SoftmaxRows(x.data() + r0 * cols, r1 - r0, cols, scale); });
+                   [&](int64_t r0, int64_t r1, int) {
+                     SoftmaxRows(x.data() + r0 * cols, r1 - r0, cols, scale);
+                   });
 }
 
 }  // namespace potamoi::engine

@@ -13,7 +13,8 @@
 namespace potamoi::engine {
 
 // One thread.
-void SoftmaxRows(float* x, int64_t rows, int64_t cols, float scale = 1.0f, const uint8_t* mask = nullptr);
+void SoftmaxRows(float* x, int64_t rows, int64_t cols, float scale = 1.0f,
+                 const uint8_t* mask = nullptr);
 // Over the last dimension of `x`, rows split over ctx.pool.
 void Softmax(const OpContext& ctx, const Tensor& x, float scale = 1.0f);
 

@@ -44,8 +44,8 @@ absl::Status JpegSize(std::span<const uint8_t> b, int* width, int* height) {
     }
     const uint32_t len = Be16(&b[i + 2]);
     if (len < 2) return absl::InvalidArgumentError("image: corrupt JPEG (bad segment length)");
-    const bool sof = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
-                     marker != 0xCC;
+    const bool sof =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (sof) {
       if (i + 9 > b.size()) break;
       *height = static_cast<int>(Be16(&b[i + 5]));
@@ -101,8 +101,8 @@ absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb
       }
       // EXIF orientation may swap the axes; the pixel count is what the cap checked.
       if (int64_t{bgr.cols} * bgr.rows != int64_t{w} * h) {
-        return absl::InvalidArgumentError(absl::StrCat("image: header says ", w, "x", h,
-                                                       ", decoded ", bgr.cols, "x", bgr.rows));
+        return absl::InvalidArgumentError(
+            absl::StrCat("image: header says ", w, "x", h, ", decoded ", bgr.cols, "x", bgr.rows));
       }
       cv::cvtColor(bgr, *rgb, cv::COLOR_BGR2RGB);
     } catch (const std::exception& e) {
@@ -117,8 +117,8 @@ absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb
   const int64_t expected = int64_t{view.width} * view.height * 3;
   if (static_cast<int64_t>(view.bytes.size()) != expected) {
     return absl::InvalidArgumentError(absl::StrCat("image: raw ", view.width, "x", view.height,
-                                                   "x3 buffer: expected ", expected,
-                                                   " bytes, got ", view.bytes.size()));
+                                                   "x3 buffer: expected ", expected, " bytes, got ",
+                                                   view.bytes.size()));
   }
   const cv::Mat src(view.height, view.width, CV_8UC3, const_cast<uint8_t*>(view.bytes.data()));
   if (view.format == PixelFormat::kRgb8) {

@@ -26,8 +26,7 @@ class ImageNormalizer {
 
   // rgb: CV_8UC3 of geometry.orig_w x orig_h. out: [3, input_h, input_w]. `resized`
   // is scratch (reused across calls when the size matches).
-  void Run(const cv::Mat& rgb, const ResizeGeometry& geometry, cv::Mat* resized,
-           float* out) const;
+  void Run(const cv::Mat& rgb, const ResizeGeometry& geometry, cv::Mat* resized, float* out) const;
 
   // Normalised value of byte v in channel c.
   float Value(int c, int v) const { return lut_[c][v]; }

@@ -17,8 +17,8 @@ absl::Status Triple(const nlohmann::json& j, const std::string& key, bool positi
   }
   for (int i = 0; i < 3; ++i) {
     if (!j[i].is_number()) {
-      return absl::InvalidArgumentError(absl::StrCat("config key '", key, "[", i,
-                                                     "]': expected a number"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("config key '", key, "[", i, "]': expected a number"));
     }
     const double v = j[i].get<double>();
     if (!std::isfinite(v) || (positive && !(v > 0))) {
@@ -37,8 +37,9 @@ absl::StatusOr<PreprocessConfig> PreprocessConfigFromJson(const nlohmann::json& 
   PreprocessConfig pc;
   if (!c.is_object()) return absl::InvalidArgumentError("config: expected a JSON object");
   const auto size = c.find("input_size");
-  if (size == c.end() || !size->is_array() || size->size() != 2 || !(*size)[0].is_number_integer() ||
-      !(*size)[1].is_number_integer() || (*size)[0].get<int>() <= 0 || (*size)[1].get<int>() <= 0) {
+  if (size == c.end() || !size->is_array() || size->size() != 2 ||
+      !(*size)[0].is_number_integer() || !(*size)[1].is_number_integer() ||
+      (*size)[0].get<int>() <= 0 || (*size)[1].get<int>() <= 0) {
     return absl::InvalidArgumentError("config key 'input_size': expected [H, W] positive integers");
   }
   pc.input_h = (*size)[0].get<int>();
@@ -59,11 +60,13 @@ absl::StatusOr<PreprocessConfig> PreprocessConfigFromJson(const nlohmann::json& 
     if (auto s = Triple(*it, "image_std", true, &pc.image_std); !s.ok()) return s;
   }
   if (auto it = c.find("rvp_norm"); it != c.end()) {
-    if (!it->is_object()) return absl::InvalidArgumentError("config key 'rvp_norm': expected an object");
+    if (!it->is_object())
+      return absl::InvalidArgumentError("config key 'rvp_norm': expected an object");
     const std::string mode = it->value("mode", std::string("none"));
     if (mode != "none" && mode != "nonempty_standardize") {
       return absl::InvalidArgumentError(absl::StrCat(
-          "config key 'rvp_norm.mode': expected 'none' or 'nonempty_standardize', got '", mode, "'"));
+          "config key 'rvp_norm.mode': expected 'none' or 'nonempty_standardize', got '", mode,
+          "'"));
     }
     pc.rvp_standardize = mode == "nonempty_standardize";
     if (auto m = it->find("mean"); m != it->end()) {
@@ -89,8 +92,8 @@ ResizeGeometry ComputeGeometry(const PreprocessConfig& config, int orig_w, int o
     g.scale_x = static_cast<double>(g.input_w) / orig_w;
     g.scale_y = static_cast<double>(g.input_h) / orig_h;
   } else {
-    const double r = std::min(static_cast<double>(g.input_h) / orig_h,
-                              static_cast<double>(g.input_w) / orig_w);
+    const double r =
+        std::min(static_cast<double>(g.input_h) / orig_h, static_cast<double>(g.input_w) / orig_w);
     g.scale_x = g.scale_y = r;
     g.content_w = std::clamp(static_cast<int>(std::nearbyint(orig_w * r)), 1, g.input_w);
     g.content_h = std::clamp(static_cast<int>(std::nearbyint(orig_h * r)), 1, g.input_h);

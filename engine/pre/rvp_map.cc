@@ -12,7 +12,7 @@ namespace {
 struct Hit {
   int64_t pixel;  // row * W + col
   double range;
-  int index;      // input order, for the first-on-ties rule
+  int index;  // input order, for the first-on-ties rule
   float range_f, velocity, power;
 };
 
@@ -32,8 +32,8 @@ absl::Status ValidateCalibration(const Calibration& c) {
   }
   for (size_t i = 0; i < c.radar_to_camera.size(); ++i) {
     if (!std::isfinite(c.radar_to_camera[i])) {
-      return absl::InvalidArgumentError(absl::StrCat("calibration: radar_to_camera[", i,
-                                                     "] is not finite (", c.radar_to_camera[i], ")"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "calibration: radar_to_camera[", i, "] is not finite (", c.radar_to_camera[i], ")"));
     }
   }
   if (Det3(c.intrinsics) == 0) {
@@ -41,9 +41,9 @@ absl::Status ValidateCalibration(const Calibration& c) {
   }
   const auto& t = c.radar_to_camera;
   if (t[12] != 0 || t[13] != 0 || t[14] != 0 || t[15] != 1) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "calibration: radar_to_camera (4x4) bottom row: expected [0, 0, 0, 1], got [", t[12], ", ",
-        t[13], ", ", t[14], ", ", t[15], "]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("calibration: radar_to_camera (4x4) bottom row: expected [0, 0, 0, 1], got [",
+                     t[12], ", ", t[13], ", ", t[14], ", ", t[15], "]"));
   }
   return absl::OkStatus();
 }
@@ -95,7 +95,8 @@ void RvpBuilder::Build(std::span<const RadarPoint> points, const Calibration& ca
       continue;
     }
     const double x = p.x, y = p.y, z = p.z;
-    const double range = p.range >= 0 ? static_cast<double>(p.range) : std::sqrt(x * x + y * y + z * z);
+    const double range =
+        p.range >= 0 ? static_cast<double>(p.range) : std::sqrt(x * x + y * y + z * z);
     // xc = T · [x y z 1]; uvw = [K | 0] · xc, summed left to right as numpy's small matmul.
     double xc[3];
     for (int r = 0; r < 3; ++r) {

@@ -7,7 +7,9 @@
 namespace potamoi::engine {
 namespace {
 
-size_t RoundUp(size_t n) { return (n + Arena::kAlignment - 1) / Arena::kAlignment * Arena::kAlignment; }
+size_t RoundUp(size_t n) {
+  return (n + Arena::kAlignment - 1) / Arena::kAlignment * Arena::kAlignment;
+}
 
 }  // namespace
 

@@ -29,7 +29,9 @@ class Tensor {
   Tensor(float* data, const Shape& shape, int64_t batch_stride)
       : data_(data), shape_(shape), batch_stride_(batch_stride) {}
   // A read-only input buffer (the engine never writes through views made this way).
-  static Tensor View(const float* data, const Shape& shape) { return Tensor(const_cast<float*>(data), shape); }
+  static Tensor View(const float* data, const Shape& shape) {
+    return Tensor(const_cast<float*>(data), shape);
+  }
 
   // Uninitialised storage from `arena`, valid until the arena is rewound past it.
   static Tensor Alloc(Arena& arena, const Shape& shape) {

@@ -46,9 +46,8 @@ absl::StatusOr<std::unique_ptr<Tokenizer>> Tokenizer::FromModelBytes(
   if (sp == nullptr) return absl::InvalidArgumentError(absl::StrCat("tokenizer: ", error));
   for (std::string_view piece : {"[CLS]", "[SEP]"}) {
     if (!sp->HasPiece(piece)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("tokenizer: the SentencePiece model has no '", std::string(piece),
-                       "' piece"));
+      return absl::InvalidArgumentError(absl::StrCat("tokenizer: the SentencePiece model has no '",
+                                                     std::string(piece), "' piece"));
     }
   }
   std::unique_ptr<Tokenizer> tok(new Tokenizer(std::move(sp), options));
@@ -102,8 +101,8 @@ absl::Status Tokenizer::EncodeNormalized(std::string_view normalized, Tokens* ou
   for (auto& piece : pieces) {
     char32_t last = 0, before = 0;
     size_t last_start = 0, before_start = 0;
-    const bool resplit = CodePointCount(piece) > 1 && LastCodePoint(piece, piece.size(), &last, &last_start) &&
-                         last == U',' &&
+    const bool resplit = CodePointCount(piece) > 1 &&
+                         LastCodePoint(piece, piece.size(), &last, &last_start) && last == U',' &&
                          LastCodePoint(piece, last_start, &before, &before_start) &&
                          IsUnicodeDigit(before);
     if (resplit) {

@@ -44,8 +44,8 @@ class Tokenizer {
  public:
   // InvalidArgument for empty or unparsable model bytes, a model without [CLS]/[SEP]
   // pieces, or max_tokens < 2.
-  static absl::StatusOr<std::unique_ptr<Tokenizer>> FromModelBytes(
-      std::string_view model_bytes, const TokenizerOptions& options);
+  static absl::StatusOr<std::unique_ptr<Tokenizer>> FromModelBytes(std::string_view model_bytes,
+                                                                   const TokenizerOptions& options);
   ~Tokenizer();
 
   // ALBERT normalisation only; InvalidArgument when `text` is not valid UTF-8.

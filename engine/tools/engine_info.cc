@@ -93,9 +93,12 @@ nlohmann::json Time(const Model& m, const Options& o) {
   std::vector<uint8_t> mask(static_cast<size_t>(b) * l, 1);
   nlohmann::json t;
   auto t0 = std::chrono::steady_clock::now();
-  if (absl::Status st = s.EncodeText(ids.data(), l, text.data()); !st.ok()) return {{"error", st.ToString()}};
-  t["encode_text_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  for (int i = 1; i < b; ++i) std::copy_n(text.begin(), l * m.hidden_size(), text.begin() + i * l * m.hidden_size());
+  if (absl::Status st = s.EncodeText(ids.data(), l, text.data()); !st.ok())
+    return {{"error", st.ToString()}};
+  t["encode_text_ms"] =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  for (int i = 1; i < b; ++i)
+    std::copy_n(text.begin(), l * m.hidden_size(), text.begin() + i * l * m.hidden_size());
   std::vector<double> totals, cpu;
   std::map<std::string, double> per_module;
   std::vector<std::string> order;
@@ -103,9 +106,10 @@ nlohmann::json Time(const Model& m, const Options& o) {
     Session::Outputs out;
     t0 = std::chrono::steady_clock::now();
     const double c0 = ProcessCpuMs();
-    const absl::Status st =
-        s.Forward(b, image.data(), m.vision_only() ? nullptr : rvp.data(), text.data(), mask.data(), l, &out);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const absl::Status st = s.Forward(b, image.data(), m.vision_only() ? nullptr : rvp.data(),
+                                      text.data(), mask.data(), l, &out);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!st.ok()) return {{"error", st.ToString()}};
     const double cpu_ms = ProcessCpuMs() - c0;
     if (it < 2) continue;  // warm-up
@@ -143,7 +147,8 @@ int main(int argc, char** argv) {
   using namespace potamoi::engine;
   Options o;
   if (!ParseArgs(argc, argv, &o)) {
-    std::fprintf(stderr, "usage: %s MODEL [--time N] [--threads T] [--batch B] [--tokens L]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s MODEL [--time N] [--threads T] [--batch B] [--tokens L]\n",
+                 argv[0]);
     return 2;
   }
   auto model = Model::Load(o.path);

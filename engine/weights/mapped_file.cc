@@ -17,10 +17,13 @@ absl::Status ErrnoStatus(int err, const std::string& what) {
   const std::string msg = absl::StrCat(what, ": ", std::strerror(err));
   switch (err) {
     case ENOENT:
-    case ENOTDIR: return absl::NotFoundError(msg);
+    case ENOTDIR:
+      return absl::NotFoundError(msg);
     case EACCES:
-    case EPERM: return absl::PermissionDeniedError(msg);
-    default: return absl::InternalError(msg);
+    case EPERM:
+      return absl::PermissionDeniedError(msg);
+    default:
+      return absl::InternalError(msg);
   }
 }
 

@@ -19,7 +19,8 @@ absl::StatusOr<DType> ParseDType(const std::string& s) {
   if (s == "F16") return DType::kF16;
   if (s == "BF16") return DType::kBF16;
   if (s == "U8") return DType::kU8;
-  return absl::DataLossError(absl::StrCat("unsupported dtype '", s, "' (expected F32, F16, BF16 or U8)"));
+  return absl::DataLossError(
+      absl::StrCat("unsupported dtype '", s, "' (expected F32, F16, BF16 or U8)"));
 }
 
 std::string DimsString(const std::vector<int64_t>& d) { return "[" + absl::StrJoin(d, ", ") + "]"; }
@@ -46,13 +47,18 @@ absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::FromBytes(std::span<cons
 }
 
 absl::Status WeightFile::Parse(const std::string& label) {
-  auto loss = [&](auto&&... parts) { return absl::DataLossError(absl::StrCat(label, ": ", parts...)); };
-  if (file_.size() < 8) return loss("file too short for a safetensors header: ", file_.size(), " bytes, expected >= 8");
+  auto loss = [&](auto&&... parts) {
+    return absl::DataLossError(absl::StrCat(label, ": ", parts...));
+  };
+  if (file_.size() < 8)
+    return loss("file too short for a safetensors header: ", file_.size(), " bytes, expected >= 8");
   uint64_t n = 0;
   for (int i = 7; i >= 0; --i) n = (n << 8) | file_[i];
-  if (n > weights::kMaxHeaderBytes) return loss("header size ", n, " exceeds the limit of ", weights::kMaxHeaderBytes);
+  if (n > weights::kMaxHeaderBytes)
+    return loss("header size ", n, " exceeds the limit of ", weights::kMaxHeaderBytes);
   if (n > file_.size() - 8)
-    return loss("truncated header: header size ", n, " but only ", file_.size() - 8, " bytes follow");
+    return loss("truncated header: header size ", n, " but only ", file_.size() - 8,
+                " bytes follow");
   const char* hdr = reinterpret_cast<const char*>(file_.data() + 8);
   json j = json::parse(hdr, hdr + n, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return loss("header is not valid JSON");
@@ -67,7 +73,8 @@ absl::Status WeightFile::Parse(const std::string& label) {
     if (name == weights::kMetadataKey) {
       if (!v.is_object()) return loss("__metadata__ is not an object");
       for (auto m = v.begin(); m != v.end(); ++m) {
-        if (!m.value().is_string()) return loss("__metadata__ '", m.key(), "': expected a string, got ", m.value().dump());
+        if (!m.value().is_string())
+          return loss("__metadata__ '", m.key(), "': expected a string, got ", m.value().dump());
         metadata_[m.key()] = m.value().get<std::string>();
       }
       continue;
@@ -75,7 +82,8 @@ absl::Status WeightFile::Parse(const std::string& label) {
     auto bad = [&](auto&&... parts) { return loss("tensor '", name, "': ", parts...); };
     if (!v.is_object()) return bad("entry is not an object");
     auto dt = v.find("dtype"), sh = v.find("shape"), off = v.find("data_offsets");
-    if (dt == v.end() || sh == v.end() || off == v.end()) return bad("entry needs dtype, shape and data_offsets");
+    if (dt == v.end() || sh == v.end() || off == v.end())
+      return bad("entry needs dtype, shape and data_offsets");
     if (!dt->is_string()) return bad("dtype is not a string");
     Entry e;
     auto dtype = ParseDType(dt->get<std::string>());
@@ -87,36 +95,44 @@ absl::Status WeightFile::Parse(const std::string& label) {
       if (!d.is_number_unsigned() && !(d.is_number_integer() && d.get<int64_t>() >= 0))
         return bad("shape entries must be non-negative integers, got ", sh->dump());
       const uint64_t dim = d.get<uint64_t>();
-      if (dim > (uint64_t{1} << 40) || (dim > 0 && numel > (uint64_t{1} << 40) / dim)) return bad("shape too large: ", sh->dump());
+      if (dim > (uint64_t{1} << 40) || (dim > 0 && numel > (uint64_t{1} << 40) / dim))
+        return bad("shape too large: ", sh->dump());
       numel *= dim;
       e.dims.push_back(static_cast<int64_t>(dim));
     }
-    if (e.dims.size() > static_cast<size_t>(Shape::kMaxRank)) return bad("rank ", e.dims.size(), " > ", Shape::kMaxRank);
-    if (!off->is_array() || off->size() != 2 || !(*off)[0].is_number_unsigned() || !(*off)[1].is_number_unsigned())
+    if (e.dims.size() > static_cast<size_t>(Shape::kMaxRank))
+      return bad("rank ", e.dims.size(), " > ", Shape::kMaxRank);
+    if (!off->is_array() || off->size() != 2 || !(*off)[0].is_number_unsigned() ||
+        !(*off)[1].is_number_unsigned())
       return bad("data_offsets must be [begin, end] with non-negative integers, got ", off->dump());
     e.begin = (*off)[0].get<uint64_t>();
     e.end = (*off)[1].get<uint64_t>();
     if (e.begin > e.end) return bad("data_offsets begin ", e.begin, " > end ", e.end);
     if (e.end > blob_.size())
-      return bad("data_offsets [", e.begin, ", ", e.end, ") out of range: data blob has ", blob_.size(), " bytes");
+      return bad("data_offsets [", e.begin, ", ", e.end, ") out of range: data blob has ",
+                 blob_.size(), " bytes");
     const uint64_t want = numel * weights::DTypeSize(e.dtype);
     if (e.end - e.begin != want)
-      return bad("byte size mismatch: shape ", DimsString(e.dims), " of ", weights::DTypeName(e.dtype),
-                 " needs ", want, " bytes, data_offsets give ", e.end - e.begin);
+      return bad("byte size mismatch: shape ", DimsString(e.dims), " of ",
+                 weights::DTypeName(e.dtype), " needs ", want, " bytes, data_offsets give ",
+                 e.end - e.begin);
     entries_.emplace(name, std::move(e));
   }
   // Overlaps: sort the non-empty ranges and compare neighbours.
   std::vector<std::pair<const std::string*, const Entry*>> sorted;
   for (const auto& [name, e] : entries_)
     if (e.end > e.begin) sorted.emplace_back(&name, &e);
-  std::sort(sorted.begin(), sorted.end(), [](auto& a, auto& b) { return a.second->begin < b.second->begin; });
+  std::sort(sorted.begin(), sorted.end(),
+            [](auto& a, auto& b) { return a.second->begin < b.second->begin; });
   for (size_t i = 1; i < sorted.size(); ++i)
     if (sorted[i].second->begin < sorted[i - 1].second->end)
-      return loss("tensors '", *sorted[i - 1].first, "' [", sorted[i - 1].second->begin, ", ", sorted[i - 1].second->end,
-                  ") and '", *sorted[i].first, "' [", sorted[i].second->begin, ", ", sorted[i].second->end, ") overlap");
+      return loss("tensors '", *sorted[i - 1].first, "' [", sorted[i - 1].second->begin, ", ",
+                  sorted[i - 1].second->end, ") and '", *sorted[i].first, "' [",
+                  sorted[i].second->begin, ", ", sorted[i].second->end, ") overlap");
 
   auto fmt = metadata_.find(std::string(weights::kMetaFormat));
-  if (fmt == metadata_.end()) return loss("__metadata__ has no 'format' (expected '", weights::kFormat, "')");
+  if (fmt == metadata_.end())
+    return loss("__metadata__ has no 'format' (expected '", weights::kFormat, "')");
   if (fmt->second != weights::kFormat)
     return loss("__metadata__ format: expected '", weights::kFormat, "', got '", fmt->second, "'");
 
@@ -147,30 +163,36 @@ absl::Status WeightFile::Parse(const std::string& label) {
 
 absl::StatusOr<WeightTensor> WeightFile::FloatAnyShape(const std::string& name) const {
   auto it = entries_.find(name);
-  if (it == entries_.end()) return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': missing from the model file"));
+  if (it == entries_.end())
+    return absl::InvalidArgumentError(
+        absl::StrCat("tensor '", name, "': missing from the model file"));
   const Entry& e = it->second;
   if (e.dtype == DType::kU8)
-    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': expected a float dtype, got U8"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("tensor '", name, "': expected a float dtype, got U8"));
   used_.insert(name);
   return WeightTensor{it->first, Shape::FromRange(e.dims.begin(), e.dims.end()), e.f32};
 }
 
-absl::StatusOr<WeightTensor> WeightFile::Float(const std::string& name, const Shape& expected) const {
+absl::StatusOr<WeightTensor> WeightFile::Float(const std::string& name,
+                                               const Shape& expected) const {
   POTAMOI_ASSIGN_OR_RETURN(WeightTensor t, FloatAnyShape(name));
   const Entry& e = entries_.at(name);
   const bool same = static_cast<int>(e.dims.size()) == expected.rank() && t.shape == expected;
   if (!same)
-    return absl::InvalidArgumentError(
-        absl::StrCat("tensor '", name, "': expected ", expected.ToString(), ", got ", DimsString(e.dims)));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "tensor '", name, "': expected ", expected.ToString(), ", got ", DimsString(e.dims)));
   return t;
 }
 
 absl::StatusOr<std::span<const uint8_t>> WeightFile::Bytes(const std::string& name) const {
   auto it = entries_.find(name);
-  if (it == entries_.end()) return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': missing from the model file"));
-  if (it->second.dtype != DType::kU8)
+  if (it == entries_.end())
     return absl::InvalidArgumentError(
-        absl::StrCat("tensor '", name, "': expected U8, got ", weights::DTypeName(it->second.dtype)));
+        absl::StrCat("tensor '", name, "': missing from the model file"));
+  if (it->second.dtype != DType::kU8)
+    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': expected U8, got ",
+                                                   weights::DTypeName(it->second.dtype)));
   used_.insert(name);
   return blob_.subspan(it->second.begin, it->second.end - it->second.begin);
 }
@@ -182,8 +204,9 @@ absl::Status WeightFile::CheckAllUsed() const {
   if (unused.empty()) return absl::OkStatus();
   const size_t total = unused.size();
   if (unused.size() > 10) unused.resize(10);
-  return absl::InvalidArgumentError(absl::StrCat(total, " tensor(s) in the model file are not used by its config: ",
-                                                 absl::StrJoin(unused, ", "), total > 10 ? ", ..." : ""));
+  return absl::InvalidArgumentError(
+      absl::StrCat(total, " tensor(s) in the model file are not used by its config: ",
+                   absl::StrJoin(unused, ", "), total > 10 ? ", ..." : ""));
 }
 
 }  // namespace potamoi::engine

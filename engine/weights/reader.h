@@ -69,9 +69,9 @@ class WeightFile {
   absl::Status Parse(const std::string& label);
 
   std::unique_ptr<MappedFile> mapping_;
-  std::vector<uint8_t> owned_bytes_;       // FromBytes
-  std::span<const uint8_t> file_;          // the whole file
-  std::span<const uint8_t> blob_;          // the data blob
+  std::vector<uint8_t> owned_bytes_;  // FromBytes
+  std::span<const uint8_t> file_;     // the whole file
+  std::span<const uint8_t> blob_;     // the data blob
   std::map<std::string, std::string> metadata_;
   std::map<std::string, Entry> entries_;
   std::vector<std::vector<float>> converted_;  // storage of converted tensors

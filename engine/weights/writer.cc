@@ -8,20 +8,23 @@
 
 namespace potamoi::engine {
 
-void WeightWriter::AddF32(const std::string& name, std::vector<int64_t> dims, std::span<const float> values) {
+void WeightWriter::AddF32(const std::string& name, std::vector<int64_t> dims,
+                          std::span<const float> values) {
   Item it{weights::DType::kF32, std::move(dims), std::vector<uint8_t>(values.size() * 4)};
   std::memcpy(it.bytes.data(), values.data(), it.bytes.size());
   items_[name] = std::move(it);
 }
 
-void WeightWriter::AddF16(const std::string& name, std::vector<int64_t> dims, std::span<const uint16_t> halves) {
+void WeightWriter::AddF16(const std::string& name, std::vector<int64_t> dims,
+                          std::span<const uint16_t> halves) {
   Item it{weights::DType::kF16, std::move(dims), std::vector<uint8_t>(halves.size() * 2)};
   std::memcpy(it.bytes.data(), halves.data(), it.bytes.size());
   items_[name] = std::move(it);
 }
 
 void WeightWriter::AddU8(const std::string& name, std::span<const uint8_t> bytes) {
-  items_[name] = Item{weights::DType::kU8, {static_cast<int64_t>(bytes.size())}, {bytes.begin(), bytes.end()}};
+  items_[name] =
+      Item{weights::DType::kU8, {static_cast<int64_t>(bytes.size())}, {bytes.begin(), bytes.end()}};
 }
 
 std::string WeightWriter::HeaderJson() const {
@@ -69,7 +72,8 @@ uint16_t FloatToHalf(float f) {
   const uint32_t sign = (x >> 16) & 0x8000u;
   const int32_t exp = static_cast<int32_t>((x >> 23) & 0xff) - 127 + 15;
   uint32_t mant = x & 0x7fffffu;
-  if (((x >> 23) & 0xff) == 0xff) return static_cast<uint16_t>(sign | 0x7c00u | (mant ? 0x200u : 0));
+  if (((x >> 23) & 0xff) == 0xff)
+    return static_cast<uint16_t>(sign | 0x7c00u | (mant ? 0x200u : 0));
   if (exp >= 31) return static_cast<uint16_t>(sign | 0x7c00u);
   if (exp <= 0) {
     if (exp < -10) return static_cast<uint16_t>(sign);

@@ -35,12 +35,10 @@ struct BatchPolicy {
 
   // InvalidArgument naming the first bad knob.
   absl::Status Validate() const {
-    if (max_batch_size < 1)
-      return absl::InvalidArgumentError("max_batch_size must be >= 1");
+    if (max_batch_size < 1) return absl::InvalidArgumentError("max_batch_size must be >= 1");
     if (max_queue_delay < absl::ZeroDuration())
       return absl::InvalidArgumentError("max_queue_delay must be >= 0");
-    if (max_queue_size < 1)
-      return absl::InvalidArgumentError("max_queue_size must be >= 1");
+    if (max_queue_size < 1) return absl::InvalidArgumentError("max_queue_size must be >= 1");
     if (n_instances < 1) return absl::InvalidArgumentError("n_instances must be >= 1");
     if (stream_priority_boost < absl::ZeroDuration())
       return absl::InvalidArgumentError("stream_priority_boost must be >= 0");

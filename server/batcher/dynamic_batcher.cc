@@ -19,7 +19,8 @@ absl::StatusOr<std::unique_ptr<DynamicBatcher>> DynamicBatcher::Create(
   if (options.executor == nullptr)
     return absl::InvalidArgumentError("batcher: executor is required");
   std::unique_ptr<DynamicBatcher> batcher(new DynamicBatcher(options));
-  if (options.start_thread) batcher->thread_ = std::thread([b = batcher.get()] { b->BatcherThread(); });
+  if (options.start_thread)
+    batcher->thread_ = std::thread([b = batcher.get()] { b->BatcherThread(); });
   return batcher;
 }
 
@@ -43,14 +44,13 @@ absl::Status DynamicBatcher::Enqueue(std::unique_ptr<Request>& request) {
       return absl::DeadlineExceededError("deadline had passed before the request was queued");
     }
     if (queue_.size() >= policy_.max_queue_size) {
-      return absl::ResourceExhaustedError(absl::StrFormat(
-          "batch queue is full (%d requests waiting); retry later", queue_.size()));
+      return absl::ResourceExhaustedError(
+          absl::StrFormat("batch queue is full (%d requests waiting); retry later", queue_.size()));
     }
     if (latency_estimate_ > absl::ZeroDuration()) {
       // Rounds of batches ahead of this request, if every instance took full batches.
-      const size_t ahead = request->priority() == Priority::kStream
-                               ? queue_.size(Priority::kStream)
-                               : queue_.size();
+      const size_t ahead =
+          request->priority() == Priority::kStream ? queue_.size(Priority::kStream) : queue_.size();
       const size_t per_round = static_cast<size_t>(policy_.max_batch_size) * policy_.n_instances;
       const int64_t rounds = static_cast<int64_t>(ahead / per_round) + 1;
       const absl::Duration needed = latency_estimate_ * rounds;
@@ -170,7 +170,8 @@ std::optional<CloseReason> DynamicBatcher::CloseReasonLocked(absl::Time now) con
 std::optional<absl::Time> DynamicBatcher::NextWakeupLocked() const {
   if (queue_.empty()) return std::nullopt;
   absl::Time earliest_deadline = absl::InfiniteFuture();
-  queue_.ForEach([&](const Request& r) { earliest_deadline = std::min(earliest_deadline, r.deadline()); });
+  queue_.ForEach(
+      [&](const Request& r) { earliest_deadline = std::min(earliest_deadline, r.deadline()); });
   absl::Time wake = earliest_deadline;  // expiry, whether or not an instance is free
   if (FreeInstanceLocked() >= 0) {
     wake = std::min(wake, *queue_.OldestArrival() + policy_.max_queue_delay);

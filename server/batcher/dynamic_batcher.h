@@ -28,9 +28,9 @@
 // call back into the batcher (Enqueue, Cancel, OnBatchDone).
 #pragma once
 
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
-#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -95,8 +95,8 @@ class DynamicBatcher {
   void Stop();
 
   struct PumpResult {
-    int batches = 0;   // batches handed to the executor
-    int rejected = 0;  // requests rejected (deadline expired)
+    int batches = 0;                        // batches handed to the executor
+    int rejected = 0;                       // requests rejected (deadline expired)
     std::optional<absl::Time> next_wakeup;  // when a further pass could do something
   };
   // Manual mode: one scheduling pass at clock->Now() on the calling thread. Also usable

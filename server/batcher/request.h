@@ -26,9 +26,12 @@ enum class CloseReason { kFull, kDelay, kDeadline };
 
 inline std::string_view Name(CloseReason reason) {
   switch (reason) {
-    case CloseReason::kFull: return "full";
-    case CloseReason::kDelay: return "delay";
-    case CloseReason::kDeadline: return "deadline";
+    case CloseReason::kFull:
+      return "full";
+    case CloseReason::kDelay:
+      return "delay";
+    case CloseReason::kDeadline:
+      return "deadline";
   }
   return "unknown";
 }

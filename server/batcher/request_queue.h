@@ -35,8 +35,7 @@ class RequestQueue {
   std::unique_ptr<Request> Remove(uint64_t id);
 
   // Removes and returns every request for which `pred` is true, in queue order.
-  std::vector<std::unique_ptr<Request>> RemoveIf(
-      const std::function<bool(const Request&)>& pred);
+  std::vector<std::unique_ptr<Request>> RemoveIf(const std::function<bool(const Request&)>& pred);
 
   // Calls `fn` on every queued request (any order).
   void ForEach(const std::function<void(const Request&)>& fn) const;

@@ -16,11 +16,21 @@ void AppendJsonString(std::string& out, std::string_view s) {
   out += '"';
   for (unsigned char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (c < 0x20) {
           out += absl::StrFormat("\\u%04x", c);
@@ -36,13 +46,11 @@ class JsonFormatter final : public spdlog::formatter {
  public:
   void format(const spdlog::details::log_msg& msg, spdlog::memory_buf_t& dest) override {
     const auto level = spdlog::level::to_string_view(msg.level);
-    const int64_t micros = std::chrono::duration_cast<std::chrono::microseconds>(
-                               msg.time.time_since_epoch())
-                               .count();
-    const std::string line =
-        FormatJsonLogLine(std::string(level.data(), level.size()),
-                          std::string(msg.payload.data(), msg.payload.size()), micros,
-                          msg.thread_id);
+    const int64_t micros =
+        std::chrono::duration_cast<std::chrono::microseconds>(msg.time.time_since_epoch()).count();
+    const std::string line = FormatJsonLogLine(std::string(level.data(), level.size()),
+                                               std::string(msg.payload.data(), msg.payload.size()),
+                                               micros, msg.thread_id);
     dest.append(line.data(), line.data() + line.size());
   }
   std::unique_ptr<spdlog::formatter> clone() const override {

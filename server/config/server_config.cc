@@ -32,8 +32,8 @@ CLI::Option* Flag(CLI::App& app, const std::string& name, T& value, const std::s
       ->group(group);
 }
 
-CLI::Option* BoolFlag(CLI::App& app, const std::string& name, bool& value,
-                      const std::string& help, const std::string& group) {
+CLI::Option* BoolFlag(CLI::App& app, const std::string& name, bool& value, const std::string& help,
+                      const std::string& group) {
   return app.add_flag("--" + name + ",!--no-" + name, value, help)
       ->envname(EnvName(name))
       ->capture_default_str()
@@ -53,11 +53,9 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
        model);
   Flag(app, "instances", c.instances, "Engine instances (batches running at once)", model)
       ->check(CLI::Range(1, 256));
-  Flag(app, "threads-per-instance", c.threads_per_instance, "Intra-op threads per instance",
-       model)
+  Flag(app, "threads-per-instance", c.threads_per_instance, "Intra-op threads per instance", model)
       ->check(CLI::Range(1, 256));
-  Flag(app, "prep-threads", c.prep_threads, "Preprocessing (decode/resize/tokenise) workers",
-       model)
+  Flag(app, "prep-threads", c.prep_threads, "Preprocessing (decode/resize/tokenise) workers", model)
       ->check(CLI::Range(1, 256));
   BoolFlag(app, "warmup", c.warmup, "Run one batch per instance before reporting SERVING", model);
   Flag(app, "prompt-cache-entries", c.prompt_cache_entries,
@@ -75,8 +73,7 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
        "Preprocessing queue bound; beyond it requests get RESOURCE_EXHAUSTED", batch)
       ->check(CLI::Range(1, 1'000'000));
   Flag(app, "stream-priority-boost-ms", c.stream_priority_boost_ms,
-       "Stream frames rank as if they had arrived this much earlier (aging bound for bulk)",
-       batch)
+       "Stream frames rank as if they had arrived this much earlier (aging bound for bulk)", batch)
       ->check(CLI::NonNegativeNumber);
   Flag(app, "stream-max-queued-frames", c.stream_max_queued_frames,
        "Upper bound on a stream's max_queued_frames (DROP_POLICY_QUEUE)", batch)
@@ -85,8 +82,7 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
   Flag(app, "max-receive-message-bytes", c.max_receive_message_bytes,
        "Largest request message (gRPC's default is 4 MiB)", limits)
       ->check(CLI::Range(int64_t{1024}, int64_t{1} << 31));
-  Flag(app, "max-send-message-bytes", c.max_send_message_bytes, "Largest response message",
-       limits)
+  Flag(app, "max-send-message-bytes", c.max_send_message_bytes, "Largest response message", limits)
       ->check(CLI::Range(int64_t{1024}, int64_t{1} << 31));
   Flag(app, "max-image-pixels", c.max_image_pixels, "Largest image (width x height)", limits)
       ->check(CLI::PositiveNumber);
@@ -120,8 +116,7 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
   Flag(app, "tls-cert", c.tls_cert, "Server certificate chain (PEM); enables TLS", sec);
   Flag(app, "tls-key", c.tls_key, "Server private key (PEM)", sec);
   Flag(app, "tls-client-ca", c.tls_client_ca,
-       "CA bundle (PEM) for client certificates; makes TLS mutual (required and verified)",
-       sec);
+       "CA bundle (PEM) for client certificates; makes TLS mutual (required and verified)", sec);
   Flag(app, "auth-token", c.auth_token,
        "Require 'authorization: Bearer <token>' on every Grounding RPC (prefer the file)", sec);
   Flag(app, "auth-token-file", c.auth_token_file, "Read the bearer token from this file", sec);
@@ -135,8 +130,8 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
        "auto (RAPL if readable, else the CPU model), rapl or cpu_model", power)
       ->check(CLI::IsMember({"auto", "rapl", "cpu_model"}));
   Flag(app, "power-sysfs-root", c.power_sysfs_root, "powercap sysfs directory", power);
-  Flag(app, "power-watts-per-core", c.power_watts_per_core,
-       "CPU model: watts per fully busy core", power)
+  Flag(app, "power-watts-per-core", c.power_watts_per_core, "CPU model: watts per fully busy core",
+       power)
       ->check(CLI::NonNegativeNumber);
   Flag(app, "power-idle-watts", c.power_idle_watts, "CPU model: watts drawn while idle", power)
       ->check(CLI::NonNegativeNumber);
@@ -227,9 +222,9 @@ absl::Status Validate(const ServerConfig& c) {
     return absl::InvalidArgumentError("--tls-client-ca (mutual TLS) needs --tls-cert/--tls-key");
   }
   if (c.keepalive_min_ping_interval_ms > c.keepalive_time_ms) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--keepalive-min-ping-interval-ms (", c.keepalive_min_ping_interval_ms,
-        ") should not exceed --keepalive-time-ms (", c.keepalive_time_ms, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--keepalive-min-ping-interval-ms (", c.keepalive_min_ping_interval_ms,
+                     ") should not exceed --keepalive-time-ms (", c.keepalive_time_ms, ")"));
   }
   if (c.max_queue_size < c.max_batch_size) {
     return absl::InvalidArgumentError(absl::StrCat("--max-queue-size (", c.max_queue_size,

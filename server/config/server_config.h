@@ -20,7 +20,7 @@ namespace potamoi::server {
 
 struct ServerConfig {
   // Endpoints.
-  std::string listen = "127.0.0.1:50051";        // gRPC
+  std::string listen = "127.0.0.1:50051";         // gRPC
   std::string metrics_listen = "127.0.0.1:9464";  // HTTP /metrics; "" disables
 
   // Model and execution.
@@ -33,8 +33,8 @@ struct ServerConfig {
   // Batching.
   int max_batch_size = 8;
   int64_t max_queue_delay_us = 2000;
-  int max_queue_size = 64;    // batch queue bound -> RESOURCE_EXHAUSTED
-  int prep_queue_size = 64;   // preprocessing queue bound -> RESOURCE_EXHAUSTED
+  int max_queue_size = 64;   // batch queue bound -> RESOURCE_EXHAUSTED
+  int prep_queue_size = 64;  // preprocessing queue bound -> RESOURCE_EXHAUSTED
   int64_t stream_priority_boost_ms = 50;
   int stream_max_queued_frames = 64;  // cap on a stream's max_queued_frames
 
@@ -59,7 +59,7 @@ struct ServerConfig {
   int64_t shutdown_grace_ms = 10'000;
 
   // Security.
-  std::string tls_cert;       // PEM; with tls_key enables TLS
+  std::string tls_cert;  // PEM; with tls_key enables TLS
   std::string tls_key;
   std::string tls_client_ca;  // PEM CA; requires and verifies client certificates (mTLS)
   std::string auth_token;     // bearer token; "" = no check

@@ -38,8 +38,13 @@ absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind
                                                          int num_threads) {
   InitCivetweb();
   const std::string threads = std::to_string(num_threads < 1 ? 1 : num_threads);
-  const char* options[] = {"listening_ports", bind_address.c_str(), "num_threads", threads.c_str(),
-                           "request_timeout_ms", "10000", nullptr};
+  const char* options[] = {"listening_ports",
+                           bind_address.c_str(),
+                           "num_threads",
+                           threads.c_str(),
+                           "request_timeout_ms",
+                           "10000",
+                           nullptr};
   std::unique_ptr<Exposer> exposer(new Exposer());
   mg_callbacks callbacks;
   std::memset(&callbacks, 0, sizeof(callbacks));

@@ -49,8 +49,7 @@ class Exposer {
 
   mg_context* ctx_ = nullptr;
   mutable absl::Mutex mu_;
-  std::map<std::string, std::vector<std::weak_ptr<Collectable>>> collectables_
-      ABSL_GUARDED_BY(mu_);
+  std::map<std::string, std::vector<std::weak_ptr<Collectable>>> collectables_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace potamoi::server::metrics

@@ -4,10 +4,10 @@ namespace potamoi::server::metrics {
 namespace {
 
 constexpr const char* kStatusNames[kNumStatusCodes] = {
-    "OK",        "CANCELLED",      "UNKNOWN",        "INVALID_ARGUMENT",   "DEADLINE_EXCEEDED",
-    "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
-    "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL",
-    "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"};
+    "OK",        "CANCELLED",      "UNKNOWN",           "INVALID_ARGUMENT",   "DEADLINE_EXCEEDED",
+    "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
+    "ABORTED",   "OUT_OF_RANGE",   "UNIMPLEMENTED",     "INTERNAL",           "UNAVAILABLE",
+    "DATA_LOSS", "UNAUTHENTICATED"};
 
 Histogram* NewHistogram(Registry& r, const char* name, const char* help,
                         const Histogram::BucketBoundaries& buckets, const Labels& labels = {}) {
@@ -24,9 +24,12 @@ Gauge* NewGauge(Registry& r, const char* name, const char* help, const Labels& l
 
 const char* MethodName(Method m) {
   switch (m) {
-    case Method::kGround: return "Ground";
-    case Method::kGroundStream: return "GroundStream";
-    case Method::kGetModelInfo: return "GetModelInfo";
+    case Method::kGround:
+      return "Ground";
+    case Method::kGroundStream:
+      return "GroundStream";
+    case Method::kGetModelInfo:
+      return "GetModelInfo";
   }
   return "unknown";
 }
@@ -55,8 +58,9 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                         .Register(r);
   auto& duration = BuildHistogram()
                        .Name("potamoi_request_duration_seconds")
-                       .Help("End-to-end RPC latency, arrival to answer (per stream frame for "
-                             "GroundStream).")
+                       .Help(
+                           "End-to-end RPC latency, arrival to answer (per stream frame for "
+                           "GroundStream).")
                        .Register(r);
   for (int m = 0; m < kNumMethods; ++m) {
     const Labels labels{{"method", MethodName(static_cast<Method>(m))}};
@@ -69,8 +73,9 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                         .Register(r);
   auto& dropped = BuildCounter()
                       .Name("potamoi_stream_frames_dropped_total")
-                      .Help("Stream frames not run: superseded (DROP_POLICY_LATEST_ONLY) or "
-                            "queue_full (DROP_POLICY_QUEUE bound reached).")
+                      .Help(
+                          "Stream frames not run: superseded (DROP_POLICY_LATEST_ONLY) or "
+                          "queue_full (DROP_POLICY_QUEUE bound reached).")
                       .Register(r);
   frames_dropped_superseded_ = &dropped.Add({{"reason", "superseded"}});
   frames_dropped_queue_full_ = &dropped.Add({{"reason", "queue_full"}});
@@ -96,8 +101,9 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                              {1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64});
   auto& batches = BuildCounter()
                       .Name("potamoi_batches_total")
-                      .Help("Batches executed, by why the batcher closed them: full, delay "
-                            "(max queue delay reached) or deadline (a request would miss it).")
+                      .Help(
+                          "Batches executed, by why the batcher closed them: full, delay "
+                          "(max queue delay reached) or deadline (a request would miss it).")
                       .Register(r);
   batches_full_ = &batches.Add({{"reason", "full"}});
   batches_delay_ = &batches.Add({{"reason", "delay"}});
@@ -112,8 +118,7 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                                     "Prompt encodings computed (cache misses).");
   model_macs_per_sample_ = NewGauge(r, "potamoi_model_macs_per_sample",
                                     "Multiply-accumulates per sample of the loaded model.");
-  model_parameters_ = NewGauge(r, "potamoi_model_parameters",
-                               "Parameters of the loaded model.");
+  model_parameters_ = NewGauge(r, "potamoi_model_parameters", "Parameters of the loaded model.");
   model_info_family_ = &BuildGauge()
                             .Name("potamoi_model_info")
                             .Help("1 for the loaded model, labelled with its name and version.")
@@ -123,23 +128,24 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
 
   power_family_ = &BuildGauge()
                        .Name("potamoi_power_watts")
-                       .Help("Estimated power over the last poll interval, by source: rapl "
-                             "(powercap energy counters) or cpu_model (CPU time x watts per "
-                             "busy core + idle watts).")
+                       .Help(
+                           "Estimated power over the last poll interval, by source: rapl "
+                           "(powercap energy counters) or cpu_model (CPU time x watts per "
+                           "busy core + idle watts).")
                        .Register(r);
   energy_family_ = &BuildCounter()
                         .Name("potamoi_energy_joules_total")
-                        .Help("Estimated energy since start, by source (see "
-                              "potamoi_power_watts).")
+                        .Help(
+                            "Estimated energy since start, by source (see "
+                            "potamoi_power_watts).")
                         .Register(r);
-  inference_energy_ = NewHistogram(r, "potamoi_inference_energy_joules",
-                                   "Estimated energy per request: its share of its batch.",
-                                   {0.001, 0.005, 0.01, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 25,
-                                    100});
-  process_cpu_seconds_ = NewCounter(r, "potamoi_process_cpu_seconds_total",
-                                    "User and system CPU time of the daemon.");
-  process_resident_memory_ = NewGauge(r, "potamoi_process_resident_memory_bytes",
-                                      "Resident set size of the daemon.");
+  inference_energy_ = NewHistogram(
+      r, "potamoi_inference_energy_joules", "Estimated energy per request: its share of its batch.",
+      {0.001, 0.005, 0.01, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 25, 100});
+  process_cpu_seconds_ =
+      NewCounter(r, "potamoi_process_cpu_seconds_total", "User and system CPU time of the daemon.");
+  process_resident_memory_ =
+      NewGauge(r, "potamoi_process_resident_memory_bytes", "Resident set size of the daemon.");
 }
 
 std::vector<MetricFamily> Metrics::Collect() const {

@@ -85,7 +85,7 @@ class Metrics final : public Collectable {
   Gauge& model_ready() { return *model_ready_; }
 
   // --- power and process
-  Gauge& PowerWatts(const std::string& source);     // "rapl" | "cpu_model"
+  Gauge& PowerWatts(const std::string& source);  // "rapl" | "cpu_model"
   Counter& EnergyJoules(const std::string& source);
   Histogram& inference_energy() { return *inference_energy_; }
   Counter& process_cpu_seconds() { return *process_cpu_seconds_; }

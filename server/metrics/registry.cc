@@ -89,12 +89,12 @@ void CheckName(const std::string& name, bool label, const char* what) {
   bool ok = !name.empty();
   for (size_t i = 0; ok && i < name.size(); ++i) {
     const char c = name[i];
-    const bool alpha = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_' ||
-                       (!label && c == ':');
+    const bool alpha =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_' || (!label && c == ':');
     ok = alpha || (i > 0 && c >= '0' && c <= '9');
   }
   if (label && name.rfind("__", 0) == 0) ok = false;  // reserved
-  if (label && name == "le") ok = false;             // histograms own it
+  if (label && name == "le") ok = false;              // histograms own it
   if (!ok) {
     Die(std::string("invalid ") + (label ? "label" : "metric") + " name '" + name + "' in " + what);
   }

@@ -23,9 +23,12 @@ std::string EscapeHelp(const std::string& help) {
 
 const char* TypeName(MetricType type) {
   switch (type) {
-    case MetricType::Counter: return "counter";
-    case MetricType::Gauge: return "gauge";
-    case MetricType::Histogram: return "histogram";
+    case MetricType::Counter:
+      return "counter";
+    case MetricType::Gauge:
+      return "gauge";
+    case MetricType::Histogram:
+      return "histogram";
   }
   return "untyped";
 }
@@ -74,10 +77,17 @@ std::string EscapeLabelValue(const std::string& value) {
   out.reserve(value.size());
   for (char c : value) {
     switch (c) {
-      case '\\': out += "\\\\"; break;
-      case '"': out += "\\\""; break;
-      case '\n': out += "\\n"; break;
-      default: out += c;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -90,8 +100,12 @@ std::string TextSerializer::Serialize(const std::vector<MetricFamily>& families)
     out += "# TYPE " + f.name + " " + TypeName(f.type) + "\n";
     for (const ClientMetric& m : f.metric) {
       switch (f.type) {
-        case MetricType::Counter: WriteSample(out, f.name, m, m.counter.value); break;
-        case MetricType::Gauge: WriteSample(out, f.name, m, m.gauge.value); break;
+        case MetricType::Counter:
+          WriteSample(out, f.name, m, m.counter.value);
+          break;
+        case MetricType::Gauge:
+          WriteSample(out, f.name, m, m.gauge.value);
+          break;
         case MetricType::Histogram:
           for (const auto& b : m.histogram.bucket) {
             WriteSample(out, f.name + "_bucket", m, static_cast<double>(b.cumulative_count), "le",

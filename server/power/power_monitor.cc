@@ -19,9 +19,7 @@ double DefaultCpuSeconds() {
 
 }  // namespace
 
-const char* Name(PowerSource source) {
-  return source == PowerSource::kRapl ? "rapl" : "cpu_model";
-}
+const char* Name(PowerSource source) { return source == PowerSource::kRapl ? "rapl" : "cpu_model"; }
 
 absl::StatusOr<std::unique_ptr<PowerMonitor>> PowerMonitor::Create(
     const PowerOptions& options_in, std::function<void(const PowerSample&)> on_sample) {
@@ -48,14 +46,16 @@ absl::StatusOr<std::unique_ptr<PowerMonitor>> PowerMonitor::Create(
     } else if (options.mode == "rapl") {
       return opened.status();
     } else {
-      spdlog::info("power: RAPL unavailable ({}); using the CPU model ({} W per busy core + {} W "
-                   "idle)",
-                   std::string(opened.status().message()), options.watts_per_busy_core, options.idle_watts);
+      spdlog::info(
+          "power: RAPL unavailable ({}); using the CPU model ({} W per busy core + {} W "
+          "idle)",
+          std::string(opened.status().message()), options.watts_per_busy_core, options.idle_watts);
     }
   }
   std::unique_ptr<PowerMonitor> monitor(
       new PowerMonitor(options, std::move(on_sample), std::move(rapl)));
-  if (options.start_thread) monitor->thread_ = std::thread([m = monitor.get()] { m->PollingThread(); });
+  if (options.start_thread)
+    monitor->thread_ = std::thread([m = monitor.get()] { m->PollingThread(); });
   return monitor;
 }
 
@@ -98,9 +98,9 @@ double PowerMonitor::EnergyJoulesLocked(absl::Time now) {
                  failures_, std::string(delta.status().message()));
     rapl_.reset();
     // Continue the total from where RAPL left it, so the counter stays monotonic.
-    model_offset_ = rapl_joules_ -
-                    (options_.idle_watts * absl::ToDoubleSeconds(now - start_) +
-                     options_.watts_per_busy_core * (options_.cpu_seconds() - cpu_start_));
+    model_offset_ =
+        rapl_joules_ - (options_.idle_watts * absl::ToDoubleSeconds(now - start_) +
+                        options_.watts_per_busy_core * (options_.cpu_seconds() - cpu_start_));
   }
   const double wall = absl::ToDoubleSeconds(now - start_);
   const double cpu = std::max(0.0, options_.cpu_seconds() - cpu_start_);

@@ -96,8 +96,8 @@ class PowerMonitor {
 
   mutable absl::Mutex mu_;
   std::unique_ptr<RaplReader> rapl_ ABSL_GUARDED_BY(mu_);  // null: cpu_model
-  double rapl_joules_ ABSL_GUARDED_BY(mu_) = 0;  // accumulated from RAPL deltas
-  double model_offset_ ABSL_GUARDED_BY(mu_) = 0;  // energy before a switch to cpu_model
+  double rapl_joules_ ABSL_GUARDED_BY(mu_) = 0;            // accumulated from RAPL deltas
+  double model_offset_ ABSL_GUARDED_BY(mu_) = 0;           // energy before a switch to cpu_model
   int failures_ ABSL_GUARDED_BY(mu_) = 0;
   double last_total_ ABSL_GUARDED_BY(mu_) = 0;
   absl::Time last_poll_ ABSL_GUARDED_BY(mu_);

@@ -20,7 +20,8 @@ class InferenceBackend {
 
   // Thread-safe: decode, resize, project radar, tokenise (engine::Engine::Prepare).
   // InvalidArgument for bad inputs.
-  virtual absl::StatusOr<engine::PreparedSample> Prepare(const engine::GroundInput& input) const = 0;
+  virtual absl::StatusOr<engine::PreparedSample> Prepare(
+      const engine::GroundInput& input) const = 0;
 
   // Runs one batch on engine instance `instance` (0 <= instance < instances()); one
   // caller at a time per instance. One output per sample, in order.

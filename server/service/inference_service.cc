@@ -35,8 +35,8 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
   void Start() {
     service_->metrics().in_flight(Method::kGround).Increment();
-    request_id_ = request_->request_id().empty() ? service_->NextRequestId("g")
-                                                 : request_->request_id();
+    request_id_ =
+        request_->request_id().empty() ? service_->NextRequestId("g") : request_->request_id();
     if (absl::Status s = Submit(); !s.ok()) Complete(s);
     Unref();
   }
@@ -59,9 +59,9 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
   absl::Status Submit() {
     if (absl::Status s = service_->Admit(*context_); !s.ok()) return s;
     InferencePipeline* pipeline = service_->pipeline();
-    if (absl::Status s = ToEngineInput(request_->image(), request_->radar(),
-                                       request_->calibration(), request_->prompt(),
-                                       service_->options().limits, &input_);
+    if (absl::Status s =
+            ToEngineInput(request_->image(), request_->radar(), request_->calibration(),
+                          request_->prompt(), service_->options().limits, &input_);
         !s.ok())
       return s;
     absl::StatusOr<engine::RunOptions> run_options = ToRunOptions(request_->options());
@@ -85,10 +85,11 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
     const double total_ms = absl::ToDoubleMilliseconds(service_->clock().Now() - arrival_);
     absl::Status status = result.status();
     if (result.ok()) {
-      ResponseTimings t{result->queue_ms,     result->preprocess_ms, result->inference_ms,
-                        result->postprocess_ms, total_ms,            result->batch_size};
-      FillResponse(result->output, t, result->energy_joules, service_->model_version(),
-                   request_id_, response_);
+      ResponseTimings t{
+          result->queue_ms, result->preprocess_ms, result->inference_ms, result->postprocess_ms,
+          total_ms,         result->batch_size};
+      FillResponse(result->output, t, result->energy_joules, service_->model_version(), request_id_,
+                   response_);
     }
     const int code = static_cast<int>(status.code());
     metrics::Metrics& m = service_->metrics();
@@ -172,8 +173,8 @@ absl::Status GroundingService::Admit(const grpc::CallbackServerContext& context)
     const auto& md = context.client_metadata();
     auto it = md.find("authorization");
     const std::string expected = "Bearer " + options_.auth_token;
-    if (it == md.end() || !SecureEquals(std::string_view(it->second.data(), it->second.size()),
-                                        expected)) {
+    if (it == md.end() ||
+        !SecureEquals(std::string_view(it->second.data(), it->second.size()), expected)) {
       return absl::UnauthenticatedError(
           "missing or wrong bearer token (metadata 'authorization: Bearer <token>')");
     }

@@ -36,7 +36,7 @@ class StreamReactor;
 
 struct ServiceOptions {
   InputLimits limits;
-  std::string auth_token;                // "" = no check
+  std::string auth_token;                  // "" = no check
   uint32_t default_max_queued_frames = 8;  // StreamConfig.max_queued_frames = 0
   uint32_t max_queued_frames_limit = 64;   // larger requests are capped to this
 };
@@ -86,8 +86,8 @@ class GroundingService final : public v1::Grounding::CallbackService {
   metrics::Metrics* const metrics_;
   const batcher::Clock* const clock_;
   std::atomic<InferencePipeline*> pipeline_{nullptr};
-  engine::ModelInfo info_;      // written once before pipeline_ is published
-  std::string model_version_;   // likewise
+  engine::ModelInfo info_;     // written once before pipeline_ is published
+  std::string model_version_;  // likewise
   std::atomic<bool> shutting_down_{false};
   std::atomic<uint64_t> next_request_{1};
   absl::Mutex streams_mu_;

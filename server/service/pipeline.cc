@@ -106,9 +106,9 @@ absl::StatusOr<std::unique_ptr<InferencePipeline>> InferencePipeline::Create(
   PipelineOptions opts = options;
   opts.policy.n_instances = backend->instances();
   if (opts.policy.max_batch_size > backend->max_batch_size()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "max batch size %d exceeds what the engine instances were built for (%d)",
-        opts.policy.max_batch_size, backend->max_batch_size()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("max batch size %d exceeds what the engine instances were built for (%d)",
+                        opts.policy.max_batch_size, backend->max_batch_size()));
   }
   if (opts.prep_threads < 1 || opts.prep_queue_size < 1) {
     return absl::InvalidArgumentError("pipeline: prep_threads and prep_queue_size must be >= 1");
@@ -119,8 +119,10 @@ absl::StatusOr<std::unique_ptr<InferencePipeline>> InferencePipeline::Create(
     p->mailboxes_.push_back(std::make_unique<Mailbox>());
   }
   p->executor_ = std::make_unique<InstanceExecutor>(p.get());
-  auto batcher = batcher::DynamicBatcher::Create(
-      {.policy = opts.policy, .clock = clock, .executor = p->executor_.get(), .start_thread = true});
+  auto batcher = batcher::DynamicBatcher::Create({.policy = opts.policy,
+                                                  .clock = clock,
+                                                  .executor = p->executor_.get(),
+                                                  .start_thread = true});
   if (!batcher.ok()) return batcher.status();
   p->batcher_ = std::move(*batcher);
   for (int i = 0; i < opts.policy.n_instances; ++i) {
@@ -244,13 +246,19 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
 
   metrics_->batch_size().Observe(n);
   switch (batch.reason) {
-    case batcher::CloseReason::kFull: metrics_->batches_closed_full().Increment(); break;
-    case batcher::CloseReason::kDelay: metrics_->batches_closed_delay().Increment(); break;
-    case batcher::CloseReason::kDeadline: metrics_->batches_closed_deadline().Increment(); break;
+    case batcher::CloseReason::kFull:
+      metrics_->batches_closed_full().Increment();
+      break;
+    case batcher::CloseReason::kDelay:
+      metrics_->batches_closed_delay().Increment();
+      break;
+    case batcher::CloseReason::kDeadline:
+      metrics_->batches_closed_deadline().Increment();
+      break;
   }
   if (outputs.ok() && static_cast<int>(outputs->size()) != n) {
-    outputs = absl::InternalError(absl::StrFormat("engine returned %d outputs for a batch of %d",
-                                                  outputs->size(), n));
+    outputs = absl::InternalError(
+        absl::StrFormat("engine returned %d outputs for a batch of %d", outputs->size(), n));
   }
   if (!outputs.ok()) {
     spdlog::error("batch of {} on instance {} failed: {}", n, batch.instance,

@@ -37,9 +37,9 @@ namespace potamoi::server {
 
 struct JobResult {
   engine::GroundOutput output;
-  double queue_ms = 0;       // waiting for a preprocessing worker + in the batch queue
+  double queue_ms = 0;  // waiting for a preprocessing worker + in the batch queue
   double preprocess_ms = 0;
-  double inference_ms = 0;   // the whole batch
+  double inference_ms = 0;  // the whole batch
   double postprocess_ms = 0;
   int batch_size = 0;
   double energy_joules = 0;  // this request's share of its batch
@@ -92,9 +92,11 @@ void RecordPowerSample(metrics::Metrics& metrics, const power::PowerSample& samp
 class InferencePipeline {
  public:
   // `backend`, `metrics` and `clock` must outlive the pipeline; `power` may be null.
-  static absl::StatusOr<std::unique_ptr<InferencePipeline>> Create(
-      InferenceBackend* backend, const PipelineOptions& options, metrics::Metrics* metrics,
-      power::PowerMonitor* power, const batcher::Clock* clock);
+  static absl::StatusOr<std::unique_ptr<InferencePipeline>> Create(InferenceBackend* backend,
+                                                                   const PipelineOptions& options,
+                                                                   metrics::Metrics* metrics,
+                                                                   power::PowerMonitor* power,
+                                                                   const batcher::Clock* clock);
   ~InferencePipeline();  // Stop()
 
   // Never null. `spec.done` is called exactly once (see the file comment).

@@ -150,13 +150,14 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
       if (!frame->prompt().empty()) prompt_ = frame->prompt();
       slot->frame = std::move(frame);
       slot->input = std::make_unique<EngineInput>();
-      absl::Status valid =
-          ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_, prompt_,
-                        service_->options().limits, slot->input.get());
+      absl::Status valid = ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_,
+                                         prompt_, service_->options().limits, slot->input.get());
       const auto waiting = [&] {
-        return std::count_if(slots_.begin(), slots_.end(), [](const auto& s) {
-          return s->state == Slot::State::kWaiting && !s->superseded;
-        }) - 1;  // minus this frame
+        return std::count_if(slots_.begin(), slots_.end(),
+                             [](const auto& s) {
+                               return s->state == Slot::State::kWaiting && !s->superseded;
+                             }) -
+               1;  // minus this frame
       };
       if (!valid.ok()) {
         AnswerLocked(slot, valid);
@@ -173,8 +174,8 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
             s->superseded_by = slot->sequence;
             if (s->control) actions.cancel.push_back(s->control);
           }
-          actions.cancel_status = absl::CancelledError(
-              absl::StrCat("superseded by frame ", slot->sequence));
+          actions.cancel_status =
+              absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
         }
         submit = true;
         ++refs_;
@@ -211,8 +212,9 @@ void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {
       a.set_sequence(slot->sequence);
       a.set_capture_time_us(slot->capture_time_us);
       a.set_status_code(0);
-      ResponseTimings t{result->queue_ms,     result->preprocess_ms, result->inference_ms,
-                        result->postprocess_ms, total_ms,            result->batch_size};
+      ResponseTimings t{
+          result->queue_ms, result->preprocess_ms, result->inference_ms, result->postprocess_ms,
+          total_ms,         result->batch_size};
       FillResponse(result->output, t, result->energy_joules, service_->model_version(),
                    absl::StrCat(stream_id_, "/", slot->sequence), a.mutable_result());
       slot->state = Slot::State::kReady;

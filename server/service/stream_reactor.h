@@ -35,8 +35,7 @@ namespace potamoi::server {
 
 class GroundingService;
 
-class StreamReactor final
-    : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
+class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
  public:
   StreamReactor(GroundingService* service, grpc::CallbackServerContext* context);
   ~StreamReactor() override;
@@ -58,7 +57,7 @@ class StreamReactor final
     bool superseded = false;
     uint64_t superseded_by = 0;
     std::shared_ptr<JobControl> control;
-    std::unique_ptr<v1::Frame> frame;     // owns the bytes `input` borrows
+    std::unique_ptr<v1::Frame> frame;  // owns the bytes `input` borrows
     std::unique_ptr<EngineInput> input;
     v1::StreamResponse answer;
   };
@@ -85,7 +84,7 @@ class StreamReactor final
   grpc::CallbackServerContext* const context_;
   const absl::Time arrival_;
   std::string stream_id_;
-  v1::StreamRequest incoming_;  // the read buffer; only touched between reads
+  v1::StreamRequest incoming_;   // the read buffer; only touched between reads
   v1::StreamResponse outgoing_;  // the write buffer; only touched while writing_
 
   absl::Mutex mu_;

@@ -27,9 +27,8 @@ absl::StatusOr<FakeBackendOptions> ParseFakeModelSpec(const std::string& spec,
                                                       FakeBackendOptions o) {
   if (spec == "fake") return o;
   if (spec.rfind("fake:", 0) != 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("potamoi-server-fake: --model must be 'fake[:key=value,...]', got '", spec,
-                     "'"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "potamoi-server-fake: --model must be 'fake[:key=value,...]', got '", spec, "'"));
   }
   for (absl::string_view kv : absl::StrSplit(spec.substr(5), ',', absl::SkipEmpty())) {
     std::pair<std::string, std::string> p = absl::StrSplit(kv, absl::MaxSplits('=', 1));
@@ -107,7 +106,8 @@ absl::StatusOr<std::vector<engine::GroundOutput>> FakeBackend::Run(
   {
     absl::MutexLock lock(&mu_);
     batches_started_.fetch_add(1);
-    mu_.Await(absl::Condition(+[](bool* held) { return !*held; }, &held_));
+    mu_.Await(absl::Condition(
+        +[](bool* held) { return !*held; }, &held_));
   }
   const absl::Time start = absl::Now();
   SleepMs(options_.batch_ms + options_.sample_ms * samples.size());
@@ -158,8 +158,8 @@ absl::StatusOr<std::unique_ptr<InferenceBackend>> CreateBackend(const ServerConf
   FakeBackendOptions defaults;
   defaults.instances = config.instances;
   defaults.max_batch_size = config.max_batch_size;
-  auto options = ParseFakeModelSpec(config.model_path.empty() ? "fake" : config.model_path,
-                                    defaults);
+  auto options =
+      ParseFakeModelSpec(config.model_path.empty() ? "fake" : config.model_path, defaults);
   if (!options.ok()) return options.status();
   return std::make_unique<FakeBackend>(*options);
 }

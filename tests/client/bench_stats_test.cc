@@ -1,8 +1,7 @@
 // Bench bookkeeping: percentiles, summaries, the stability rule, sweep and arrival parsing.
-#include "client/bench/stats.h"
-
 #include <cmath>
 
+#include "client/bench/stats.h"
 #include "gtest/gtest.h"
 
 namespace potamoi::client::bench {
@@ -26,7 +25,7 @@ TEST(ComputePercentiles, LinearInterpolationLikeNumpy) {
   std::vector<double> v;
   for (int i = 1; i <= 100; ++i) v.push_back(i);
   Percentiles p = ComputePercentiles(v);
-  EXPECT_DOUBLE_EQ(p.p50, 50.5);   // numpy.percentile(range(1, 101), 50)
+  EXPECT_DOUBLE_EQ(p.p50, 50.5);  // numpy.percentile(range(1, 101), 50)
   EXPECT_DOUBLE_EQ(p.p90, 90.1);
   EXPECT_DOUBLE_EQ(p.p99, 99.01);
   EXPECT_DOUBLE_EQ(p.mean, 50.5);
@@ -37,8 +36,12 @@ TEST(ComputePercentiles, LinearInterpolationLikeNumpy) {
 }
 
 TEST(Summarize, SeparatesErrorsDropsAndSlo) {
-  std::vector<RequestRecord> recs = {Rec(10), Rec(20), Rec(30), Rec(40),
-                                     Rec(5, /*UNAVAILABLE*/ 14), Rec(5, 14),
+  std::vector<RequestRecord> recs = {Rec(10),
+                                     Rec(20),
+                                     Rec(30),
+                                     Rec(40),
+                                     Rec(5, /*UNAVAILABLE*/ 14),
+                                     Rec(5, 14),
                                      Rec(1, /*RESOURCE_EXHAUSTED*/ 8),
                                      Rec(2, /*CANCELLED*/ 1, /*dropped=*/true)};
   Summary s = Summarize(recs, /*seconds=*/2.0, /*slo_ms=*/25);
@@ -76,7 +79,8 @@ Summary Window(double rps, double p50) {
 
 TEST(IsStable, ThreeWindowsWithinPercent) {
   EXPECT_FALSE(IsStable({Window(100, 10), Window(101, 10)}, 10, 3));
-  EXPECT_TRUE(IsStable({Window(50, 30), Window(100, 10), Window(105, 10.5), Window(98, 9.7)}, 10, 3));
+  EXPECT_TRUE(
+      IsStable({Window(50, 30), Window(100, 10), Window(105, 10.5), Window(98, 9.7)}, 10, 3));
   // Throughput off by more than 10 % of the mean.
   EXPECT_FALSE(IsStable({Window(100, 10), Window(100, 10), Window(130, 10)}, 10, 3));
   // Latency off.

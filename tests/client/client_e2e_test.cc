@@ -124,7 +124,8 @@ class ClientE2E : public ::testing::Test {
     if (!fs::exists(client_)) return Skip("potamoi-client not built");
     if (!fs::exists(synth)) return Skip("potamoi-synth not built");
     if (Shell(Quote(synth) + " generate --out " + Quote(dataset().string()) +
-              " --num 6 --width 320 --height 180 --seed 3").rc != 0) {
+              " --num 6 --width 320 --height 180 --seed 3")
+            .rc != 0) {
       return Skip("potamoi-synth generate failed");
     }
     std::vector<std::string> server = ServerCommand(bin, src);
@@ -161,13 +162,16 @@ class ClientE2E : public ::testing::Test {
     const fs::path real = bin / "server/potamoi-server", fake = bin / "server/potamoi-server-fake";
     if (want != "fake" && fs::exists(real)) {
       const fs::path model = dir_ / "tiny.safetensors";
-      const Result r = Shell("cd " + Quote(src.string()) +
-                             " && timeout 600 /usr/bin/python3 tools/reference/export.py --config tiny"
-                             " --random-init --seed 1 --out " + Quote(model.string()));
+      const Result r =
+          Shell("cd " + Quote(src.string()) +
+                " && timeout 600 /usr/bin/python3 tools/reference/export.py --config tiny"
+                " --random-init --seed 1 --out " +
+                Quote(model.string()));
       if (r.rc == 0 && fs::exists(model)) {
         server_kind_ = "real";
-        return {real.string(), "--model=" + model.string(), "--instances=1",
-                "--threads-per-instance=1", "--max-batch-size=4", "--max-queue-delay-us=2000"};
+        return {real.string(),        "--model=" + model.string(),
+                "--instances=1",      "--threads-per-instance=1",
+                "--max-batch-size=4", "--max-queue-delay-us=2000"};
       }
       if (want == "real") {
         skip_reason_ = "export.py failed: " + r.err;
@@ -190,7 +194,8 @@ class ClientE2E : public ::testing::Test {
     const fs::path out = dir_ / ("cmd" + std::to_string(n) + ".out");
     const fs::path err = dir_ / ("cmd" + std::to_string(n++) + ".err");
     Result r;
-    const int status = std::system((cmd + " > " + Quote(out.string()) + " 2> " + Quote(err.string())).c_str());
+    const int status =
+        std::system((cmd + " > " + Quote(out.string()) + " 2> " + Quote(err.string())).c_str());
     r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     r.out = ReadFile(out);
     r.err = ReadFile(err);
@@ -199,8 +204,8 @@ class ClientE2E : public ::testing::Test {
 
   // potamoi-client with the server as target, bounded to 120 s.
   static Result Client(const std::string& args, const std::string& global = "") {
-    return Shell("timeout 120 " + Quote(client_.string()) + " --target 127.0.0.1:" +
-                 std::to_string(port_) + " " + global + " " + args);
+    return Shell("timeout 120 " + Quote(client_.string()) +
+                 " --target 127.0.0.1:" + std::to_string(port_) + " " + global + " " + args);
   }
 
   static fs::path dataset() { return dir_ / "ds"; }
@@ -246,8 +251,8 @@ TEST_F(ClientE2E, GroundFromFiles) {
   const std::string frame = FirstSample().substr(0, FirstSample().find('_'));
   const fs::path d = dataset();
   Result r = Client("ground --image " + Quote((d / "image" / (frame + ".jpg")).string()) +
-                    " --radar " + Quote((d / "radar" / (frame + ".csv")).string()) +
-                    " --calib " + Quote((d / "calib" / (frame + ".txt")).string()) +
+                    " --radar " + Quote((d / "radar" / (frame + ".csv")).string()) + " --calib " +
+                    Quote((d / "calib" / (frame + ".txt")).string()) +
                     " --prompt 'the boat on the left' --compact --mask-output per-target");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NO_THROW(Json::parse(r.out)) << r.out;
@@ -262,23 +267,27 @@ TEST_F(ClientE2E, EvalPredictionsRoundTripAndMatchPython) {
   const fs::path preds = dir_ / "preds.jsonl", j1 = dir_ / "eval1.json", j2 = dir_ / "eval2.json";
   // The fake backend answers masks at a fixed 640x480, whatever the image: skip them.
   const std::string masks = server_kind_ == "fake" ? " --mask-output none" : "";
-  Result r = Client("eval --dataset " + Quote(dataset().string()) + " --split train --predictions " +
-                    Quote(preds.string()) + " --json " + Quote(j1.string()) + masks);
+  Result r =
+      Client("eval --dataset " + Quote(dataset().string()) + " --split train --predictions " +
+             Quote(preds.string()) + " --json " + Quote(j1.string()) + masks);
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("AP50-95"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("sentence pattern"), std::string::npos) << r.out;
   // Offline scoring of the same file gives the same report.
   r = Shell(Quote(client_.string()) + " eval --dataset " + Quote(dataset().string()) +
-            " --split train --from-predictions " + Quote(preds.string()) + " --json " + Quote(j2.string()));
+            " --split train --from-predictions " + Quote(preds.string()) + " --json " +
+            Quote(j2.string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   Json a = Json::parse(ReadFile(j1)), b = Json::parse(ReadFile(j2));
   EXPECT_EQ(a["report"], b["report"]);
   // ... and the Python reference agrees on it.
   const std::string src = Env("POTAMOI_SOURCE_DIR");
-  r = Shell("cd " + Quote(src) + " && PYTHONPATH=tools/reference timeout 120 /usr/bin/python3 -c '"
-            "import sys; from potamoi_ref import metrics as M; "
-            "r, _ = M.score_predictions(sys.argv[1], sys.argv[2], \"train\"); print(M.to_json(r))' " +
-            Quote(preds.string()) + " " + Quote(dataset().string()));
+  r = Shell(
+      "cd " + Quote(src) +
+      " && PYTHONPATH=tools/reference timeout 120 /usr/bin/python3 -c '"
+      "import sys; from potamoi_ref import metrics as M; "
+      "r, _ = M.score_predictions(sys.argv[1], sys.argv[2], \"train\"); print(M.to_json(r))' " +
+      Quote(preds.string()) + " " + Quote(dataset().string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   Json py = Json::parse(r.out);
   for (const char* k : {"ap50", "ap50_95", "ar50_95", "miou"}) {
@@ -293,10 +302,12 @@ TEST_F(ClientE2E, EvalPredictionsRoundTripAndMatchPython) {
 
 TEST_F(ClientE2E, BenchClosedLoopSweepWritesCsvJsonAndPlot) {
   const fs::path csv = dir_ / "b.csv", json = dir_ / "b.json", png = dir_ / "b.png";
-  Result r = Client("bench --dataset " + Quote(dataset().string()) + " --split train -c 1,2"
-                    " --warmup-s 0.3 --window-s 0.5 --max-windows 3 --max-duration-s 4 --slo-ms 5000"
-                    " --csv " + Quote(csv.string()) + " --json " + Quote(json.string()) +
-                    " --plot " + Quote(png.string()));
+  Result r = Client(
+      "bench --dataset " + Quote(dataset().string()) +
+      " --split train -c 1,2"
+      " --warmup-s 0.3 --window-s 0.5 --max-windows 3 --max-duration-s 4 --slo-ms 5000"
+      " --csv " +
+      Quote(csv.string()) + " --json " + Quote(json.string()) + " --plot " + Quote(png.string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("| c=1"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| c=2"), std::string::npos) << r.out;
@@ -314,9 +325,11 @@ TEST_F(ClientE2E, BenchClosedLoopSweepWritesCsvJsonAndPlot) {
 
 TEST_F(ClientE2E, BenchOpenLoopPoissonAndRequestBound) {
   const fs::path json = dir_ / "open.json";
-  Result r = Client("bench --dataset " + Quote(dataset().string()) + " --split train --rate 20"
+  Result r = Client("bench --dataset " + Quote(dataset().string()) +
+                    " --split train --rate 20"
                     " --arrivals poisson --warmup-s 0.2 --window-s 0.5 --max-windows 2"
-                    " --max-duration-s 3 --max-requests 30 --json " + Quote(json.string()));
+                    " --max-duration-s 3 --max-requests 30 --json " +
+                    Quote(json.string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   Json l = Json::parse(ReadFile(json))["levels"][0];
   EXPECT_EQ(l["mode"], "open");
@@ -328,12 +341,14 @@ TEST_F(ClientE2E, BenchStreamModeAndSynthetic) {
   const fs::path json = dir_ / "stream.json";
   Result r = Client("bench --mode stream --dataset " + Quote(dataset().string()) +
                     " --split train -c 2 --drop-policy queue --warmup-s 0.2 --window-s 0.5"
-                    " --max-windows 2 --max-duration-s 3 --json " + Quote(json.string()));
+                    " --max-windows 2 --max-duration-s 3 --json " +
+                    Quote(json.string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   Json l = Json::parse(ReadFile(json))["levels"][0];
   EXPECT_GT(l["ok"].get<int>(), 0) << l.dump();
-  r = Client("bench --synthetic 2 --synth-width 160 --synth-height 96 -c 1 --warmup-s 0.2"
-             " --window-s 0.5 --max-windows 2 --max-duration-s 3");
+  r = Client(
+      "bench --synthetic 2 --synth-width 160 --synth-height 96 -c 1 --warmup-s 0.2"
+      " --window-s 0.5 --max-windows 2 --max-duration-s 3");
   if (r.rc != 0 && r.err.find("without the synthetic generator") != std::string::npos) {
     GTEST_SKIP() << "built without tools_synth";
   }
@@ -343,8 +358,10 @@ TEST_F(ClientE2E, BenchStreamModeAndSynthetic) {
 
 TEST_F(ClientE2E, StreamLatestAndQueueWithOverlays) {
   const fs::path overlays = dir_ / "frames";
-  Result r = Client("stream --dataset " + Quote(dataset().string()) + " --split train --fps 20"
-                    " --drop-policy latest --overlay-dir " + Quote(overlays.string()));
+  Result r = Client("stream --dataset " + Quote(dataset().string()) +
+                    " --split train --fps 20"
+                    " --drop-policy latest --overlay-dir " +
+                    Quote(overlays.string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("latency ms"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| frames"), std::string::npos) << r.out;
@@ -352,8 +369,10 @@ TEST_F(ClientE2E, StreamLatestAndQueueWithOverlays) {
   for (const auto& e : fs::directory_iterator(overlays)) pngs += e.path().extension() == ".png";
   EXPECT_GT(pngs, 0u);
   const fs::path json = dir_ / "stream_q.json";
-  r = Client("stream --dataset " + Quote(dataset().string()) + " --split train --fps 50 --count 12"
-             " --drop-policy queue --quiet --json " + Quote(json.string()));
+  r = Client("stream --dataset " + Quote(dataset().string()) +
+             " --split train --fps 50 --count 12"
+             " --drop-policy queue --quiet --json " +
+             Quote(json.string()));
   ASSERT_EQ(r.rc, 0) << r.err;
   Json j = Json::parse(ReadFile(json));
   ASSERT_EQ(j["frames"].size(), 12u);
@@ -362,12 +381,13 @@ TEST_F(ClientE2E, StreamLatestAndQueueWithOverlays) {
 
 TEST_F(ClientE2E, RoundRobinOverTwoTargetsAndDnsName) {
   const std::string t = "127.0.0.1:" + std::to_string(port_);
-  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + t + " --target " + t +
-                   " bench --dataset " + Quote(dataset().string()) +
-                   " --split train -c 2 --warmup-s 0.1 --window-s 0.3 --max-windows 1 --max-duration-s 2");
+  Result r =
+      Shell("timeout 60 " + Quote(client_.string()) + " --target " + t + " --target " + t +
+            " bench --dataset " + Quote(dataset().string()) +
+            " --split train -c 2 --warmup-s 0.1 --window-s 0.3 --max-windows 1 --max-duration-s 2");
   EXPECT_EQ(r.rc, 0) << r.err;
-  r = Shell("timeout 60 " + Quote(client_.string()) + " --target dns:///localhost:" +
-            std::to_string(port_) + " info --compact");
+  r = Shell("timeout 60 " + Quote(client_.string()) +
+            " --target dns:///localhost:" + std::to_string(port_) + " info --compact");
   EXPECT_EQ(r.rc, 0) << r.err;
 }
 
@@ -384,9 +404,10 @@ TEST_F(ClientE2E, UnavailableIsRetriedThenReported) {
 
 TEST_F(ClientE2E, TlsAndBearerToken) {
   const fs::path cert = dir_ / "cert.pem", key = dir_ / "key.pem";
-  Result r = Shell("timeout 60 openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost"
-                   " -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " + Quote(key.string()) +
-                   " -out " + Quote(cert.string()));
+  Result r = Shell(
+      "timeout 60 openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost"
+      " -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " +
+      Quote(key.string()) + " -out " + Quote(cert.string()));
   if (r.rc != 0) GTEST_SKIP() << "openssl failed: " << r.err;
   const int port = FreePort();
   std::vector<std::string> cmd = server_cmd_;
@@ -397,8 +418,9 @@ TEST_F(ClientE2E, TlsAndBearerToken) {
   cmd.push_back("--auth-token=s3cret");
   Process secure;
   ASSERT_TRUE(secure.Start(cmd, dir_ / "server_tls.log"));
-  const std::string base = "timeout 60 " + Quote(client_.string()) + " --target localhost:" +
-                           std::to_string(port) + " --tls --ca " + Quote(cert.string());
+  const std::string base = "timeout 60 " + Quote(client_.string()) +
+                           " --target localhost:" + std::to_string(port) + " --tls --ca " +
+                           Quote(cert.string());
   bool up = false;
   for (int i = 0; i < 120 && !up && secure.Running(); ++i) {
     r = Shell(base + " --token s3cret --retries 1 info --compact");
@@ -415,8 +437,8 @@ TEST_F(ClientE2E, TlsAndBearerToken) {
   r = Shell(base + " --token wrong --retries 1 info");
   EXPECT_EQ(r.rc, 1);
   // Plaintext against a TLS port does not get through.
-  r = Shell("timeout 60 " + Quote(client_.string()) + " --target localhost:" + std::to_string(port) +
-            " --token s3cret --retries 1 --deadline-ms 3000 info");
+  r = Shell("timeout 60 " + Quote(client_.string()) + " --target localhost:" +
+            std::to_string(port) + " --token s3cret --retries 1 --deadline-ms 3000 info");
   EXPECT_EQ(r.rc, 1);
   secure.Stop();
 }

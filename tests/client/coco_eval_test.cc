@@ -29,7 +29,7 @@ TEST(BoxIou, OverlapTouchAndDegenerate) {
   EXPECT_NEAR(BoxIou({0, 0, 10, 10}, {0, 0, 10, 6.2}), 0.62, kTol);
   EXPECT_NEAR(BoxIou({0, 0, 10, 10}, {5, 0, 15, 10}), 50.0 / 150.0, kTol);
   EXPECT_EQ(BoxIou({0, 0, 10, 10}, {10, 0, 20, 10}), 0);  // touching edges
-  EXPECT_EQ(BoxIou({0, 0, 0, 0}, {0, 0, 0, 0}), 0);      // zero union
+  EXPECT_EQ(BoxIou({0, 0, 0, 0}, {0, 0, 0, 0}), 0);       // zero union
 }
 
 TEST(EvaluateBoxes, PerfectDetectionScoresOne) {

@@ -17,14 +17,16 @@ data::RleMask Mask(int h, int w, const std::vector<uint8_t>& pixels) {
 TEST(CompareMasks, CountsTheFourCells) {
   // 4x4: ground truth is the left two columns of the top two rows plus ... (4 px);
   // the prediction covers 2 of them and 2 background pixels.
-  data::RleMask gt = Mask(4, 4, {1, 1, 0, 0,  //
-                                 1, 1, 0, 0,  //
-                                 0, 0, 0, 0,  //
-                                 0, 0, 0, 0});
-  data::RleMask pred = Mask(4, 4, {0, 1, 1, 0,  //
-                                   0, 1, 1, 0,  //
-                                   0, 0, 0, 0,  //
-                                   0, 0, 0, 0});
+  data::RleMask gt = Mask(4, 4,
+                          {1, 1, 0, 0,  //
+                           1, 1, 0, 0,  //
+                           0, 0, 0, 0,  //
+                           0, 0, 0, 0});
+  data::RleMask pred = Mask(4, 4,
+                            {0, 1, 1, 0,  //
+                             0, 1, 1, 0,  //
+                             0, 0, 0, 0,  //
+                             0, 0, 0, 0});
   absl::StatusOr<MaskConfusion> c = CompareMasks(gt, pred);
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->true_positive, 2u);

@@ -143,13 +143,14 @@ void ExpectGroup(const Json& cpp, const Json& py, const std::string& where) {
   for (const char* k : {"samples", "ground_truth", "detections"}) {
     EXPECT_EQ(cpp[k], py[k]) << where << "." << k;
   }
-  for (const char* k : {"ap50", "ap50_95", "ap75", "ar50_95", "miou", "iou_background",
-                        "iou_foreground"}) {
+  for (const char* k :
+       {"ap50", "ap50_95", "ap75", "ar50_95", "miou", "iou_background", "iou_foreground"}) {
     ExpectNumber(cpp[k], py[k], where + "." + k);
   }
   ASSERT_EQ(cpp["ap_per_iou"].size(), py["ap_per_iou"].size()) << where;
   for (size_t t = 0; t < py["ap_per_iou"].size(); ++t) {
-    ExpectNumber(cpp["ap_per_iou"][t], py["ap_per_iou"][t], where + ".ap_per_iou[" + std::to_string(t) + "]");
+    ExpectNumber(cpp["ap_per_iou"][t], py["ap_per_iou"][t],
+                 where + ".ap_per_iou[" + std::to_string(t) + "]");
   }
   EXPECT_EQ(cpp["confusion"], py["confusion"]) << where;
 }
@@ -180,7 +181,8 @@ TEST(PythonParity, SameFiguresOnTheSamePredictionsFile) {
   const Json cpp = ReportToJson(*report);
 
   const std::string cmd =
-      std::string("cd '") + src + "' && PYTHONPATH=tools/reference /usr/bin/python3 -c '"
+      std::string("cd '") + src +
+      "' && PYTHONPATH=tools/reference /usr/bin/python3 -c '"
       "import sys; from potamoi_ref import metrics as M; "
       "r, _ = M.score_predictions(sys.argv[1], sys.argv[2], \"val\"); print(M.to_json(r))' '" +
       (dir / "preds.jsonl").string() + "' '" + (dir / "ds").string() + "' > '" +

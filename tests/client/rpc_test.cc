@@ -21,7 +21,7 @@ TEST(BackoffDelay, ExponentialCappedAndJittered) {
   EXPECT_EQ(BackoffDelay(o, 3, 0.5).count(), 200);
   EXPECT_EQ(BackoffDelay(o, 4, 0.5).count(), 300);  // capped
   EXPECT_EQ(BackoffDelay(o, 9, 0.5).count(), 300);
-  EXPECT_EQ(BackoffDelay(o, 1, 0.0).count(), 40);   // -20 %
+  EXPECT_EQ(BackoffDelay(o, 1, 0.0).count(), 40);       // -20 %
   EXPECT_EQ(BackoffDelay(o, 1, 0.999999).count(), 60);  // +20 %
 }
 

@@ -89,27 +89,42 @@ TEST(AnnotationJson, ValidationErrorsNameTheField) {
   ExpectFieldError([](Json& j) { j["id"] = "a/b"; }, "id: invalid id 'a/b'");
   ExpectFieldError([](Json& j) { j["split"] = "dev"; }, "split: unknown value 'dev'");
   ExpectFieldError([](Json& j) { j["waterway"] = "sea"; }, "waterway: unknown value 'sea'");
-  ExpectFieldError([](Json& j) { j["image_size"] = Json::array({6}); }, "image_size: expected [height, width]");
+  ExpectFieldError([](Json& j) { j["image_size"] = Json::array({6}); },
+                   "image_size: expected [height, width]");
   ExpectFieldError([](Json& j) { j["targets"] = "none"; }, "targets: expected a list, got string");
-  ExpectFieldError([](Json& j) { j["targets"][1]["box"] = Json::array({1, 2, 3}); },
-                   "targets[1].box: expected [x1, y1, x2, y2] (4 numbers), got 3 elements");
+  ExpectFieldError(
+      [](Json& j) {
+        j["targets"][1]["box"] = Json::array({1, 2, 3});
+      },
+      "targets[1].box: expected [x1, y1, x2, y2] (4 numbers), got 3 elements");
   ExpectFieldError([](Json& j) { j["targets"][0]["instance"] = 1.5; },
                    "targets[0].instance: expected an integer");
   ExpectFieldError([](Json& j) { j["targets"][0]["category"] = "submarine"; },
                    "targets[0].category: unknown value 'submarine'");
-  ExpectFieldError([](Json& j) { j["targets"][1]["mask"]["counts"] = "2p"; },
-                   "targets[1].mask.counts: RLE counts string: invalid character 0x70 at position 1");
-  ExpectFieldError([](Json& j) { j["targets"][0]["mask"]["counts"] = Json::array({1, 2}); },
-                   "targets[0].mask.counts: RLE counts sum to 3, expected 48");
-  ExpectFieldError([](Json& j) { j["targets"][0]["mask"]["counts"] = Json::array({1, -2}); },
-                   "targets[0].mask.counts[1]: run length -2 outside");
-  ExpectFieldError([](Json& j) { j["mask"]["size"] = Json::array({8, 6}); },
-                   "mask.size: expected [6, 8] (image_size), got [8, 6]");
+  ExpectFieldError(
+      [](Json& j) { j["targets"][1]["mask"]["counts"] = "2p"; },
+      "targets[1].mask.counts: RLE counts string: invalid character 0x70 at position 1");
+  ExpectFieldError(
+      [](Json& j) {
+        j["targets"][0]["mask"]["counts"] = Json::array({1, 2});
+      },
+      "targets[0].mask.counts: RLE counts sum to 3, expected 48");
+  ExpectFieldError(
+      [](Json& j) {
+        j["targets"][0]["mask"]["counts"] = Json::array({1, -2});
+      },
+      "targets[0].mask.counts[1]: run length -2 outside");
+  ExpectFieldError(
+      [](Json& j) {
+        j["mask"]["size"] = Json::array({8, 6});
+      },
+      "mask.size: expected [6, 8] (image_size), got [8, 6]");
   ExpectFieldError([](Json& j) { j["mask"]["counts"] = "0`1"; },  // {0, 48}: all foreground
                    "mask: is not the union of the target masks");
   ExpectFieldError([](Json& j) { j["objects"][1]["visible"] = "no"; },
                    "objects[1].visible: expected true or false");
-  ExpectFieldError([](Json& j) { j["query"]["size"] = "huge"; }, "query.size: unknown value 'huge'");
+  ExpectFieldError([](Json& j) { j["query"]["size"] = "huge"; },
+                   "query.size: unknown value 'huge'");
   ExpectFieldError([](Json& j) { j["query"]["count"] = -1; }, "query.count: must be >= 0");
 }
 

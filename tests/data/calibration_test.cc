@@ -106,7 +106,8 @@ TEST(Calibration, ParseErrorsNameTheLine) {
     std::string text, message;
   };
   const std::vector<Case> cases = {
-      {"a: 1 0 0\nb: 2 0 3 0 0 2 4 0 0 0 1 0\n", "f.txt:1: t_camera_radar (4x4): expected 16 numbers, got 3"},
+      {"a: 1 0 0\nb: 2 0 3 0 0 2 4 0 0 0 1 0\n",
+       "f.txt:1: t_camera_radar (4x4): expected 16 numbers, got 3"},
       {"a: 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n\nb: 2 0 3 0 0 2 4 0 0 0 1\n",
        "f.txt:3: camera_projection (3x4): expected 12 numbers, got 11"},
       {"a: 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\nb: 2 0 3 0 0 2 x 0 0 0 1 0\n",

@@ -96,8 +96,9 @@ TEST(RadarCsv, ReadsColumnsByNameWithRcsAliasAndDefaults) {
 }
 
 TEST(RadarCsv, AcceptsIntegerValuedFloatLabels) {
-  const std::string text = "range,doppler,azimuth,elevation,power,x,y,z,label,instance\n"
-                           "1,2,3,4,5,6,7,8,3.0,-1.0\n";
+  const std::string text =
+      "range,doppler,azimuth,elevation,power,x,y,z,label,instance\n"
+      "1,2,3,4,5,6,7,8,3.0,-1.0\n";
   absl::StatusOr<std::vector<RadarPoint>> r = ParseRadarCsv(text);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ((*r)[0].label, 3);
@@ -112,7 +113,8 @@ TEST(RadarCsv, MalformedFilesNameFileLineAndColumn) {
   const std::vector<Case> cases = {
       {"timestamp,range,azimuth,elevation,power,x,y,z\n1,2,3,4,5,6,7,8\n",
        "radar/a.csv:1: header lacks required column 'doppler'"},
-      {"range,doppler,azimuth,elevation,x,y,z\n", "header lacks required column 'power' (or 'rcs')"},
+      {"range,doppler,azimuth,elevation,x,y,z\n",
+       "header lacks required column 'power' (or 'rcs')"},
       {std::string(kHeader) + good_row + "0,1,abc,3,4,5,6,7,8,9,10,11,12,1,1\n",
        "radar/a.csv:3: column 'doppler': 'abc' is not a finite number"},
       {std::string(kHeader) + "0,1,2,3,4,5,6,7,8,9,10,11,12,1\n",

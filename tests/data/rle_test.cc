@@ -36,9 +36,7 @@ TEST(Rle, EncodesColumnMajorRunsStartingWithZeros) {
   EXPECT_EQ(rle.Area(), 6u);
 }
 
-TEST(Rle, DecodeInvertsEncode3x4) {
-  EXPECT_EQ(DecodeMask(EncodeMask(k3x4.data(), 3, 4)), k3x4);
-}
+TEST(Rle, DecodeInvertsEncode3x4) { EXPECT_EQ(DecodeMask(EncodeMask(k3x4.data(), 3, 4)), k3x4); }
 
 TEST(Rle, EncodeTreatsAnyNonzeroAsForeground) {
   const std::vector<uint8_t> m = {0, 255, 7, 0};
@@ -76,16 +74,16 @@ TEST(Rle, MatchesKnownPycocotoolsStrings) {
     int lo;
     const char* counts;
   };
-  for (const Case& c : {Case{0, "05d00000000d?"}, Case{5, "R45d00000000b;"},
-                        Case{20, "X`05d00000000"}}) {
+  for (const Case& c :
+       {Case{0, "05d00000000d?"}, Case{5, "R45d00000000b;"}, Case{20, "X`05d00000000"}}) {
     const std::vector<uint8_t> mask = Square25(c.lo, c.lo + 5);
     const RleMask rle = EncodeMask(mask.data(), 25, 25);
     EXPECT_EQ(CompressCounts(rle.counts), c.counts) << "lo=" << c.lo;
     absl::StatusOr<std::vector<uint32_t>> back = DecompressCounts(c.counts);
     ASSERT_TRUE(back.ok()) << back.status();
     EXPECT_EQ(*back, rle.counts) << "lo=" << c.lo;
-    EXPECT_EQ(BoundingBox(rle), (std::array<float, 4>{float(c.lo), float(c.lo),
-                                                      float(c.lo + 5), float(c.lo + 5)}))
+    EXPECT_EQ(BoundingBox(rle),
+              (std::array<float, 4>{float(c.lo), float(c.lo), float(c.lo + 5), float(c.lo + 5)}))
         << "lo=" << c.lo;
   }
   // rpycocotools' documented pair: counts [5, 2, 2, 2, 5] <-> "52203".
@@ -222,9 +220,9 @@ TEST(Rle, DecompressRejectsMalformedStrings) {
       {"25 L", "invalid character 0x20 at position 2"},
       {"2p", "invalid character 0x70 at position 1"},
       {std::string("2\x01", 2), "invalid character 0x01 at position 1"},
-      {"2T", "truncated value at position 2"},      // 'T' has the continuation bit
+      {"2T", "truncated value at position 2"},  // 'T' has the continuation bit
       {"TTTTTTT3", "longer than 7 chunks"},
-      {"0L", "outside [0, 2^32)"},                    // count 1 = -4 (no delta before index 3)
+      {"0L", "outside [0, 2^32)"},         // count 1 = -4 (no delta before index 3)
       {"0000L", "count 4 at position 4"},  // -4 + counts[2] = -4 after the delta
   };
   for (const Case& c : cases) {

@@ -14,8 +14,7 @@ class TempDir {
   TempDir() {
     static std::atomic<int> counter{0};
     path_ = std::filesystem::temp_directory_path() /
-            ("potamoi_data_test_" + std::to_string(::getpid()) + "_" +
-             std::to_string(counter++));
+            ("potamoi_data_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }

@@ -29,23 +29,26 @@ class ApiBadInput : public ::testing::Test {
   }
   void SetUp() override {
     ASSERT_TRUE(fx_->ok()) << "tools/reference/fixtures.py failed";
-    auto m = LoadModel(fx_->path("model.safetensors"), {.max_image_pixels = 1'000'000,
-                                                         .max_prompt_chars = 4096});
+    auto m = LoadModel(fx_->path("model.safetensors"),
+                       {.max_image_pixels = 1'000'000, .max_prompt_chars = 4096});
     ASSERT_TRUE(m.ok()) << m.status();
     model_ = *m;
     engine_ = std::make_unique<Engine>(model_, EngineOptions{.n_threads = 1, .max_batch_size = 2});
   }
   GroundInput Good() const {
     GroundInput in;
-    in.image = {PixelFormat::kEncoded, {reinterpret_cast<const uint8_t*>(png_->data()), png_->size()}};
+    in.image = {PixelFormat::kEncoded,
+                {reinterpret_cast<const uint8_t*>(png_->data()), png_->size()}};
     in.points = points_;
-    in.calibration = *MakeCalibration(std::vector<double>{86.4, 0, 96, 0, 86.4, 54, 0, 0, 1},
-                                      std::vector<double>{0, -1, 0, 0.1, 0, 0, -1, 0.3, 1, 0, 0, -0.2,
-                                                          0, 0, 0, 1});
+    in.calibration = *MakeCalibration(
+        std::vector<double>{86.4, 0, 96, 0, 86.4, 54, 0, 0, 1},
+        std::vector<double>{0, -1, 0, 0.1, 0, 0, -1, 0.3, 1, 0, 0, -0.2, 0, 0, 0, 1});
     in.prompt = "the red buoy on the left";
     return in;
   }
-  absl::StatusCode PrepareCode(const GroundInput& in) { return engine_->Prepare(in).status().code(); }
+  absl::StatusCode PrepareCode(const GroundInput& in) {
+    return engine_->Prepare(in).status().code();
+  }
 
   static inline Fixtures* fx_ = nullptr;
   static inline std::string* png_ = nullptr;
@@ -132,8 +135,10 @@ TEST_F(ApiBadInput, Calibration) {
   in.points = {};
   EXPECT_TRUE(engine_->Prepare(in).ok());
   // Wrong shapes arrive through MakeCalibration.
-  EXPECT_EQ(MakeCalibration(std::vector<double>(4, 1), std::vector<double>(16, 0)).status().code(), kInvalid);
-  EXPECT_EQ(MakeCalibration(std::vector<double>(9, 1), std::vector<double>(9, 0)).status().code(), kInvalid);
+  EXPECT_EQ(MakeCalibration(std::vector<double>(4, 1), std::vector<double>(16, 0)).status().code(),
+            kInvalid);
+  EXPECT_EQ(MakeCalibration(std::vector<double>(9, 1), std::vector<double>(9, 0)).status().code(),
+            kInvalid);
   EXPECT_EQ(MakeCalibration({}, {}).status().code(), kInvalid);
 }
 
@@ -170,8 +175,9 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
   ASSERT_TRUE(empty.ok());
   EXPECT_TRUE(empty->empty());
   const PreparedSample& good = *s;
-  for (RunOptions o : {RunOptions{.score_threshold = std::nanf("")}, RunOptions{.score_threshold = 2},
-                       RunOptions{.nms_iou_threshold = -1}, RunOptions{.max_targets = -1}}) {
+  for (RunOptions o :
+       {RunOptions{.score_threshold = std::nanf("")}, RunOptions{.score_threshold = 2},
+        RunOptions{.nms_iou_threshold = -1}, RunOptions{.max_targets = -1}}) {
     EXPECT_EQ(engine_->Run({&good, 1}, o).status().code(), kInvalid);
   }
   std::vector<RunOptions> two(2);
@@ -198,7 +204,8 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
 }
 
 TEST(ApiModel, LoadErrorsAndNullModel) {
-  EXPECT_EQ(LoadModel("/nonexistent/model.safetensors", {}).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(LoadModel("/nonexistent/model.safetensors", {}).status().code(),
+            absl::StatusCode::kNotFound);
   ::potamoi::engine::testing::TempDir dir("badmodel");
   const std::string path = dir.path() + "/junk.safetensors";
   std::ofstream(path) << "this is not a safetensors file at all";

@@ -93,8 +93,9 @@ class ApiParity : public ::testing::Test {
     for (size_t i = 0; i < mask.size(); ++i) equal += (mask[i] != 0) == (ref_mask[i] != 0);
     const double frac = double(equal) / mask.size();
     EXPECT_GE(frac, 0.999) << "sample " << b;
-    std::printf("[parity] sample %d: %zu boxes, worst relative box error %.3g, mask pixels equal %.5f%%\n",
-                b, out.targets.size(), worst, 100 * frac);
+    std::printf(
+        "[parity] sample %d: %zu boxes, worst relative box error %.3g, mask pixels equal %.5f%%\n",
+        b, out.targets.size(), worst, 100 * frac);
   }
 
   static inline Fixtures* fx_ = nullptr;
@@ -115,7 +116,8 @@ TEST_F(ApiParity, PrepareMatchesReferenceInputs) {
     EXPECT_EQ(s->image, std::vector<float>(image.begin() + b * per, image.begin() + (b + 1) * per));
     EXPECT_EQ(s->rvp, std::vector<float>(rvp.begin() + b * per, rvp.begin() + (b + 1) * per));
     std::vector<int32_t> want;
-    for (size_t i = 0; i < l && (i == 0 || ids[b * l + i] != 0); ++i) want.push_back(int32_t(ids[b * l + i]));
+    for (size_t i = 0; i < l && (i == 0 || ids[b * l + i] != 0); ++i)
+      want.push_back(int32_t(ids[b * l + i]));
     EXPECT_EQ(s->token_ids, want) << "sample " << b;
     EXPECT_EQ(s->prompt_truncated, fx_->index["truncated"][b].get<bool>());
     EXPECT_EQ(s->projected_points.size() + s->points_dropped, in.points.size());

@@ -42,7 +42,8 @@ TEST(ThreadPool, ParallelForVisitsEveryIndexOnce) {
     for (int64_t n : {0, 1, 2, 7, 13, 127, 1000}) {
       std::vector<std::atomic<int>> hits(n);
       pool.ParallelFor(n, [&](int64_t i) { hits[i].fetch_add(1); });
-      for (int64_t i = 0; i < n; ++i) EXPECT_EQ(hits[i].load(), 1) << "threads " << threads << " n " << n << " i " << i;
+      for (int64_t i = 0; i < n; ++i)
+        EXPECT_EQ(hits[i].load(), 1) << "threads " << threads << " n " << n << " i " << i;
     }
   }
 }

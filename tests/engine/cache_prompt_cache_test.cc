@@ -1,8 +1,7 @@
-#include "engine/cache/prompt_cache.h"
-
 #include <thread>
 #include <vector>
 
+#include "engine/cache/prompt_cache.h"
 #include "gtest/gtest.h"
 
 namespace potamoi::engine {

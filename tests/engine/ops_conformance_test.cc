@@ -61,8 +61,9 @@ class Ops : public ::testing::TestWithParam<int> {
 INSTANTIATE_TEST_SUITE_P(Threads, Ops, ::testing::Values(1, 3));
 
 TEST_P(Ops, Activations) {
-  for (Activation act : {Activation::kNone, Activation::kRelu, Activation::kGelu, Activation::kGeluTanh,
-                         Activation::kSilu, Activation::kSigmoid, Activation::kTanh}) {
+  for (Activation act :
+       {Activation::kNone, Activation::kRelu, Activation::kGelu, Activation::kGeluTanh,
+        Activation::kSilu, Activation::kSigmoid, Activation::kTanh}) {
     for (int n : {1, 7, 13, 127, 40000}) {
       Vec x = Random(n, 1, -12, 12);
       Vec want(n);
@@ -81,20 +82,20 @@ struct ConvCase {
 
 TEST_P(Ops, Conv2dMatchesReference) {
   const std::vector<ConvCase> cases = {
-      {1, 3, 13, 13, 7, 3, 2, 1, 1, Activation::kGelu},     // stem-like, im2col stride 2
-      {2, 7, 13, 7, 13, 1, 1, 0, 1, Activation::kRelu},     // pointwise
-      {1, 13, 9, 11, 127, 1, 1, 0, 1, Activation::kNone},   // pointwise, wide
-      {1, 127, 7, 7, 13, 1, 1, 0, 1, Activation::kSilu},    // pointwise, deep
-      {2, 5, 11, 13, 7, 3, 1, 1, 1, Activation::kSilu},     // 3x3 s1
-      {1, 7, 13, 13, 7, 7, 1, 3, 7, Activation::kNone},     // depthwise 7x7
-      {2, 13, 7, 9, 13, 3, 1, 1, 13, Activation::kGelu},    // depthwise 3x3
-      {1, 7, 13, 13, 7, 3, 2, 1, 7, Activation::kGelu},     // depthwise stride 2
-      {1, 6, 13, 13, 12, 7, 2, 3, 6, Activation::kNone},    // PatchEmbed: groups=in, 2 outputs each
-      {1, 12, 9, 9, 8, 3, 1, 1, 4, Activation::kRelu},      // grouped (3 in / group)
-      {1, 4, 1, 1, 7, 3, 1, 1, 1, Activation::kRelu},       // 1x1 input, 3x3 kernel
-      {1, 7, 13, 13, 7, 5, 1, 2, 7, Activation::kNone},     // depthwise 5x5
-      {1, 3, 8, 8, 5, 1, 2, 0, 1, Activation::kNone},       // 1x1 stride 2 (im2col path)
-      {3, 16, 7, 7, 33, 3, 2, 1, 1, Activation::kRelu},     // odd output, batch 3
+      {1, 3, 13, 13, 7, 3, 2, 1, 1, Activation::kGelu},    // stem-like, im2col stride 2
+      {2, 7, 13, 7, 13, 1, 1, 0, 1, Activation::kRelu},    // pointwise
+      {1, 13, 9, 11, 127, 1, 1, 0, 1, Activation::kNone},  // pointwise, wide
+      {1, 127, 7, 7, 13, 1, 1, 0, 1, Activation::kSilu},   // pointwise, deep
+      {2, 5, 11, 13, 7, 3, 1, 1, 1, Activation::kSilu},    // 3x3 s1
+      {1, 7, 13, 13, 7, 7, 1, 3, 7, Activation::kNone},    // depthwise 7x7
+      {2, 13, 7, 9, 13, 3, 1, 1, 13, Activation::kGelu},   // depthwise 3x3
+      {1, 7, 13, 13, 7, 3, 2, 1, 7, Activation::kGelu},    // depthwise stride 2
+      {1, 6, 13, 13, 12, 7, 2, 3, 6, Activation::kNone},   // PatchEmbed: groups=in, 2 outputs each
+      {1, 12, 9, 9, 8, 3, 1, 1, 4, Activation::kRelu},     // grouped (3 in / group)
+      {1, 4, 1, 1, 7, 3, 1, 1, 1, Activation::kRelu},      // 1x1 input, 3x3 kernel
+      {1, 7, 13, 13, 7, 5, 1, 2, 7, Activation::kNone},    // depthwise 5x5
+      {1, 3, 8, 8, 5, 1, 2, 0, 1, Activation::kNone},      // 1x1 stride 2 (im2col path)
+      {3, 16, 7, 7, 33, 3, 2, 1, 1, Activation::kRelu},    // odd output, batch 3
   };
   for (const auto& c : cases) {
     for (bool with_bias : {true, false}) {
@@ -102,9 +103,16 @@ TEST_P(Ops, Conv2dMatchesReference) {
       Vec x = Random(static_cast<size_t>(c.n) * c.cin * c.h * c.w, 2);
       Vec wt = Random(static_cast<size_t>(c.cout) * cin_g * c.k * c.k, 3, -0.5f, 0.5f);
       Vec b = with_bias ? Random(c.cout, 4) : Vec{};
-      auto conv = Conv2d::Create({.in_channels = c.cin, .out_channels = c.cout, .kernel_h = c.k, .kernel_w = c.k,
-                                  .stride_h = c.stride, .stride_w = c.stride, .pad_h = c.pad, .pad_w = c.pad,
-                                  .groups = c.groups, .act = c.act},
+      auto conv = Conv2d::Create({.in_channels = c.cin,
+                                  .out_channels = c.cout,
+                                  .kernel_h = c.k,
+                                  .kernel_w = c.k,
+                                  .stride_h = c.stride,
+                                  .stride_w = c.stride,
+                                  .pad_h = c.pad,
+                                  .pad_w = c.pad,
+                                  .groups = c.groups,
+                                  .act = c.act},
                                  wt, b);
       ASSERT_TRUE(conv.ok()) << conv.status();
       Tensor xt(x.data(), {c.n, c.cin, c.h, c.w});
@@ -112,10 +120,11 @@ TEST_P(Ops, Conv2dMatchesReference) {
       const Shape os = conv->OutputShape(xt.shape());
       Vec y(os.numel(), 123.0f);
       conv->Run(ctx_, xt, Tensor(y.data(), os));
-      const Vec want = reference::Conv2d(x, c.n, c.cin, c.h, c.w, wt, b, c.cout, c.k, c.k, c.stride, c.stride, c.pad,
-                                         c.pad, c.groups, c.act);
-      EXPECT_LT(RelErr(y, want), 1e-5) << "conv " << c.cin << "->" << c.cout << " k" << c.k << " s" << c.stride
-                                       << " g" << c.groups << " " << c.h << "x" << c.w << " bias " << with_bias;
+      const Vec want = reference::Conv2d(x, c.n, c.cin, c.h, c.w, wt, b, c.cout, c.k, c.k, c.stride,
+                                         c.stride, c.pad, c.pad, c.groups, c.act);
+      EXPECT_LT(RelErr(y, want), 1e-5)
+          << "conv " << c.cin << "->" << c.cout << " k" << c.k << " s" << c.stride << " g"
+          << c.groups << " " << c.h << "x" << c.w << " bias " << with_bias;
       if (c.act == Activation::kNone) {  // accumulate: y += conv(x) + b
         Vec acc = Random(os.numel(), 5);
         Vec expect = acc;
@@ -129,17 +138,23 @@ TEST_P(Ops, Conv2dMatchesReference) {
 
 TEST_P(Ops, Conv2dRejectsBadShapes) {
   Vec w(7 * 3 * 9);
-  EXPECT_FALSE(Conv2d::Create({.in_channels = 3, .out_channels = 7, .kernel_h = 3, .kernel_w = 3}, Vec(10), {}).ok());
-  EXPECT_FALSE(Conv2d::Create({.in_channels = 3, .out_channels = 7, .kernel_h = 3, .kernel_w = 3, .groups = 2}, w, {}).ok());
-  auto conv = Conv2d::Create({.in_channels = 3, .out_channels = 7, .kernel_h = 3, .kernel_w = 3}, w, {});
+  EXPECT_FALSE(Conv2d::Create({.in_channels = 3, .out_channels = 7, .kernel_h = 3, .kernel_w = 3},
+                              Vec(10), {})
+                   .ok());
+  EXPECT_FALSE(
+      Conv2d::Create(
+          {.in_channels = 3, .out_channels = 7, .kernel_h = 3, .kernel_w = 3, .groups = 2}, w, {})
+          .ok());
+  auto conv =
+      Conv2d::Create({.in_channels = 3, .out_channels = 7, .kernel_h = 3, .kernel_w = 3}, w, {});
   ASSERT_TRUE(conv.ok());
   EXPECT_EQ(conv->CheckInput({1, 4, 8, 8}).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(conv->CheckInput({1, 3, 2, 2}).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST_P(Ops, ConvTransposeMatchesReference) {
-  for (auto [n, cin, h, w, cout] : std::vector<std::array<int, 5>>{{1, 7, 5, 3, 13}, {2, 13, 7, 7, 7}, {1, 1, 1, 1, 1},
-                                                                     {1, 32, 10, 10, 32}}) {
+  for (auto [n, cin, h, w, cout] : std::vector<std::array<int, 5>>{
+           {1, 7, 5, 3, 13}, {2, 13, 7, 7, 7}, {1, 1, 1, 1, 1}, {1, 32, 10, 10, 32}}) {
     Vec x = Random(static_cast<size_t>(n) * cin * h * w, 6);
     Vec wt = Random(static_cast<size_t>(cin) * cout * 4, 7);
     Vec b = Random(cout, 8);
@@ -148,12 +163,14 @@ TEST_P(Ops, ConvTransposeMatchesReference) {
     Tensor xt(x.data(), {n, cin, h, w});
     Vec y(ct->OutputShape(xt.shape()).numel());
     ct->Run(ctx_, xt, Tensor(y.data(), ct->OutputShape(xt.shape())));
-    EXPECT_LT(RelErr(y, reference::ConvTranspose2d(x, n, cin, h, w, wt, b, cout, 2)), 1e-5) << cin << "->" << cout;
+    EXPECT_LT(RelErr(y, reference::ConvTranspose2d(x, n, cin, h, w, wt, b, cout, 2)), 1e-5)
+        << cin << "->" << cout;
   }
 }
 
 TEST_P(Ops, LinearMatchesReference) {
-  for (auto [rows, in, out] : std::vector<std::array<int, 3>>{{1, 7, 13}, {13, 127, 7}, {127, 13, 129}, {50, 64, 256}}) {
+  for (auto [rows, in, out] :
+       std::vector<std::array<int, 3>>{{1, 7, 13}, {13, 127, 7}, {127, 13, 129}, {50, 64, 256}}) {
     for (Activation act : {Activation::kNone, Activation::kGeluTanh}) {
       Vec x = Random(static_cast<size_t>(rows) * in, 9);
       Vec wt = Random(static_cast<size_t>(in) * out, 10);
@@ -162,7 +179,8 @@ TEST_P(Ops, LinearMatchesReference) {
       ASSERT_TRUE(lin.ok());
       Vec y(static_cast<size_t>(rows) * out);
       lin->Run(ctx_, Tensor(x.data(), {rows, in}), Tensor(y.data(), {rows, out}));
-      EXPECT_LT(RelErr(y, reference::Linear(x, rows, in, wt, b, out, act)), 1e-5) << rows << "x" << in << "->" << out;
+      EXPECT_LT(RelErr(y, reference::Linear(x, rows, in, wt, b, out, act)), 1e-5)
+          << rows << "x" << in << "->" << out;
     }
   }
 }
@@ -191,14 +209,16 @@ TEST_P(Ops, LinearStackAndAccumulate) {
 }
 
 TEST_P(Ops, LayerNormMatchesReference) {
-  for (auto [rows, dim] : std::vector<std::array<int, 2>>{{1, 7}, {13, 127}, {127, 13}, {50, 768}}) {
+  for (auto [rows, dim] :
+       std::vector<std::array<int, 2>>{{1, 7}, {13, 127}, {127, 13}, {50, 768}}) {
     Vec x = Random(static_cast<size_t>(rows) * dim, 12, -3, 5);
     Vec g = Random(dim, 13), b = Random(dim, 14);
     auto ln = LayerNorm::Create(dim, 1e-12f, g, b);
     ASSERT_TRUE(ln.ok());
     Vec y(x.size());
     ln->Run(ctx_, rows, x.data(), y.data());
-    EXPECT_LT(RelErr(y, reference::LayerNorm(x, rows, dim, g, b, 1e-12f)), 1e-5) << rows << "x" << dim;
+    EXPECT_LT(RelErr(y, reference::LayerNorm(x, rows, dim, g, b, 1e-12f)), 1e-5)
+        << rows << "x" << dim;
   }
 }
 
@@ -209,8 +229,11 @@ TEST_P(Ops, SoftmaxMatchesReference) {
     for (int j = 0; j < cols; j += 3) mask[j] = j == 0 ? 1 : 0;
     for (bool masked : {false, true}) {
       Vec y = x;
-      for (int r = 0; r < rows; ++r) SoftmaxRows(y.data() + r * cols, 1, cols, 0.3f, masked ? mask.data() : nullptr);
-      EXPECT_LT(RelErr(y, reference::Softmax(x, rows, cols, 0.3f, masked ? mask : std::vector<uint8_t>{})), 1e-6)
+      for (int r = 0; r < rows; ++r)
+        SoftmaxRows(y.data() + r * cols, 1, cols, 0.3f, masked ? mask.data() : nullptr);
+      EXPECT_LT(RelErr(y, reference::Softmax(x, rows, cols, 0.3f,
+                                             masked ? mask : std::vector<uint8_t>{})),
+                1e-6)
           << rows << "x" << cols << " masked " << masked;
     }
   }
@@ -222,22 +245,33 @@ Vec ToLayout(const Vec& tok, int b, int l, int d, TokenLayout layout) {
   Vec out(tok.size());
   for (int s = 0; s < b; ++s)
     for (int t = 0; t < l; ++t)
-      for (int e = 0; e < d; ++e) out[(static_cast<size_t>(s) * d + e) * l + t] = tok[(static_cast<size_t>(s) * l + t) * d + e];
+      for (int e = 0; e < d; ++e)
+        out[(static_cast<size_t>(s) * d + e) * l + t] =
+            tok[(static_cast<size_t>(s) * l + t) * d + e];
   return out;
 }
 
 TEST_P(Ops, AttentionMatchesReferenceInEveryLayout) {
-  struct Case { int b, heads, lq, lk, dh; bool masked; };
-  for (const Case& c : std::vector<Case>{{1, 1, 1, 1, 7, false}, {2, 3, 13, 7, 5, true}, {1, 2, 127, 13, 16, true}, {2, 4, 49, 50, 8, true},
-                                         {1, 2, 400, 49, 32, false}, {3, 1, 7, 127, 13, true}}) {
+  struct Case {
+    int b, heads, lq, lk, dh;
+    bool masked;
+  };
+  for (const Case& c : std::vector<Case>{{1, 1, 1, 1, 7, false},
+                                         {2, 3, 13, 7, 5, true},
+                                         {1, 2, 127, 13, 16, true},
+                                         {2, 4, 49, 50, 8, true},
+                                         {1, 2, 400, 49, 32, false},
+                                         {3, 1, 7, 127, 13, true}}) {
     const int d = c.heads * c.dh;
-    Vec q = Random(static_cast<size_t>(c.b) * c.lq * d, 16), k = Random(static_cast<size_t>(c.b) * c.lk * d, 17),
+    Vec q = Random(static_cast<size_t>(c.b) * c.lq * d, 16),
+        k = Random(static_cast<size_t>(c.b) * c.lk * d, 17),
         v = Random(static_cast<size_t>(c.b) * c.lk * d, 18);
     std::vector<uint8_t> mask;
     if (c.masked) {
       mask.assign(static_cast<size_t>(c.b) * c.lk, 1);
       for (int s = 0; s < c.b; ++s)
-        for (int j = c.lk - s - 1; j < c.lk && j > 0; ++j) mask[static_cast<size_t>(s) * c.lk + j] = 0;
+        for (int j = c.lk - s - 1; j < c.lk && j > 0; ++j)
+          mask[static_cast<size_t>(s) * c.lk + j] = 0;
     }
     const float scale = 1.0f / std::sqrt(static_cast<float>(c.dh));
     const Vec want = reference::Attention(q, k, v, c.b, c.heads, c.lq, c.lk, c.dh, scale, mask);
@@ -249,8 +283,14 @@ TEST_P(Ops, AttentionMatchesReferenceInEveryLayout) {
           auto ld = [&](TokenLayout l, int len) { return l == TokenLayout::kTokenMajor ? d : len; };
           Vec o(static_cast<size_t>(c.b) * c.lq * d);
           MultiHeadAttention(ctx_,
-                             {.batch = c.b, .heads = c.heads, .lq = c.lq, .lk = c.lk, .head_dim = c.dh, .scale = scale,
-                              .mask = mask.empty() ? nullptr : mask.data(), .mask_stride = c.lk},
+                             {.batch = c.b,
+                              .heads = c.heads,
+                              .lq = c.lq,
+                              .lk = c.lk,
+                              .head_dim = c.dh,
+                              .scale = scale,
+                              .mask = mask.empty() ? nullptr : mask.data(),
+                              .mask_stride = c.lk},
                              {qx.data(), static_cast<int64_t>(c.lq) * d, ld(ql, c.lq), ql},
                              {kx.data(), static_cast<int64_t>(c.lk) * d, ld(kl, c.lk), kl},
                              {vx.data(), static_cast<int64_t>(c.lk) * d, ld(kl, c.lk), kl},
@@ -261,28 +301,37 @@ TEST_P(Ops, AttentionMatchesReferenceInEveryLayout) {
             for (int s = 0; s < c.b; ++s)
               for (int t = 0; t < c.lq; ++t)
                 for (int e = 0; e < d; ++e)
-                  got[(static_cast<size_t>(s) * c.lq + t) * d + e] = o[(static_cast<size_t>(s) * d + e) * c.lq + t];
-          EXPECT_LT(RelErr(got, want), 1e-5) << "b" << c.b << " h" << c.heads << " lq" << c.lq << " lk" << c.lk
-                                             << " layouts " << int(ql) << int(kl) << int(ol);
+                  got[(static_cast<size_t>(s) * c.lq + t) * d + e] =
+                      o[(static_cast<size_t>(s) * d + e) * c.lq + t];
+          EXPECT_LT(RelErr(got, want), 1e-5)
+              << "b" << c.b << " h" << c.heads << " lq" << c.lq << " lk" << c.lk << " layouts "
+              << int(ql) << int(kl) << int(ol);
         }
   }
 }
 
 TEST_P(Ops, AdaptiveAvgPoolMatchesReference) {
-  for (auto [n, c, h, w, oh, ow] : std::vector<std::array<int, 6>>{
-           {1, 3, 13, 13, 7, 7}, {2, 5, 20, 20, 7, 7}, {1, 7, 10, 10, 4, 4}, {1, 1, 127, 13, 1, 1}, {1, 2, 5, 7, 7, 7},
-           {1, 3, 80, 80, 7, 7}}) {
+  for (auto [n, c, h, w, oh, ow] : std::vector<std::array<int, 6>>{{1, 3, 13, 13, 7, 7},
+                                                                   {2, 5, 20, 20, 7, 7},
+                                                                   {1, 7, 10, 10, 4, 4},
+                                                                   {1, 1, 127, 13, 1, 1},
+                                                                   {1, 2, 5, 7, 7, 7},
+                                                                   {1, 3, 80, 80, 7, 7}}) {
     Vec x = Random(static_cast<size_t>(n) * c * h * w, 19);
     Vec y(static_cast<size_t>(n) * c * oh * ow);
     AdaptiveAvgPool2d(ctx_, Tensor(x.data(), {n, c, h, w}), Tensor(y.data(), {n, c, oh, ow}));
-    EXPECT_LT(RelErr(y, reference::AdaptiveAvgPool2d(x, n, c, h, w, oh, ow)), 1e-6) << h << "x" << w << "->" << oh;
+    EXPECT_LT(RelErr(y, reference::AdaptiveAvgPool2d(x, n, c, h, w, oh, ow)), 1e-6)
+        << h << "x" << w << "->" << oh;
   }
 }
 
 TEST_P(Ops, ResizeBilinearMatchesReference) {
-  for (auto [n, c, h, w, oh, ow] : std::vector<std::array<int, 6>>{
-           {1, 3, 1, 1, 20, 20}, {2, 5, 2, 2, 20, 20}, {1, 7, 4, 4, 13, 13}, {1, 2, 32, 32, 128, 128},
-           {1, 3, 13, 7, 7, 13}, {1, 1, 40, 40, 20, 20}}) {
+  for (auto [n, c, h, w, oh, ow] : std::vector<std::array<int, 6>>{{1, 3, 1, 1, 20, 20},
+                                                                   {2, 5, 2, 2, 20, 20},
+                                                                   {1, 7, 4, 4, 13, 13},
+                                                                   {1, 2, 32, 32, 128, 128},
+                                                                   {1, 3, 13, 7, 7, 13},
+                                                                   {1, 1, 40, 40, 20, 20}}) {
     Vec x = Random(static_cast<size_t>(n) * c * h * w, 20);
     Vec y(static_cast<size_t>(n) * c * oh * ow);
     ResizeBilinear(ctx_, Tensor(x.data(), {n, c, h, w}), Tensor(y.data(), {n, c, oh, ow}));
@@ -304,21 +353,24 @@ TEST_P(Ops, ChannelMeanMaxAndConcat) {
   for (int b = 0; b < n; ++b)
     for (int k = 0; k < 2; ++k)
       for (int p = 0; p < h * w; ++p)
-        EXPECT_NEAR(y[((b * 4) + 2 + k) * h * w + p], want[((b * 2) + k) * h * w + p], 1e-6) << b << " " << k << " " << p;
+        EXPECT_NEAR(y[((b * 4) + 2 + k) * h * w + p], want[((b * 2) + k) * h * w + p], 1e-6)
+            << b << " " << k << " " << p;
   Vec a = Random(n * 3 * h * w, 22), bb = Random(n * 5 * h * w, 23), cat(n * 8 * h * w);
   const Tensor parts[] = {Tensor(a.data(), {n, 3, h, w}), Tensor(bb.data(), {n, 5, h, w})};
   ConcatChannels(ctx_, parts, Tensor(cat.data(), {n, 8, h, w}));
   for (int b = 0; b < n; ++b)
     for (int ch = 0; ch < 8; ++ch)
       for (int p = 0; p < h * w; ++p) {
-        const float want_v = ch < 3 ? a[(b * 3 + ch) * h * w + p] : bb[(b * 5 + ch - 3) * h * w + p];
+        const float want_v =
+            ch < 3 ? a[(b * 3 + ch) * h * w + p] : bb[(b * 5 + ch - 3) * h * w + p];
         ASSERT_EQ(cat[(b * 8 + ch) * h * w + p], want_v);
       }
 }
 
 TEST_P(Ops, ElementwiseOps) {
   const int n = 2, c = 7, h = 13, w = 13, sz = n * c * h * w;
-  Vec a = Random(sz, 24), b = Random(sz, 25), s = Random(n * c, 26), sp = Random(n * h * w, 27), y(sz);
+  Vec a = Random(sz, 24), b = Random(sz, 25), s = Random(n * c, 26), sp = Random(n * h * w, 27),
+      y(sz);
   const Shape sh{n, c, h, w};
   Add(ctx_, Tensor(a.data(), sh), Tensor(b.data(), sh), Tensor(y.data(), sh));
   for (int i = 0; i < sz; ++i) ASSERT_FLOAT_EQ(y[i], a[i] + b[i]);
@@ -327,14 +379,17 @@ TEST_P(Ops, ElementwiseOps) {
   MulChannel(ctx_, Tensor(a.data(), sh), s.data(), Tensor(y.data(), sh));
   for (int i = 0; i < sz; ++i) ASSERT_FLOAT_EQ(y[i], a[i] * s[i / (h * w)]);
   MulSpatial(ctx_, Tensor(a.data(), sh), Tensor(sp.data(), {n, 1, h, w}), Tensor(y.data(), sh));
-  for (int i = 0; i < sz; ++i) ASSERT_FLOAT_EQ(y[i], a[i] * sp[(i / (c * h * w)) * h * w + i % (h * w)]);
-  Blend(ctx_, Tensor(a.data(), sh), Tensor(b.data(), sh), Tensor(sp.data(), {n, 1, h, w}), Tensor(y.data(), sh));
+  for (int i = 0; i < sz; ++i)
+    ASSERT_FLOAT_EQ(y[i], a[i] * sp[(i / (c * h * w)) * h * w + i % (h * w)]);
+  Blend(ctx_, Tensor(a.data(), sh), Tensor(b.data(), sh), Tensor(sp.data(), {n, 1, h, w}),
+        Tensor(y.data(), sh));
   for (int i = 0; i < sz; ++i) {
     const float al = sp[(i / (c * h * w)) * h * w + i % (h * w)];
     ASSERT_NEAR(y[i], a[i] * al + b[i] * (1 - al), 1e-6);
   }
   Vec scale = Random(c, 28), bias = Random(c, 29);
-  ScaleBiasChannel(ctx_, Tensor(a.data(), sh), scale.data(), bias.data(), Tensor(b.data(), sh), Tensor(y.data(), sh));
+  ScaleBiasChannel(ctx_, Tensor(a.data(), sh), scale.data(), bias.data(), Tensor(b.data(), sh),
+                   Tensor(y.data(), sh));
   for (int i = 0; i < sz; ++i) {
     const int ch = (i / (h * w)) % c;
     ASSERT_NEAR(y[i], (a[i] + b[i]) * scale[ch] + bias[ch], 1e-6);
@@ -342,20 +397,26 @@ TEST_P(Ops, ElementwiseOps) {
 }
 
 TEST_P(Ops, PointwiseMlpMatchesTwoConvs) {
-  for (auto [n, c, hidden, out, h, w] : std::vector<std::array<int, 6>>{
-           {1, 7, 13, 7, 13, 13}, {2, 16, 40, 16, 7, 9}, {1, 3, 127, 5, 1, 1}, {1, 32, 96, 32, 40, 40}}) {
-    Vec x = Random(static_cast<size_t>(n) * c * h * w, 40), w1 = Random(static_cast<size_t>(hidden) * c, 41, -0.5f, 0.5f),
-        b1 = Random(hidden, 42), w2 = Random(static_cast<size_t>(out) * hidden, 43, -0.5f, 0.5f), b2 = Random(out, 44);
+  for (auto [n, c, hidden, out, h, w] : std::vector<std::array<int, 6>>{{1, 7, 13, 7, 13, 13},
+                                                                        {2, 16, 40, 16, 7, 9},
+                                                                        {1, 3, 127, 5, 1, 1},
+                                                                        {1, 32, 96, 32, 40, 40}}) {
+    Vec x = Random(static_cast<size_t>(n) * c * h * w, 40),
+        w1 = Random(static_cast<size_t>(hidden) * c, 41, -0.5f, 0.5f), b1 = Random(hidden, 42),
+        w2 = Random(static_cast<size_t>(out) * hidden, 43, -0.5f, 0.5f), b2 = Random(out, 44);
     auto mlp = PointwiseMlp::Create(c, hidden, out, w1, b1, Activation::kGelu, w2, b2);
     ASSERT_TRUE(mlp.ok()) << mlp.status();
-    const Vec mid = reference::Conv2d(x, n, c, h, w, w1, b1, hidden, 1, 1, 1, 1, 0, 0, 1, Activation::kGelu);
-    const Vec want = reference::Conv2d(mid, n, hidden, h, w, w2, b2, out, 1, 1, 1, 1, 0, 0, 1, Activation::kNone);
+    const Vec mid =
+        reference::Conv2d(x, n, c, h, w, w1, b1, hidden, 1, 1, 1, 1, 0, 0, 1, Activation::kGelu);
+    const Vec want = reference::Conv2d(mid, n, hidden, h, w, w2, b2, out, 1, 1, 1, 1, 0, 0, 1,
+                                       Activation::kNone);
     Vec y(want.size());
     mlp->Run(ctx_, Tensor(x.data(), {n, c, h, w}), Tensor(y.data(), {n, out, h, w}));
     EXPECT_LT(RelErr(y, want), 1e-5) << c << "->" << hidden << "->" << out << " " << h << "x" << w;
     Vec acc = Random(want.size(), 45), expect = acc;
     for (size_t i = 0; i < expect.size(); ++i) expect[i] += want[i];
-    mlp->Run(ctx_, Tensor(x.data(), {n, c, h, w}), Tensor(acc.data(), {n, out, h, w}), /*accumulate=*/true);
+    mlp->Run(ctx_, Tensor(x.data(), {n, c, h, w}), Tensor(acc.data(), {n, out, h, w}),
+             /*accumulate=*/true);
     EXPECT_LT(RelErr(acc, expect), 1e-5);
   }
 }
@@ -367,13 +428,23 @@ TEST_P(Ops, ConvOnChannelSlices) {
     Vec wide = Random(static_cast<size_t>(n) * wide_in * h * w, 50);
     Vec x(static_cast<size_t>(n) * cin * h * w);
     for (int b = 0; b < n; ++b)
-      std::copy_n(wide.begin() + (static_cast<size_t>(b) * wide_in + in0) * h * w, cin * h * w, x.begin() + static_cast<size_t>(b) * cin * h * w);
+      std::copy_n(wide.begin() + (static_cast<size_t>(b) * wide_in + in0) * h * w, cin * h * w,
+                  x.begin() + static_cast<size_t>(b) * cin * h * w);
     const int cout_k = groups == 1 ? cout : cin * 2;
-    Vec wt = Random(static_cast<size_t>(cout_k) * (cin / groups) * k * k, 51), bias = Random(cout_k, 52);
-    auto conv = Conv2d::Create({.in_channels = cin, .out_channels = cout_k, .kernel_h = k, .kernel_w = k,
-                                .pad_h = k / 2, .pad_w = k / 2, .groups = groups, .act = Activation::kRelu}, wt, bias);
+    Vec wt = Random(static_cast<size_t>(cout_k) * (cin / groups) * k * k, 51),
+        bias = Random(cout_k, 52);
+    auto conv = Conv2d::Create({.in_channels = cin,
+                                .out_channels = cout_k,
+                                .kernel_h = k,
+                                .kernel_w = k,
+                                .pad_h = k / 2,
+                                .pad_w = k / 2,
+                                .groups = groups,
+                                .act = Activation::kRelu},
+                               wt, bias);
     ASSERT_TRUE(conv.ok());
-    const Vec want = reference::Conv2d(x, n, cin, h, w, wt, bias, cout_k, k, k, 1, 1, k / 2, k / 2, groups, Activation::kRelu);
+    const Vec want = reference::Conv2d(x, n, cin, h, w, wt, bias, cout_k, k, k, 1, 1, k / 2, k / 2,
+                                       groups, Activation::kRelu);
     Vec out(static_cast<size_t>(n) * wide_out * h * w, -7.0f);
     const Tensor xin = Tensor(wide.data(), {n, wide_in, h, w}).ChannelSlice(in0, in0 + cin);
     const Tensor yout = Tensor(out.data(), {n, wide_out, h, w}).ChannelSlice(out0, out0 + cout_k);
@@ -385,7 +456,8 @@ TEST_P(Ops, ConvOnChannelSlices) {
           if (c < out0 || c >= out0 + cout_k) {
             ASSERT_EQ(got, -7.0f) << "wrote outside the slice: k" << k << " c" << c;
           } else {
-            ASSERT_NEAR(got, want[(static_cast<size_t>(b) * cout_k + c - out0) * h * w + p], 1e-5) << "k" << k << " g" << groups;
+            ASSERT_NEAR(got, want[(static_cast<size_t>(b) * cout_k + c - out0) * h * w + p], 1e-5)
+                << "k" << k << " g" << groups;
           }
         }
   }
@@ -406,7 +478,8 @@ TEST_P(Ops, GemmAllTransposeCombinations) {
       for (int i = 0; i < m; ++i)
         for (int j = 0; j < n; ++j) {
           double acc = 0;
-          for (int p = 0; p < k; ++p) acc += double(ta ? a[i * k + p] : a[p * m + i]) * (tb ? b[p * n + j] : b[j * k + p]);
+          for (int p = 0; p < k; ++p)
+            acc += double(ta ? a[i * k + p] : a[p * m + i]) * (tb ? b[p * n + j] : b[j * k + p]);
           ASSERT_NEAR(c[j * m + i], acc, 1e-5) << ta << tb << " " << i << "," << j;
         }
     }

@@ -45,15 +45,17 @@ class FixtureEnvironment : public ::testing::Environment {
     const std::string root = FixtureRoot();
     fs::create_directories(root);
     if (!fs::exists(root + "/reference/index.json")) {
-      const std::string cmd = "/usr/bin/python3 '" + SourceDir() + "/tools/reference/fixtures.py' --out '" + root +
-                              "/reference' > '" + root + "/reference.log' 2>&1";
+      const std::string cmd = "/usr/bin/python3 '" + SourceDir() +
+                              "/tools/reference/fixtures.py' --out '" + root + "/reference' > '" +
+                              root + "/reference.log' 2>&1";
       reference_ok_ = std::system(cmd.c_str()) == 0;
     } else {
       reference_ok_ = true;
     }
     if (!fs::exists(root + "/engine/nano/outputs.safetensors")) {
-      const std::string cmd = "/usr/bin/python3 '" + SourceDir() + "/tests/engine/engine_fixtures.py' --out '" + root +
-                              "/engine' > '" + root + "/engine.log' 2>&1";
+      const std::string cmd = "/usr/bin/python3 '" + SourceDir() +
+                              "/tests/engine/engine_fixtures.py' --out '" + root + "/engine' > '" +
+                              root + "/engine.log' 2>&1";
       engine_ok_ = std::system(cmd.c_str()) == 0;
     } else {
       engine_ok_ = true;
@@ -80,7 +82,8 @@ Fixture LoadFixture(const std::string& dir) {
 }
 
 // max |got - want| / max |want| over the given index set (all when rows is empty).
-double RelativeError(const float* got, const std::vector<float>& want, const std::vector<int64_t>& index) {
+double RelativeError(const float* got, const std::vector<float>& want,
+                     const std::vector<int64_t>& index) {
   double max_ref = 0, max_diff = 0;
   for (int64_t i : index) {
     max_ref = std::max(max_ref, static_cast<double>(std::fabs(want[i])));
@@ -158,8 +161,9 @@ ParityResult RunParity(const Fixture& f, int threads, const std::string& label) 
   std::vector<float> image = f.inputs.at("input.image").AsFloat(), rvp;
   if (!model.vision_only()) rvp = f.inputs.at("input.rvp").AsFloat();
   Session::Outputs out;
-  const absl::Status st = session.Forward(static_cast<int>(batch), image.data(), rvp.empty() ? nullptr : rvp.data(),
-                                          text.data(), text_mask.data(), l_max, &out);
+  const absl::Status st =
+      session.Forward(static_cast<int>(batch), image.data(), rvp.empty() ? nullptr : rvp.data(),
+                      text.data(), text_mask.data(), l_max, &out);
   EXPECT_TRUE(st.ok()) << st;
   if (!st.ok()) return result;
   for (const auto& [name, ref] : f.outputs) {
@@ -170,7 +174,8 @@ ParityResult RunParity(const Fixture& f, int threads, const std::string& label) 
       continue;
     }
     const std::vector<float> want = ref.AsFloat();
-    if (ref.shape.size() == 3 && ref.shape[1] == lref && it->second.shape[1] == l_max) {  // K/V taps
+    if (ref.shape.size() == 3 && ref.shape[1] == lref &&
+        it->second.shape[1] == l_max) {  // K/V taps
       const std::vector<float> got = ExpandTokens(it->second, lref);
       result.errors[name] = RelativeError(got.data(), want, token_index(ref.shape[2]));
       continue;
@@ -196,32 +201,37 @@ void ExpectParity(const std::string& dir, const std::string& label) {
     double worst = 0;
     std::string worst_name;
     for (const auto& [name, err] : r.errors) {
-      EXPECT_LE(err, kTolerance) << label << " (" << threads << " threads): tap '" << name << "' rel err " << err;
+      EXPECT_LE(err, kTolerance) << label << " (" << threads << " threads): tap '" << name
+                                 << "' rel err " << err;
       if (err >= worst) {
         worst = err;
         worst_name = name;
       }
     }
-    std::printf("[parity] %-12s threads=%d taps=%zu worst=%.3g (%s) seg=%.3g rec0=%.3g\n", label.c_str(), threads,
-                r.errors.size(), worst, worst_name.c_str(), r.errors.count("seg") ? r.errors.at("seg") : -1.0,
+    std::printf("[parity] %-12s threads=%d taps=%zu worst=%.3g (%s) seg=%.3g rec0=%.3g\n",
+                label.c_str(), threads, r.errors.size(), worst, worst_name.c_str(),
+                r.errors.count("seg") ? r.errors.at("seg") : -1.0,
                 r.errors.count("rec0") ? r.errors.at("rec0") : -1.0);
   }
 }
 
 TEST(Parity, ReferenceFixturesTiny) {
-  if (!FixtureEnvironment::reference_ok_) GTEST_SKIP() << "tools/reference/fixtures.py failed (see reference.log)";
+  if (!FixtureEnvironment::reference_ok_)
+    GTEST_SKIP() << "tools/reference/fixtures.py failed (see reference.log)";
   ExpectParity(FixtureRoot() + "/reference", "ref-tiny");
 }
 
 class EngineFixtures : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EngineFixtures, MatchesReference) {
-  if (!FixtureEnvironment::engine_ok_) GTEST_SKIP() << "tests/engine/engine_fixtures.py failed (see engine.log)";
+  if (!FixtureEnvironment::engine_ok_)
+    GTEST_SKIP() << "tests/engine/engine_fixtures.py failed (see engine.log)";
   ExpectParity(FixtureRoot() + "/engine/" + GetParam(), GetParam());
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, EngineFixtures,
-                         ::testing::Values("tiny", "tiny_mhca", "tiny_vision", "tiny_wide", "nano"));
+                         ::testing::Values("tiny", "tiny_mhca", "tiny_vision", "tiny_wide",
+                                           "nano"));
 
 // Each sample alone gives the same heads as inside the batch.
 TEST(Parity, BatchOfOneMatchesBatch) {
@@ -239,24 +249,33 @@ TEST(Parity, BatchOfOneMatchesBatch) {
   ThreadPool pool(2);
   Session session(m, static_cast<int>(batch), &pool);
   std::vector<int32_t> ids32(ids.begin(), ids.end());
-  ASSERT_TRUE(session.EncodeTextBatch(static_cast<int>(batch), ids32.data(), mask.data(), static_cast<int>(lref),
-                                      text.data()).ok());
-  const std::vector<float> image = f.inputs.at("input.image").AsFloat(), rvp = f.inputs.at("input.rvp").AsFloat();
+  ASSERT_TRUE(session
+                  .EncodeTextBatch(static_cast<int>(batch), ids32.data(), mask.data(),
+                                   static_cast<int>(lref), text.data())
+                  .ok());
+  const std::vector<float> image = f.inputs.at("input.image").AsFloat(),
+                           rvp = f.inputs.at("input.rvp").AsFloat();
   Session::Outputs all;
-  ASSERT_TRUE(session.Forward(static_cast<int>(batch), image.data(), rvp.data(), text.data(), mask.data(),
-                              static_cast<int>(lref), &all).ok());
+  ASSERT_TRUE(session
+                  .Forward(static_cast<int>(batch), image.data(), rvp.data(), text.data(),
+                           mask.data(), static_cast<int>(lref), &all)
+                  .ok());
   std::vector<std::vector<float>> seg_all(batch);
   for (int64_t b = 0; b < batch; ++b)
     seg_all[b].assign(all.seg.sample_data(b), all.seg.sample_data(b) + all.seg.sample_numel());
   const int64_t img_sz = image.size() / batch;
   for (int64_t b = 0; b < batch; ++b) {
     Session::Outputs one;
-    ASSERT_TRUE(session.Forward(1, image.data() + b * img_sz, rvp.data() + b * img_sz, text.data() + b * lref * hidden,
-                                mask.data() + b * lref, static_cast<int>(lref), &one).ok());
+    ASSERT_TRUE(session
+                    .Forward(1, image.data() + b * img_sz, rvp.data() + b * img_sz,
+                             text.data() + b * lref * hidden, mask.data() + b * lref,
+                             static_cast<int>(lref), &one)
+                    .ok());
     double max_ref = 0, max_diff = 0;
     for (int64_t i = 0; i < one.seg.numel(); ++i) {
       max_ref = std::max(max_ref, std::fabs(static_cast<double>(seg_all[b][i])));
-      max_diff = std::max(max_diff, std::fabs(static_cast<double>(one.seg.data()[i]) - seg_all[b][i]));
+      max_diff =
+          std::max(max_diff, std::fabs(static_cast<double>(one.seg.data()[i]) - seg_all[b][i]));
     }
     EXPECT_LE(max_diff, 1e-5 * max_ref) << "sample " << b;
   }

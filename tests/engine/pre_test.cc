@@ -19,7 +19,8 @@ using ::potamoi::engine::testing::ReadFile;
 using ::potamoi::engine::testing::SourceDir;
 
 PreprocessConfig ConfigNamed(const std::string& name) {
-  const auto j = nlohmann::json::parse(ReadFile(SourceDir() + "/tools/reference/configs/" + name + ".json"));
+  const auto j =
+      nlohmann::json::parse(ReadFile(SourceDir() + "/tools/reference/configs/" + name + ".json"));
   auto c = PreprocessConfigFromJson(j);
   EXPECT_TRUE(c.ok()) << c.status();
   return *c;
@@ -57,7 +58,9 @@ TEST_F(PreFixture, ImageTensorIsBitIdentical) {
     const auto raw = fx_->inputs.Values<uint8_t>("image" + std::to_string(b) + ".rgb");
     const auto shape = fx_->inputs.Get("image" + std::to_string(b) + ".rgb").shape;
     cv::Mat rgb2;
-    ASSERT_TRUE(DecodeImage({PixelFormat::kRgb8, {raw.data(), raw.size()}, static_cast<int>(shape[1]),
+    ASSERT_TRUE(DecodeImage({PixelFormat::kRgb8,
+                             {raw.data(), raw.size()},
+                             static_cast<int>(shape[1]),
                              static_cast<int>(shape[0])},
                             1 << 24, &rgb2)
                     .ok());
@@ -110,8 +113,9 @@ TEST(Rvp, DropsAndCountsNonFinitePoints) {
   ASSERT_TRUE(ValidateCalibration(c).ok());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
-  std::vector<RadarPoint> pts = {{0, 0, 10, 1, 2, -1},  {nan, 0, 10, 1, 2, -1}, {0, inf, 10, 1, 2, -1},
-                                 {0, 0, 10, nan, 2, -1}, {0, 0, 10, 1, inf, -1}, {0, 0, 10, 1, 2, nan},
+  std::vector<RadarPoint> pts = {{0, 0, 10, 1, 2, -1},   {nan, 0, 10, 1, 2, -1},
+                                 {0, inf, 10, 1, 2, -1}, {0, 0, 10, nan, 2, -1},
+                                 {0, 0, 10, 1, inf, -1}, {0, 0, 10, 1, 2, nan},
                                  {0, 0, -5, 1, 2, -1},   {100, 0, 1, 1, 2, -1}};
   std::vector<float> out(3 * 64 * 64);
   RvpResult r;
@@ -136,9 +140,9 @@ TEST(Rvp, SmallestRangeWinsAndStandardises) {
   std::vector<float> out(3 * 64 * 64);
   RvpResult r;
   RvpBuilder(config).Build(pts, c, ComputeGeometry(config, 64, 64), out.data(), &r);
-  EXPECT_FLOAT_EQ(out[32 * 64 + 32], 1.0f);                // (12 - 10) / 2
-  EXPECT_FLOAT_EQ(out[64 * 64 + 32 * 64 + 32], 7.0f);      // the first of the two 12 m points
-  EXPECT_FLOAT_EQ(out[0], 0.0f);                            // empty pixels stay 0
+  EXPECT_FLOAT_EQ(out[32 * 64 + 32], 1.0f);            // (12 - 10) / 2
+  EXPECT_FLOAT_EQ(out[64 * 64 + 32 * 64 + 32], 7.0f);  // the first of the two 12 m points
+  EXPECT_FLOAT_EQ(out[0], 0.0f);                       // empty pixels stay 0
 }
 
 TEST(Calibration, RejectsBadShapesAndValues) {
@@ -181,7 +185,8 @@ TEST(ImageDecode, RejectsBadInput) {
   EXPECT_EQ(out.cols, 30);
   EXPECT_EQ(code({PixelFormat::kEncoded, jpg}), absl::StatusCode::kOk);
   EXPECT_EQ(code({PixelFormat::kEncoded, {png.data(), 20}}), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(code({PixelFormat::kEncoded, {png.data(), png.size() / 2}}), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code({PixelFormat::kEncoded, {png.data(), png.size() / 2}}),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(code({PixelFormat::kEncoded, {jpg.data(), 4}}), absl::StatusCode::kInvalidArgument);
   auto broken = jpg;
   for (size_t i = broken.size() / 3; i < broken.size(); ++i) broken[i] = 0;
@@ -190,8 +195,14 @@ TEST(ImageDecode, RejectsBadInput) {
   // Oversized: the cap is checked from the header, before decoding.
   EXPECT_EQ(code({PixelFormat::kEncoded, png}, 599), absl::StatusCode::kInvalidArgument);
   auto huge = png;  // IHDR claims 100000 x 100000
-  huge[16] = 0; huge[17] = 0x01; huge[18] = 0x86; huge[19] = 0xA0;
-  huge[20] = 0; huge[21] = 0x01; huge[22] = 0x86; huge[23] = 0xA0;
+  huge[16] = 0;
+  huge[17] = 0x01;
+  huge[18] = 0x86;
+  huge[19] = 0xA0;
+  huge[20] = 0;
+  huge[21] = 0x01;
+  huge[22] = 0x86;
+  huge[23] = 0xA0;
   EXPECT_EQ(code({PixelFormat::kEncoded, huge}), absl::StatusCode::kInvalidArgument);
   auto zero = png;  // IHDR claims 0 x 20
   zero[16] = zero[17] = zero[18] = zero[19] = 0;

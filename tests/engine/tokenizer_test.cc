@@ -98,7 +98,8 @@ TEST_F(TokenizerGolden, RejectsInvalidUtf8) {
   for (std::string bad : {std::string("\xff"), std::string("ab\xc3"), std::string("\xed\xa0\x80"),
                           std::string("\xc0\xaf"), std::string("\xf4\x90\x80\x80")}) {
     auto t = (*tok)->Encode(bad);
-    EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument) << "bytes of size " << bad.size();
+    EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument)
+        << "bytes of size " << bad.size();
   }
 }
 

@@ -13,7 +13,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
-std::vector<uint8_t> RawFile(const std::string& header, size_t blob_bytes, uint64_t header_size_override = 0) {
+std::vector<uint8_t> RawFile(const std::string& header, size_t blob_bytes,
+                             uint64_t header_size_override = 0) {
   std::vector<uint8_t> out;
   out.reserve(8 + header.size() + blob_bytes);
   const uint64_t n = header_size_override ? header_size_override : header.size();
@@ -38,7 +39,8 @@ WeightWriter BasicWriter() {
   w.SetMetadata("config", "{\"a\":1}");
   const std::vector<float> a = {1, 2, 3, 4, 5, 6};
   w.AddF32("a.weight", {2, 3}, a);
-  const std::vector<uint16_t> h = {FloatToHalf(0.5f), FloatToHalf(-2.0f), FloatToHalf(65504.0f), FloatToHalf(1e-7f)};
+  const std::vector<uint16_t> h = {FloatToHalf(0.5f), FloatToHalf(-2.0f), FloatToHalf(65504.0f),
+                                   FloatToHalf(1e-7f)};
   w.AddF16("b.half", {4}, h);
   const std::vector<uint8_t> tok = {'s', 'p', 'm', 0, 7};
   w.AddU8("tokenizer.model", tok);
@@ -53,7 +55,8 @@ TEST(WeightFile, RoundTripsF32F16U8AndMetadata) {
   EXPECT_EQ((*f)->metadata().at("config"), "{\"a\":1}");
   auto a = (*f)->Float("a.weight", {2, 3});
   ASSERT_TRUE(a.ok()) << a.status();
-  EXPECT_EQ(std::vector<float>(a->data.begin(), a->data.end()), (std::vector<float>{1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(std::vector<float>(a->data.begin(), a->data.end()),
+            (std::vector<float>{1, 2, 3, 4, 5, 6}));
   auto b = (*f)->Float("b.half", {4});
   ASSERT_TRUE(b.ok()) << b.status();
   EXPECT_EQ(b->data[0], 0.5f);
@@ -62,7 +65,8 @@ TEST(WeightFile, RoundTripsF32F16U8AndMetadata) {
   EXPECT_EQ(b->data[3], std::ldexp(1.0f, -23));  // 1e-7 rounds to the subnormal half 2 * 2^-24
   auto tok = (*f)->Bytes("tokenizer.model");
   ASSERT_TRUE(tok.ok()) << tok.status();
-  EXPECT_EQ(std::vector<uint8_t>(tok->begin(), tok->end()), (std::vector<uint8_t>{'s', 'p', 'm', 0, 7}));
+  EXPECT_EQ(std::vector<uint8_t>(tok->begin(), tok->end()),
+            (std::vector<uint8_t>{'s', 'p', 'm', 0, 7}));
   EXPECT_TRUE((*f)->CheckAllUsed().ok());
 }
 
@@ -85,7 +89,8 @@ TEST(WeightFile, HalfConversionIsExactForAllFiniteHalves) {
 }
 
 TEST(WeightFile, MissingFileIsNotFound) {
-  EXPECT_EQ(WeightFile::Open("/nonexistent/model.safetensors").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(WeightFile::Open("/nonexistent/model.safetensors").status().code(),
+            absl::StatusCode::kNotFound);
 }
 
 TEST(WeightFile, AccessorErrorsNameTheTensor) {
@@ -97,7 +102,8 @@ TEST(WeightFile, AccessorErrorsNameTheTensor) {
   auto shape = (*f)->Float("a.weight", {3, 2});
   EXPECT_EQ(shape.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(shape.status().message()), HasSubstr("expected [3, 2], got [2, 3]"));
-  EXPECT_EQ((*f)->Float("tokenizer.model", {5}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ((*f)->Float("tokenizer.model", {5}).status().code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ((*f)->Bytes("a.weight").status().code(), absl::StatusCode::kInvalidArgument);
 }
 
@@ -137,26 +143,32 @@ INSTANTIATE_TEST_SUITE_P(
         CorruptCase{"huge_header", "{}", 0, uint64_t{1} << 40, "exceeds the limit"},
         CorruptCase{"bad_json", "{\"a\": [1, 2", 0, 0, "not valid JSON"},
         CorruptCase{"not_object", "[1, 2, 3]", 0, 0, "not a JSON object"},
-        CorruptCase{"entry_not_object", "{" + M + ",\"x\":5}", 0, 0, "tensor 'x': entry is not an object"},
+        CorruptCase{"entry_not_object", "{" + M + ",\"x\":5}", 0, 0,
+                    "tensor 'x': entry is not an object"},
         CorruptCase{"missing_field", "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[1]}}", 8, 0,
                     "tensor 'x': entry needs dtype"},
-        CorruptCase{"bad_dtype", "{" + M + ",\"x\":{\"dtype\":\"I64\",\"shape\":[1],\"data_offsets\":[0,8]}}", 8, 0,
-                    "unsupported dtype 'I64'"},
-        CorruptCase{"negative_dim", "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[-1],\"data_offsets\":[0,4]}}", 8,
-                    0, "non-negative integers"},
-        CorruptCase{"out_of_range", "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[4],\"data_offsets\":[0,16]}}", 8,
-                    0, "out of range: data blob has 8 bytes"},
-        CorruptCase{"begin_after_end", "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[0],\"data_offsets\":[8,4]}}",
-                    8, 0, "begin 8 > end 4"},
-        CorruptCase{"size_mismatch", "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[3],\"data_offsets\":[0,8]}}", 8,
+        CorruptCase{"bad_dtype",
+                    "{" + M + ",\"x\":{\"dtype\":\"I64\",\"shape\":[1],\"data_offsets\":[0,8]}}", 8,
+                    0, "unsupported dtype 'I64'"},
+        CorruptCase{"negative_dim",
+                    "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[-1],\"data_offsets\":[0,4]}}",
+                    8, 0, "non-negative integers"},
+        CorruptCase{"out_of_range",
+                    "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[4],\"data_offsets\":[0,16]}}",
+                    8, 0, "out of range: data blob has 8 bytes"},
+        CorruptCase{"begin_after_end",
+                    "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[0],\"data_offsets\":[8,4]}}", 8,
+                    0, "begin 8 > end 4"},
+        CorruptCase{"size_mismatch",
+                    "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[3],\"data_offsets\":[0,8]}}", 8,
                     0, "needs 12 bytes, data_offsets give 8"},
         CorruptCase{"overlap",
                     "{" + M +
                         ",\"x\":{\"dtype\":\"F32\",\"shape\":[2],\"data_offsets\":[0,8]},"
                         "\"y\":{\"dtype\":\"F32\",\"shape\":[2],\"data_offsets\":[4,12]}}",
                     16, 0, "overlap"},
-        CorruptCase{"metadata_not_string", "{\"__metadata__\":{\"format\":\"potamoi-1\",\"v\":3}}", 0, 0,
-                    "'v': expected a string"},
+        CorruptCase{"metadata_not_string", "{\"__metadata__\":{\"format\":\"potamoi-1\",\"v\":3}}",
+                    0, 0, "'v': expected a string"},
         CorruptCase{"no_format", "{\"__metadata__\":{\"name\":\"x\"}}", 0, 0, "has no 'format'"},
         CorruptCase{"foreign_format", "{\"__metadata__\":{\"format\":\"pt\"}}", 0, 0,
                     "expected 'potamoi-1', got 'pt'"}),

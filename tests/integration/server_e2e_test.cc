@@ -98,8 +98,9 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
     EXPECT_THAT(status.error_message(), HasSubstr(c.message)) << c.name;
   }
   const std::string scrape = s.Scrape();
-  EXPECT_EQ(MetricValue(scrape, "potamoi_requests_total{code=\"INVALID_ARGUMENT\",method=\"Ground\"}"),
-            cases.size());
+  EXPECT_EQ(
+      MetricValue(scrape, "potamoi_requests_total{code=\"INVALID_ARGUMENT\",method=\"Ground\"}"),
+      cases.size());
 }
 
 TEST(ServerE2E, MessagesAboveFourMebibytesAreAccepted) {
@@ -180,8 +181,9 @@ TEST(ServerE2E, OverloadAnswersResourceExhaustedAndServerStaysUp) {
   v1::GroundResponse resp;
   EXPECT_TRUE(s.stub().Ground(&ctx, RawRequest(), &resp).ok()) << "still serving";
   const std::string scrape = s.Scrape();
-  EXPECT_EQ(MetricValue(scrape, "potamoi_requests_total{code=\"RESOURCE_EXHAUSTED\",method=\"Ground\"}"),
-            codes[Code::RESOURCE_EXHAUSTED]);
+  EXPECT_EQ(
+      MetricValue(scrape, "potamoi_requests_total{code=\"RESOURCE_EXHAUSTED\",method=\"Ground\"}"),
+      codes[Code::RESOURCE_EXHAUSTED]);
 }
 
 TEST(ServerE2E, DeadlineHonouredWhileQueued) {

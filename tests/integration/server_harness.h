@@ -44,7 +44,8 @@ inline bool WaitFor(const std::function<bool()>& pred, absl::Duration timeout = 
   return pred();
 }
 
-inline v1::GroundRequest RawRequest(int w = 32, int h = 24, const std::string& prompt = "the boat") {
+inline v1::GroundRequest RawRequest(int w = 32, int h = 24,
+                                    const std::string& prompt = "the boat") {
   v1::GroundRequest r;
   v1::RawImage* raw = r.mutable_image()->mutable_raw();
   raw->set_width(w);

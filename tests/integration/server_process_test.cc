@@ -130,8 +130,8 @@ struct Daemon {
 
 Daemon StartDaemon(const std::string& binary, const std::string& model,
                    const std::vector<std::string>& extra, const std::string& dir) {
-  std::vector<std::string> argv = {binary, "--listen", "127.0.0.1:0", "--metrics-listen",
-                                   "127.0.0.1:0", "--model", model};
+  std::vector<std::string> argv = {binary,        "--listen", "127.0.0.1:0", "--metrics-listen",
+                                   "127.0.0.1:0", "--model",  model};
   argv.insert(argv.end(), extra.begin(), extra.end());
   Daemon d;
   d.process = std::make_unique<Process>(argv, dir + "/daemon.log");
@@ -202,7 +202,8 @@ TEST(ServerProcess, PrometheusScrapesTheDaemon) {
   // [{"metric":{...},"value":[1700000000.123,"1"]}]}}
   const std::regex one(R"("value":\[[0-9.]+,"1"\])");
   EXPECT_TRUE(WaitFor([&] { return std::regex_search(query("up"), one); }, absl::Seconds(60)))
-      << "up != 1; prometheus log:\n" << prom.log();
+      << "up != 1; prometheus log:\n"
+      << prom.log();
   EXPECT_TRUE(WaitFor([&] { return std::regex_search(query("potamoi_model_ready"), one); },
                       absl::Seconds(30)));
   const std::string macs = query("potamoi_model_macs_per_sample");
@@ -221,7 +222,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   const std::string model = dir + "/tiny.safetensors";
   const std::string export_cmd = "/usr/bin/python3 " + source +
                                  "/tools/reference/export.py --config tiny --random-init "
-                                 "--seed 1 --out " + model + " > " + dir + "/export.log 2>&1";
+                                 "--seed 1 --out " +
+                                 model + " > " + dir + "/export.log 2>&1";
   if (std::system(export_cmd.c_str()) != 0 || !fs::exists(model)) {
     GTEST_SKIP() << "tools/reference/export.py could not export the tiny model:\n"
                  << ReadFile(dir + "/export.log");

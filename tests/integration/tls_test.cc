@@ -26,15 +26,15 @@ class Pki {
     const std::string o = openssl;
     const std::string key = " -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes";
     const std::string script =
-        "cd " + dir_.string() + " && " +
-        o + " req -x509" + key + " -keyout ca.key -out ca.pem -days 1 -subj /CN=potamoi-test-ca && " +
-        o + " req" + key + " -keyout server.key -out server.csr -subj /CN=localhost && " +
-        "printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\\n' > san.ext && " +
-        o + " x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out server.pem "
-            "-days 1 -extfile san.ext && " +
-        o + " req" + key + " -keyout client.key -out client.csr -subj /CN=potamoi-client && " +
-        o + " x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out client.pem "
-            "-days 1";
+        "cd " + dir_.string() + " && " + o + " req -x509" + key +
+        " -keyout ca.key -out ca.pem -days 1 -subj /CN=potamoi-test-ca && " + o + " req" + key +
+        " -keyout server.key -out server.csr -subj /CN=localhost && " +
+        "printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\\n' > san.ext && " + o +
+        " x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out server.pem "
+        "-days 1 -extfile san.ext && " +
+        o + " req" + key + " -keyout client.key -out client.csr -subj /CN=potamoi-client && " + o +
+        " x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out client.pem "
+        "-days 1";
     return std::system((script + " > openssl.log 2>&1").c_str()) == 0;
   }
   std::string Path(const char* name) const { return (dir_ / name).string(); }

@@ -7,8 +7,8 @@
 #include <condition_variable>
 #include <functional>
 #include <map>
-#include <mutex>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -442,8 +442,8 @@ TEST(DynamicBatcherThreaded, EveryRequestEndsExactlyOnce) {
     producers.emplace_back([&, p] {
       for (int i = 0; i < kPerProducer; ++i) {
         const uint64_t id = 1 + p * kPerProducer + i;
-        std::unique_ptr<Request> r = std::make_unique<Req>(
-            id, (i % 3 == 0) ? Priority::kStream : Priority::kBulk, &end);
+        std::unique_ptr<Request> r =
+            std::make_unique<Req>(id, (i % 3 == 0) ? Priority::kStream : Priority::kBulk, &end);
         ASSERT_TRUE(batcher->Enqueue(r).ok());
         if (i % 7 == 0) batcher->Cancel(id, absl::CancelledError("test"));
       }

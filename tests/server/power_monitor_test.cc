@@ -29,7 +29,9 @@ class FakeSysfs {
     Write(dir + "/max_energy_range_uj", std::to_string(max_uj));
     SetEnergy(dir, energy_uj);
   }
-  void SetEnergy(const std::string& dir, uint64_t uj) { Write(dir + "/energy_uj", std::to_string(uj)); }
+  void SetEnergy(const std::string& dir, uint64_t uj) {
+    Write(dir + "/energy_uj", std::to_string(uj));
+  }
   void Write(const std::string& rel, const std::string& text) {
     std::ofstream(root_ / rel) << text << "\n";
   }
@@ -70,8 +72,7 @@ TEST(RaplReader, HandlesWrapAround) {
 TEST(RaplReader, NotFoundWithoutDomains) {
   FakeSysfs sys;
   EXPECT_EQ(RaplReader::Open(sys.root()).status().code(), absl::StatusCode::kNotFound);
-  EXPECT_EQ(RaplReader::Open("/nonexistent/powercap").status().code(),
-            absl::StatusCode::kNotFound);
+  EXPECT_EQ(RaplReader::Open("/nonexistent/powercap").status().code(), absl::StatusCode::kNotFound);
 }
 
 TEST(RaplReader, RejectsGarbage) {

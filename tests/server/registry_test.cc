@@ -77,13 +77,25 @@ TEST(Histogram, ConcurrentObservationsAreAllCounted) {
 
 TEST(TextSerializer, WritesExpositionFormat) {
   Registry r;
-  BuildCounter().Name("potamoi_x_total").Help("Line one\nback\\slash").Register(r)
+  BuildCounter()
+      .Name("potamoi_x_total")
+      .Help("Line one\nback\\slash")
+      .Register(r)
       .Add({{"method", "Ground"}, {"code", "OK"}})
       .Increment(3);
-  BuildGauge().Name("potamoi_g").Help("G.").Labels({{"const", "c"}}).Register(r)
+  BuildGauge()
+      .Name("potamoi_g")
+      .Help("G.")
+      .Labels({{"const", "c"}})
+      .Register(r)
       .Add({{"v", "a\"b\\c\nd"}})
       .Set(0.25);
-  BuildHistogram().Name("potamoi_h_seconds").Help("H.").Register(r).Add({}, Histogram::BucketBoundaries{0.1, 1}).Observe(0.5);
+  BuildHistogram()
+      .Name("potamoi_h_seconds")
+      .Help("H.")
+      .Register(r)
+      .Add({}, Histogram::BucketBoundaries{0.1, 1})
+      .Observe(0.5);
   const std::string text = TextSerializer().Serialize(r.Collect());
   EXPECT_EQ(text,
             "# HELP potamoi_x_total Line one\\nback\\\\slash\n"
@@ -131,8 +143,8 @@ TEST(Metrics, RequestCountersByMethodAndCode) {
   m.Requests(Method::kGround, 0).Increment();
   const std::string text = TextSerializer().Serialize(m.Collect());
   EXPECT_THAT(text, HasSubstr("potamoi_requests_total{code=\"OK\",method=\"Ground\"} 2\n"));
-  EXPECT_THAT(text,
-              HasSubstr("potamoi_requests_total{code=\"RESOURCE_EXHAUSTED\",method=\"Ground\"} 2\n"));
+  EXPECT_THAT(
+      text, HasSubstr("potamoi_requests_total{code=\"RESOURCE_EXHAUSTED\",method=\"Ground\"} 2\n"));
   EXPECT_THAT(text, HasSubstr("potamoi_batches_total{reason=\"deadline\"} 0\n"));
 }
 

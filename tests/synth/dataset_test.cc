@@ -17,8 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("potamoi_synth_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p =
+      fs::temp_directory_path() / ("potamoi_synth_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p;
 }
@@ -153,9 +153,9 @@ TEST_F(WrittenDataset, StatsMatchTheFiles) {
   EXPECT_EQ(st->splits.at("val"), SplitCounts(200)[1]);
   EXPECT_GT(st->mean_radar_points, 50);
   const std::string text = FormatStatsText(*st);
-  for (const char* heading : {"targets per prompt", "referred categories", "sentence patterns",
-                              "query types", "prompt length", "waterways", "lighting", "splits",
-                              "radar-only queries"}) {
+  for (const char* heading :
+       {"targets per prompt", "referred categories", "sentence patterns", "query types",
+        "prompt length", "waterways", "lighting", "splits", "radar-only queries"}) {
     EXPECT_NE(text.find(heading), std::string::npos) << heading;
   }
   const nlohmann::ordered_json j = StatsToJson(*st);

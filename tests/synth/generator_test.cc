@@ -105,13 +105,11 @@ TEST(GenerateScene, PromptsTargetsAndQueryTypes) {
     for (const data::Target& t : a.targets) ids.push_back(t.instance);
     EXPECT_EQ(EvaluateQuery(q, a.objects), ids) << a.id;
     switch (a.query_type) {
-      case data::QueryType::kCategory:
-      {
+      case data::QueryType::kCategory: {
         data::Query only_category;
         only_category.category = q.category;
         EXPECT_EQ(q, only_category) << a.id << ": " << a.prompt;
-      }
-        break;
+      } break;
       case data::QueryType::kNumber:
         EXPECT_GE(q.count, 2) << a.id;
         EXPECT_EQ(static_cast<int>(a.targets.size()), q.count) << a.id;

@@ -18,11 +18,10 @@ CameraModel CameraModel::ForImage(int width, int height) {
   // 0.3°: small enough to be "the same viewpoint", large enough that a reader which ignores
   // the extrinsic gets visibly wrong pixels.
   const double yaw = 0.4 * M_PI / 180.0, pitch = 0.3 * M_PI / 180.0;
-  const double cyw = std::cos(yaw), syw = std::sin(yaw), cp = std::cos(pitch),
-               sp = std::sin(pitch);
+  const double cyw = std::cos(yaw), syw = std::sin(yaw), cp = std::cos(pitch), sp = std::sin(pitch);
   // R = Ry(yaw) * Rx(pitch)
-  m.r_ = {cyw, syw * sp, syw * cp,  //
-          0,   cp,       -sp,       //
+  m.r_ = {cyw,  syw * sp, syw * cp,  //
+          0,    cp,       -sp,       //
           -syw, cyw * sp, cyw * cp};
   m.t_ = {0.03, 0.12, -0.05};
   return m;

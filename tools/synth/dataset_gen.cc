@@ -13,7 +13,8 @@ namespace potamoi::synth {
 
 absl::Status GenerateDataset(const GenerateOptions& options) {
   if (options.num_samples < 1) {
-    return absl::InvalidArgumentError(absl::StrCat("--num: expected >= 1, got ", options.num_samples));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--num: expected >= 1, got ", options.num_samples));
   }
   if (options.jpeg_quality < 1 || options.jpeg_quality > 100) {
     return absl::InvalidArgumentError(
@@ -69,8 +70,9 @@ absl::Status GenerateDataset(const GenerateOptions& options) {
       if (first_error.ok()) first_error = absl::InternalError(absl::StrCat("generate: ", e.what()));
     }
   };
-  int threads = options.threads > 0 ? options.threads
-                                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads = options.threads > 0
+                    ? options.threads
+                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   threads = std::min(threads, options.num_samples);
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);

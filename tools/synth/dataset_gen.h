@@ -20,7 +20,7 @@ struct GenerateOptions {
   std::filesystem::path out;
   int num_samples = 100;
   int jpeg_quality = 90;
-  int threads = 1;  // worker threads; 0 = hardware concurrency
+  int threads = 1;     // worker threads; 0 = hardware concurrency
   SynthOptions synth;  // synth.num_samples is overridden by num_samples
   // Called after each sample with the number done so far (from worker threads, serialised).
   std::function<void(int)> progress;

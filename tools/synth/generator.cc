@@ -69,10 +69,11 @@ std::vector<data::SceneObject> Describe(const std::vector<ObjectSpec>& objects,
       center = (s.box[0] + s.box[2]) * 0.5f;
     } else {
       s.box = {0, 0, 0, 0};
-      center = w * 0.5f * (1.0f + static_cast<float>(std::tan(o.bearing_deg() * M_PI / 180) /
-                                                     std::tan(kCameraHfovDeg * M_PI / 360)));
+      center = w * 0.5f *
+               (1.0f + static_cast<float>(std::tan(o.bearing_deg() * M_PI / 180) /
+                                          std::tan(kCameraHfovDeg * M_PI / 360)));
     }
-    s.image_region = center < w / 3 ? data::ImageRegion::kLeft
+    s.image_region = center < w / 3        ? data::ImageRegion::kLeft
                      : center >= 2 * w / 3 ? data::ImageRegion::kRight
                                            : data::ImageRegion::kCenter;
     out.push_back(std::move(s));
@@ -167,8 +168,10 @@ std::vector<data::Split> AssignSplits(uint64_t seed, int n) {
   const std::array<int, 3> counts = SplitCounts(n);
   std::vector<data::Split> out(n, data::Split::kTrain);
   for (int r = 0; r < n; ++r) {
-    if (r < counts[1]) out[keys[r].second] = data::Split::kVal;
-    else if (r < counts[1] + counts[2]) out[keys[r].second] = data::Split::kTest;
+    if (r < counts[1])
+      out[keys[r].second] = data::Split::kVal;
+    else if (r < counts[1] + counts[2])
+      out[keys[r].second] = data::Split::kTest;
   }
   return out;
 }
@@ -192,8 +195,7 @@ Scene GenerateScene(const SynthOptions& opt, uint64_t index) {
   const CameraModel cam = CameraModel::ForImage(opt.width, opt.height);
   Rng scene_rng = Rng::ForSample(opt.seed, index, Stream::kScene);
   const auto waterway = static_cast<data::Waterway>(scene_rng.Weighted({0.35, 0.35, 0.15, 0.15}));
-  const auto lighting =
-      static_cast<data::Lighting>(scene_rng.Weighted({0.55, 0.15, 0.15, 0.15}));
+  const auto lighting = static_cast<data::Lighting>(scene_rng.Weighted({0.55, 0.15, 0.15, 0.15}));
   const Scenery scenery = SampleScenery(waterway, lighting, cam, scene_rng);
   const uint64_t noise_seed = Rng::SampleSeed(opt.seed, index, Stream::kRender);
 
@@ -210,8 +212,8 @@ Scene GenerateScene(const SynthOptions& opt, uint64_t index) {
   for (const data::SceneObject& o : layout.described) visible.push_back(o.visible);
   Rng radar_rng = Rng::ForSample(opt.seed, index, Stream::kRadar);
   const double timestamp = kFirstTimestamp + static_cast<double>(index) * 0.2;
-  scene.radar = SimulateRadar(layout.objects, visible, scene.instance_map, scenery, cam,
-                              timestamp, radar_rng);
+  scene.radar = SimulateRadar(layout.objects, visible, scene.instance_map, scenery, cam, timestamp,
+                              radar_rng);
 
   data::Annotation& a = scene.annotation;
   a.id = scene.frame_id + "_0";

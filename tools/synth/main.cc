@@ -66,10 +66,13 @@ int main(int argc, char** argv) {
   generate->add_option("--jpeg-quality", gen.jpeg_quality, "JPEG quality 1-100")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
-  generate->add_option("--threads", gen.threads, "worker threads (0 = all cores); output is identical for any value")
+  generate
+      ->add_option("--threads", gen.threads,
+                   "worker threads (0 = all cores); output is identical for any value")
       ->capture_default_str();
-  generate->add_option("--radar-only-p", gen.synth.radar_only_p,
-                       "probability a non-category query is built to need the radar")
+  generate
+      ->add_option("--radar-only-p", gen.synth.radar_only_p,
+                   "probability a non-category query is built to need the radar")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   generate->add_flag("--quiet", quiet, "no progress on stderr");

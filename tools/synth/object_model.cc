@@ -97,13 +97,19 @@ const CategoryInfo& InfoFor(Category category) {
       // buoy: yellow cylinders with cage tops, static
       {0.5, 1.5, 3, 100, 0, 0, {"yellow", "red", "green", "orange"}, 10, 20},
       // sailor: length = body height; placed with the carrier
-      {1.5, 1.9, 3, 80, 0.5, 5, {"red", "blue", "orange", "yellow", "white", "black", "green"}, 3,
+      {1.5,
+       1.9,
+       3,
+       80,
+       0.5,
+       5,
+       {"red", "blue", "orange", "yellow", "white", "black", "green"},
+       3,
        8},
       // ship: long low barges
       {40, 60, 25, 150, 1.5, 5, {"black", "grey", "brown", "red", "blue"}, 60, 32},
       // boat: small open boats and motorboats
-      {4, 8, 4, 150, 0.6, 5, {"red", "white", "blue", "green", "yellow", "orange", "grey"}, 15,
-       20},
+      {4, 8, 4, 150, 0.6, 5, {"red", "white", "blue", "green", "yellow", "orange", "grey"}, 15, 20},
       // pleasure_boat: passenger tour boats with cabin windows
       {10, 30, 10, 150, 0.8, 3.3, {"white", "blue", "red", "yellow", "green"}, 30, 26},
       // kayak
@@ -122,9 +128,7 @@ cv::Point3d ObjectSpec::velocity() const {
 
 double ObjectSpec::distance_m() const { return std::hypot(position.x, position.z); }
 
-double ObjectSpec::bearing_deg() const {
-  return std::atan2(position.x, position.z) * 180.0 / M_PI;
-}
+double ObjectSpec::bearing_deg() const { return std::atan2(position.x, position.z) * 180.0 / M_PI; }
 
 double ObjectSpec::radial_velocity_mps() const {
   const double d = distance_m();
@@ -157,11 +161,16 @@ double LengthForSize(Category category, data::SizeClass size, double unit_random
 
 double DeckHeight(const ObjectSpec& craft) {
   switch (craft.category) {
-    case Category::kBoat: return std::clamp(0.11 * craft.length_m, 0.45, 0.85);
-    case Category::kKayak: return 0.25;
-    case Category::kPleasureBoat: return 1.0;
-    case Category::kShip: return std::clamp(0.03 * craft.length_m, 1.2, 1.8);
-    default: return 0;
+    case Category::kBoat:
+      return std::clamp(0.11 * craft.length_m, 0.45, 0.85);
+    case Category::kKayak:
+      return 0.25;
+    case Category::kPleasureBoat:
+      return 1.0;
+    case Category::kShip:
+      return std::clamp(0.03 * craft.length_m, 1.2, 1.8);
+    default:
+      return 0;
   }
 }
 
@@ -224,8 +233,8 @@ std::vector<Part> BuildParts(const ObjectSpec& o, const ObjectSpec* carrier) {
       if (o.variant == 0) {
         parts.push_back(Cylinder(f, len / 2, len / 2, 0, o.height_m * 0.45, PartTone::kBase));
         // Cage top: a tapering frame, drawn as a solid frustum in the darker tone.
-        parts.push_back(
-            Cylinder(f, len * 0.3, len * 0.12, o.height_m * 0.45, o.height_m * 0.95, PartTone::kDark));
+        parts.push_back(Cylinder(f, len * 0.3, len * 0.12, o.height_m * 0.45, o.height_m * 0.95,
+                                 PartTone::kDark));
         parts.push_back(Cylinder(f, len * 0.1, len * 0.1, o.height_m * 0.95, o.height_m,
                                  PartTone::kAccent, 0, 6));
       } else {
@@ -238,8 +247,9 @@ std::vector<Part> BuildParts(const ObjectSpec& o, const ObjectSpec* carrier) {
       parts.push_back(Hull(f, len, wid, deck, 0.25, false, PartTone::kBase));
       parts.push_back(Box(f, -len / 2, len / 2 - len * 0.25, wid / 2 + 0.01, deck - 0.12, deck,
                           PartTone::kLight));  // gunwale stripe
-      if (o.variant == 1) {  // motorboat: cabin with windscreen
-        parts.push_back(Box(f, -len * 0.1, len * 0.15, wid * 0.38, deck, deck + 0.7, PartTone::kLight));
+      if (o.variant == 1) {                    // motorboat: cabin with windscreen
+        parts.push_back(
+            Box(f, -len * 0.1, len * 0.15, wid * 0.38, deck, deck + 0.7, PartTone::kLight));
         Windows(f, -len * 0.08, len * 0.13, wid * 0.38, deck + 0.35, deck + 0.62, len * 0.23,
                 &parts);
       } else if (o.variant == 2) {  // fishing boat: wheelhouse and mast
@@ -259,8 +269,7 @@ std::vector<Part> BuildParts(const ObjectSpec& o, const ObjectSpec* carrier) {
       if (o.variant == 1) {
         parts.push_back(
             Box(f, -len * 0.35, len * 0.1, wid * 0.42, c_top, o.height_m - 0.12, PartTone::kBase));
-        Windows(f, -len * 0.33, len * 0.08, wid * 0.42, c_top + 0.5, o.height_m - 0.4, 1.6,
-                &parts);
+        Windows(f, -len * 0.33, len * 0.08, wid * 0.42, c_top + 0.5, o.height_m - 0.4, 1.6, &parts);
       }
       parts.push_back(Box(f, -len * 0.42, len * 0.3, wid * 0.45, deck,
                           o.variant == 1 ? c_top : o.height_m - 0.12, PartTone::kLight));
@@ -272,9 +281,9 @@ std::vector<Part> BuildParts(const ObjectSpec& o, const ObjectSpec* carrier) {
       parts.push_back(Hull(f, len, wid, deck, 0.08, false, PartTone::kBase));
       parts.push_back(Box(f, -len / 2, len / 2 - len * 0.08, wid / 2 + 0.01, deck - 0.25, deck,
                           PartTone::kAccent));  // sheer stripe
-      if (o.variant == 1) {  // cargo heap (sand, gravel)
-        parts.push_back(Cylinder(f, wid * 0.4, wid * 0.15, deck, deck + 1.6, PartTone::kDark,
-                                 len * 0.05, 8));
+      if (o.variant == 1) {                     // cargo heap (sand, gravel)
+        parts.push_back(
+            Cylinder(f, wid * 0.4, wid * 0.15, deck, deck + 1.6, PartTone::kDark, len * 0.05, 8));
       }
       const double a0 = -len / 2 + 1.0, a1 = -len / 2 + 7.0;
       parts.push_back(Box(f, a0, a1, wid * 0.35, deck, o.height_m, PartTone::kLight));
@@ -290,10 +299,9 @@ std::vector<Part> BuildParts(const ObjectSpec& o, const ObjectSpec* carrier) {
       const double feet = sitting ? base : 0.15;
       const double body = o.length_m * (sitting ? 0.52 : 1.0);
       const double shoulder = feet + body * 0.82;
-      parts.push_back(Box(f, -0.15, 0.15, 0.22, std::min(base, shoulder - 0.2), shoulder,
-                          PartTone::kBase));
       parts.push_back(
-          Cylinder(f, 0.11, 0.11, shoulder + 0.02, feet + body, PartTone::kSkin, 0, 8));
+          Box(f, -0.15, 0.15, 0.22, std::min(base, shoulder - 0.2), shoulder, PartTone::kBase));
+      parts.push_back(Cylinder(f, 0.11, 0.11, shoulder + 0.02, feet + body, PartTone::kSkin, 0, 8));
       break;
     }
     case Category::kRubbish:
@@ -301,8 +309,8 @@ std::vector<Part> BuildParts(const ObjectSpec& o, const ObjectSpec* carrier) {
         parts.push_back(Box(f, -len / 2, len / 2, len * 0.15, 0, len * 0.25, PartTone::kBase));
       } else {  // carton
         parts.push_back(Box(f, -len / 2, len / 2, len * 0.35, 0, len * 0.45, PartTone::kBase));
-        parts.push_back(Box(f, -len / 2, len / 2, len * 0.351, len * 0.3, len * 0.45,
-                            PartTone::kLight));
+        parts.push_back(
+            Box(f, -len / 2, len / 2, len * 0.351, len * 0.3, len * 0.45, PartTone::kLight));
       }
       break;
   }

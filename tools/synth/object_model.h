@@ -43,9 +43,9 @@ struct ObjectSpec {
   double speed_mps = 0;
   int carrier = -1;  // sailors: index (in the object list) of the boat or kayak they are in
 
-  cv::Point3d velocity() const;  // world frame, horizontal
-  double distance_m() const;     // horizontal, from the camera
-  double bearing_deg() const;    // positive to the right
+  cv::Point3d velocity() const;        // world frame, horizontal
+  double distance_m() const;           // horizontal, from the camera
+  double bearing_deg() const;          // positive to the right
   double radial_velocity_mps() const;  // along the line of sight, negative = approaching
 };
 

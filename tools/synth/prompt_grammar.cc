@@ -22,23 +22,37 @@ struct Noun {
 
 const std::vector<Noun>& NounsFor(Category c) {
   static const std::vector<Noun> kNouns[data::kNumCategories] = {
-      {{"pier", "piers"}, {"bridge pier", "bridge piers"}, {"pillar", "pillars"}, {"column", "columns"}},
+      {{"pier", "piers"},
+       {"bridge pier", "bridge piers"},
+       {"pillar", "pillars"},
+       {"column", "columns"}},
       {{"buoy", "buoys"}, {"navigation buoy", "navigation buoys"}, {"marker buoy", "marker buoys"}},
-      {{"sailor", "sailors"}, {"person", "people"}, {"crew member", "crew members"}, {"boater", "boaters"}},
-      {{"ship", "ships"}, {"cargo ship", "cargo ships"}, {"barge", "barges"}, {"freighter", "freighters"}},
+      {{"sailor", "sailors"},
+       {"person", "people"},
+       {"crew member", "crew members"},
+       {"boater", "boaters"}},
+      {{"ship", "ships"},
+       {"cargo ship", "cargo ships"},
+       {"barge", "barges"},
+       {"freighter", "freighters"}},
       {{"boat", "boats"}, {"motorboat", "motorboats"}, {"dinghy", "dinghies"}},
-      {{"pleasure boat", "pleasure boats"}, {"tour boat", "tour boats"}, {"cruise boat", "cruise boats"},
-       {"passenger boat", "passenger boats"}, {"sightseeing boat", "sightseeing boats"}},
+      {{"pleasure boat", "pleasure boats"},
+       {"tour boat", "tour boats"},
+       {"cruise boat", "cruise boats"},
+       {"passenger boat", "passenger boats"},
+       {"sightseeing boat", "sightseeing boats"}},
       {{"kayak", "kayaks"}, {"canoe", "canoes"}},
-      {{"piece of rubbish", "pieces of rubbish"}, {"piece of floating waste", "pieces of floating waste"},
-       {"bit of trash", "bits of trash"}, {"floating bottle", "floating bottles"}},
+      {{"piece of rubbish", "pieces of rubbish"},
+       {"piece of floating waste", "pieces of floating waste"},
+       {"bit of trash", "bits of trash"},
+       {"floating bottle", "floating bottles"}},
   };
   return kNouns[static_cast<int>(c)];
 }
 
 std::string NumberWord(int k) {
-  static const char* kWords[] = {"zero", "one",   "two",    "three",  "four",    "five",
-                                 "six",  "seven", "eight",  "nine",   "ten",     "eleven",
+  static const char* kWords[] = {"zero",   "one",      "two",      "three",  "four", "five",
+                                 "six",    "seven",    "eight",    "nine",   "ten",  "eleven",
                                  "twelve", "thirteen", "fourteen", "fifteen"};
   return k >= 0 && k <= 15 ? kWords[k] : std::to_string(k);
 }
@@ -70,9 +84,11 @@ std::string SizeWord(SizeClass s, Category c, Rng& rng) {
     case SizeClass::kSmall:
       return c == Category::kRubbish ? Pick(rng, {"small", "tiny", "little"})
                                      : Pick(rng, {"small", "little", "small-sized"});
-    case SizeClass::kMedium: return Pick(rng, {"medium-sized", "mid-sized", "medium"});
+    case SizeClass::kMedium:
+      return Pick(rng, {"medium-sized", "mid-sized", "medium"});
     case SizeClass::kLarge:
-      return c == Category::kShip ? Pick(rng, {"large", "big", "huge"}) : Pick(rng, {"large", "big"});
+      return c == Category::kShip ? Pick(rng, {"large", "big", "huge"})
+                                  : Pick(rng, {"large", "big"});
   }
   return "";
 }
@@ -143,12 +159,18 @@ Phrase DistancePhrase(const data::Query& q, Rng& rng) {
 
 std::string SuperlativeWord(Superlative s, Rng& rng) {
   switch (s) {
-    case Superlative::kNearest: return Pick(rng, {"nearest", "closest"});
-    case Superlative::kFarthest: return Pick(rng, {"farthest", "most distant"});
-    case Superlative::kFastest: return Pick(rng, {"fastest", "quickest"});
-    case Superlative::kLeftmost: return "leftmost";
-    case Superlative::kRightmost: return "rightmost";
-    case Superlative::kNone: return "";
+    case Superlative::kNearest:
+      return Pick(rng, {"nearest", "closest"});
+    case Superlative::kFarthest:
+      return Pick(rng, {"farthest", "most distant"});
+    case Superlative::kFastest:
+      return Pick(rng, {"fastest", "quickest"});
+    case Superlative::kLeftmost:
+      return "leftmost";
+    case Superlative::kRightmost:
+      return "rightmost";
+    case Superlative::kNone:
+      return "";
   }
   return "";
 }

@@ -17,8 +17,8 @@
 
 namespace potamoi::synth {
 
-std::string RenderPrompt(const data::Query& query, data::SentencePattern pattern,
-                         int num_targets, Rng& rng);
+std::string RenderPrompt(const data::Query& query, data::SentencePattern pattern, int num_targets,
+                         Rng& rng);
 
 // Number of whitespace-separated words.
 int CountWords(const std::string& text);

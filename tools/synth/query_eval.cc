@@ -25,11 +25,16 @@ float Key(Superlative s, const data::SceneObject& o) {
   const float center_x = (o.box[0] + o.box[2]) * 0.5f;
   switch (s) {
     case Superlative::kNone:
-    case Superlative::kNearest: return o.distance_m;
-    case Superlative::kFarthest: return -o.distance_m;
-    case Superlative::kFastest: return -o.speed_mps;
-    case Superlative::kLeftmost: return center_x;
-    case Superlative::kRightmost: return -center_x;
+    case Superlative::kNearest:
+      return o.distance_m;
+    case Superlative::kFarthest:
+      return -o.distance_m;
+    case Superlative::kFastest:
+      return -o.speed_mps;
+    case Superlative::kLeftmost:
+      return center_x;
+    case Superlative::kRightmost:
+      return -center_x;
   }
   return 0;
 }

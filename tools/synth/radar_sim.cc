@@ -85,7 +85,8 @@ cv::Point3d PointOnPart(const Part& part, Rng& rng) {
 }
 
 void ObjectReturns(const std::vector<ObjectSpec>& objects, const std::vector<bool>& visible,
-                   const cv::Mat& instance_map, const CameraModel& cam, PointMaker& maker, Rng& rng, std::vector<data::RadarPoint>* out) {
+                   const cv::Mat& instance_map, const CameraModel& cam, PointMaker& maker, Rng& rng,
+                   std::vector<data::RadarPoint>* out) {
   const double h = kCameraHeightM;
   for (size_t i = 0; i < objects.size(); ++i) {
     if (!visible[i]) continue;
@@ -130,7 +131,8 @@ void ObjectReturns(const std::vector<ObjectSpec>& objects, const std::vector<boo
       const cv::Point3d right(std::cos(o.heading_rad), 0, -std::sin(o.heading_rad));
       const int nw = rng.Poisson(3 + o.speed_mps);
       for (int k = 0; k < nw; ++k) {
-        const cv::Point3d p = o.position - fwd * (o.length_m / 2 + rng.Uniform(0, 1.5 * o.length_m)) +
+        const cv::Point3d p = o.position -
+                              fwd * (o.length_m / 2 + rng.Uniform(0, 1.5 * o.length_m)) +
                               right * rng.Normal(0, o.width_m / 3) + cv::Point3d(0, -0.05, 0);
         maker.Add(p, velocity * rng.Uniform(0.2, 0.7), rng.Uniform(3, 10), -1, -1, out);
       }
@@ -169,8 +171,8 @@ void ClutterReturns(const Scenery& s, PointMaker& maker, Rng& rng,
     for (int k = 0; k < n; ++k) {
       const double z = s.far_shore_z + rng.Uniform(-1, 3);
       const double x = z * std::tan(rng.Uniform(-55, 55) * kDeg);
-      maker.Add({x, h - rng.Uniform(0, s.bank_height_m + 6), z}, still, rng.Uniform(5, 20), -1,
-                -1, out);
+      maker.Add({x, h - rng.Uniform(0, s.bank_height_m + 6), z}, still, rng.Uniform(5, 20), -1, -1,
+                out);
     }
   }
   // Ripples and spray: weak, near, roughly static.

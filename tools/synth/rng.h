@@ -30,13 +30,13 @@ inline uint64_t SplitMix64(uint64_t x) {
 
 // Purposes of the per-sample streams; adding one never shifts the others.
 enum class Stream : uint64_t {
-  kScene = 1,    // waterway, lighting, background scenery
-  kQuery = 2,    // query plan
-  kLayout = 3,   // object placement (attempt number is mixed in)
-  kRadar = 4,    // radar returns and clutter
-  kPrompt = 5,   // sentence pattern and wording
-  kRender = 6,   // texture noise
-  kSplit = 7,    // split assignment
+  kScene = 1,   // waterway, lighting, background scenery
+  kQuery = 2,   // query plan
+  kLayout = 3,  // object placement (attempt number is mixed in)
+  kRadar = 4,   // radar returns and clutter
+  kPrompt = 5,  // sentence pattern and wording
+  kRender = 6,  // texture noise
+  kSplit = 7,   // split assignment
 };
 
 class Rng {

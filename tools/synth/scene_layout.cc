@@ -56,7 +56,8 @@ int SampleTargetCount(QueryType type, Category c, Rng& rng) {
 }
 
 float RoundDistance(double d) {
-  static const std::vector<double> kSteps = {5, 8, 10, 15, 20, 25, 30, 40, 50, 60, 70, 80, 100, 120};
+  static const std::vector<double> kSteps = {5,  8,  10, 15, 20, 25,  30,
+                                             40, 50, 60, 70, 80, 100, 120};
   double best = kSteps[0];
   for (double s : kSteps)
     if (std::abs(s - d) < std::abs(best - d)) best = s;
@@ -71,8 +72,8 @@ Motion RandomMotion(Category c, Rng& rng, bool moving_only) {
 
 // Adds distance / motion / speed filters to the query, all satisfiable by category c.
 void AddDistanceFilter(Category c, data::Waterway w, Rng& rng, data::Query* q) {
-  const double lo = InfoFor(c).min_distance_m, hi = std::min(
-      InfoFor(c).max_distance_m, w == data::Waterway::kMoat ? 80.0 : 150.0);
+  const double lo = InfoFor(c).min_distance_m,
+               hi = std::min(InfoFor(c).max_distance_m, w == data::Waterway::kMoat ? 80.0 : 150.0);
   const int kind = rng.Weighted({0.5, 0.35, 0.15});
   if (kind == 0 || kind == 2) {
     q->max_distance_m = RoundDistance(rng.Uniform(lo + 0.3 * (hi - lo), lo + 0.75 * (hi - lo)));
@@ -91,7 +92,8 @@ void AddMotionFilter(Category c, Rng& rng, data::Query* q) {
     return;
   }
   if (rng.Bernoulli(0.2) && InfoFor(c).speed_hi_mps >= 3.0) {
-    q->min_speed_mps = static_cast<float>(rng.UniformInt(1, static_cast<int>(InfoFor(c).speed_hi_mps) - 2));
+    q->min_speed_mps =
+        static_cast<float>(rng.UniformInt(1, static_cast<int>(InfoFor(c).speed_hi_mps) - 2));
     if (rng.Bernoulli(0.5)) q->motion = RandomMotion(c, rng, true);
     return;
   }
@@ -162,12 +164,14 @@ QueryPlan SampleQueryPlan(data::Waterway waterway, double radar_only_p, Rng& rng
       if (rng.Bernoulli(0.4)) q.color = rng.Pick(info.colors);
       if (plan.radar_only) {
         const bool fast = CanMove(c) && rng.Bernoulli(0.25);
-        q.superlative = fast ? Superlative::kFastest
-                             : rng.Bernoulli(0.75) ? Superlative::kNearest : Superlative::kFarthest;
+        q.superlative = fast                  ? Superlative::kFastest
+                        : rng.Bernoulli(0.75) ? Superlative::kNearest
+                                              : Superlative::kFarthest;
       } else {
         const int k = rng.Weighted({0.5, 0.25, 0.25});
-        q.superlative = k == 0 ? Superlative::kNone
-                               : k == 1 ? Superlative::kLeftmost : Superlative::kRightmost;
+        q.superlative = k == 0   ? Superlative::kNone
+                        : k == 1 ? Superlative::kLeftmost
+                                 : Superlative::kRightmost;
       }
       break;
   }
@@ -210,7 +214,7 @@ bool FitsWater(const ObjectSpec& o, const Scenery& s) {
 // Places one object satisfying `w`; appends it (a sailor after its carrier, a carried
 // sailor after its boat). Returns the index of the object that satisfies `w`, or -1.
 int PlaceOne(const Want& w, const Scenery& s, Rng& rng, bool may_carry_sailor,
-              std::vector<ObjectSpec>* objects) {
+             std::vector<ObjectSpec>* objects) {
   const bool sailor = w.category == Category::kSailor;
   const Category body_cat =
       sailor ? (rng.Bernoulli(0.4) ? Category::kKayak : Category::kBoat) : w.category;
@@ -235,8 +239,12 @@ int PlaceOne(const Want& w, const Scenery& s, Rng& rng, bool may_carry_sailor,
     const double to_us = std::atan2(-o.position.x, -o.position.z);
     const double away = std::atan2(o.position.x, o.position.z);
     switch (motion) {
-      case Motion::kApproaching: o.heading_rad = to_us + rng.Uniform(-35, 35) * kDeg; break;
-      case Motion::kMovingAway: o.heading_rad = away + rng.Uniform(-35, 35) * kDeg; break;
+      case Motion::kApproaching:
+        o.heading_rad = to_us + rng.Uniform(-35, 35) * kDeg;
+        break;
+      case Motion::kMovingAway:
+        o.heading_rad = away + rng.Uniform(-35, 35) * kDeg;
+        break;
       case Motion::kCrossing:
         o.heading_rad = away + (rng.Bernoulli(0.5) ? 90 : -90) * kDeg + rng.Uniform(-20, 20) * kDeg;
         break;
@@ -254,9 +262,9 @@ int PlaceOne(const Want& w, const Scenery& s, Rng& rng, bool may_carry_sailor,
     if (!FitsWater(o, s) || Collides(o, *objects)) continue;
     objects->push_back(o);
     const int carrier = static_cast<int>(objects->size()) - 1;
-    const bool add_sailor = sailor || (may_carry_sailor && (body_cat == Category::kKayak ||
-                                                            (body_cat == Category::kBoat &&
-                                                             rng.Bernoulli(0.5))));
+    const bool add_sailor =
+        sailor || (may_carry_sailor && (body_cat == Category::kKayak ||
+                                        (body_cat == Category::kBoat && rng.Bernoulli(0.5))));
     if (add_sailor) {
       ObjectSpec p;
       p.category = Category::kSailor;
@@ -264,10 +272,12 @@ int PlaceOne(const Want& w, const Scenery& s, Rng& rng, bool may_carry_sailor,
       p.length_m = rng.Uniform(1.55, 1.85);
       p.size = SizeClassFor(Category::kSailor, p.length_m);
       DeriveDimensions(&p, 0, 0);
-      const double offset = body_cat == Category::kKayak ? 0.0 : rng.Uniform(-0.25, 0.05) * o.length_m;
+      const double offset =
+          body_cat == Category::kKayak ? 0.0 : rng.Uniform(-0.25, 0.05) * o.length_m;
       p.heading_rad = o.heading_rad;
       p.speed_mps = o.speed_mps;
-      p.position = o.position + cv::Point3d(std::sin(o.heading_rad), 0, std::cos(o.heading_rad)) * offset;
+      p.position =
+          o.position + cv::Point3d(std::sin(o.heading_rad), 0, std::cos(o.heading_rad)) * offset;
       p.carrier = carrier;
       objects->push_back(p);
     }
@@ -332,7 +342,8 @@ bool PlaceObjects(const QueryPlan& plan, const Scenery& s, Rng& rng,
       has_extra = true;
       break;
     }
-    case Superlative::kNone: break;
+    case Superlative::kNone:
+      break;
   }
   for (int i = 0; i < plan.num_targets; ++i) {
     const int placed = PlaceOne(target, s, rng, !sailor_query, objects);
@@ -355,8 +366,12 @@ bool PlaceObjects(const QueryPlan& plan, const Scenery& s, Rng& rng,
         if (q.min_speed_mps) options.push_back(3);
         if (options.empty()) break;
         switch (rng.Pick(options)) {
-          case 0: w.d_lo = *q.max_distance_m * 1.25 + 1, w.d_hi = 1e9; break;
-          case 1: w.d_hi = *q.min_distance_m / 1.25 - 0.5, w.d_lo = 0; break;
+          case 0:
+            w.d_lo = *q.max_distance_m * 1.25 + 1, w.d_hi = 1e9;
+            break;
+          case 1:
+            w.d_hi = *q.min_distance_m / 1.25 - 0.5, w.d_lo = 0;
+            break;
           case 2: {
             Motion m;
             do m = RandomMotion(c, rng, false);
@@ -365,7 +380,9 @@ bool PlaceObjects(const QueryPlan& plan, const Scenery& s, Rng& rng,
             w.s_lo = 0, w.s_hi = 1e9;
             break;
           }
-          case 3: w.s_lo = 0, w.s_hi = std::max(0.65, *q.min_speed_mps / 1.3); break;
+          case 3:
+            w.s_lo = 0, w.s_hi = std::max(0.65, *q.min_speed_mps / 1.3);
+            break;
         }
       }
       if (PlaceOne(w, s, rng, !sailor_query, objects) < 0) return false;
@@ -399,7 +416,8 @@ bool PlaceObjects(const QueryPlan& plan, const Scenery& s, Rng& rng,
       } else if (pick == 2) {
         w.size = static_cast<SizeClass>((static_cast<int>(*q.size) + rng.UniformInt(1, 2)) % 3);
       } else {
-        w.region = static_cast<ImageRegion>((static_cast<int>(*q.image_region) + rng.UniformInt(1, 2)) % 3);
+        w.region = static_cast<ImageRegion>(
+            (static_cast<int>(*q.image_region) + rng.UniformInt(1, 2)) % 3);
       }
     }
     // A distractor that does not fit is simply left out.

@@ -16,9 +16,7 @@ using data::Waterway;
 constexpr int kShift = 4;  // fixed-point bits for fillConvexPoly (1/16 px)
 constexpr double kScale = 1 << kShift;
 
-cv::Scalar Mix(const cv::Scalar& a, const cv::Scalar& b, double t) {
-  return a * (1 - t) + b * t;
-}
+cv::Scalar Mix(const cv::Scalar& a, const cv::Scalar& b, double t) { return a * (1 - t) + b * t; }
 
 // Smooth periodic noise table in [-1, 1] (sum of a few random-phase sines), made once per
 // call site from a seed; used for wave streaks and reflection jitter.
@@ -106,9 +104,9 @@ void SetLighting(Lighting lighting, Rng& rng, Scenery* s) {
 }
 
 cv::Scalar BuildingColor(Rng& rng) {
-  static const std::vector<cv::Scalar> kColors = {
-      {200, 205, 210}, {170, 175, 180}, {140, 150, 165}, {120, 130, 140},
-      {150, 170, 200}, {90, 100, 120},  {210, 215, 220}, {100, 110, 150}};
+  static const std::vector<cv::Scalar> kColors = {{200, 205, 210}, {170, 175, 180}, {140, 150, 165},
+                                                  {120, 130, 140}, {150, 170, 200}, {90, 100, 120},
+                                                  {210, 215, 220}, {100, 110, 150}};
   const cv::Scalar c = rng.Pick(kColors);
   return c * rng.Uniform(0.85, 1.1);
 }
@@ -174,8 +172,7 @@ void AddFarShoreBlocks(double building_p, double max_height, Rng& rng, Scenery* 
 
 // The face of a building that looks at the camera, as a rectangle (a0..a1 along the face,
 // y0..y1) plus a function to place a point on it.
-void DrawWindows(const Block& b, const Scenery& s, const CameraModel& cam, Rng& rng,
-                 cv::Mat* img) {
+void DrawWindows(const Block& b, const Scenery& s, const CameraModel& cam, Rng& rng, cv::Mat* img) {
   const bool night = s.lighting == Lighting::kNight || s.lighting == Lighting::kDusk;
   const double p_on = s.lighting == Lighting::kNight ? 0.35 : 0.15;
   const cv::Scalar lit(90, 200, 250), dark = b.color * 0.55;
@@ -210,10 +207,10 @@ void DrawBlock(const Block& b, const Scenery& s, const CameraModel& cam, Rng& rn
     const double cxw = (b.lo.x + b.hi.x) / 2, czw = (b.lo.z + b.hi.z) / 2;
     const double r = (b.hi.x - b.lo.x) / 2;
     const double crown_bottom = b.hi.y - (b.hi.y - b.lo.y) * 0.35;
-    FillHull(BoxCorners({cxw - 0.2, crown_bottom, czw - 0.2}, {cxw + 0.2, b.hi.y, czw + 0.2}),
-             cam, img, Shade(s, {40, 55, 70}, dist));
-    FillHull(BoxCorners({cxw - 0.2, crown_bottom, czw - 0.2}, {cxw + 0.2, b.hi.y, czw + 0.2}),
-             cam, water, 0);
+    FillHull(BoxCorners({cxw - 0.2, crown_bottom, czw - 0.2}, {cxw + 0.2, b.hi.y, czw + 0.2}), cam,
+             img, Shade(s, {40, 55, 70}, dist));
+    FillHull(BoxCorners({cxw - 0.2, crown_bottom, czw - 0.2}, {cxw + 0.2, b.hi.y, czw + 0.2}), cam,
+             water, 0);
     cv::Point2d c, e;
     const double cy_w = (b.lo.y + crown_bottom) / 2;
     if (cam.ProjectWorld({cxw, cy_w, czw}, &c) && cam.ProjectWorld({cxw + r, b.lo.y, czw}, &e)) {
@@ -241,7 +238,8 @@ void DrawBanks(const Scenery& s, const CameraModel& cam, cv::Mat* img, cv::Mat* 
   const cv::Scalar far_wall = Shade(s, {110, 125, 130}, zf);
   // Far shore: a wall across the whole view, and land behind it.
   const double half = zf * 1.5;
-  const std::vector<cv::Point3d> fw = {{-half, top, zf}, {half, top, zf}, {half, h, zf}, {-half, h, zf}};
+  const std::vector<cv::Point3d> fw = {
+      {-half, top, zf}, {half, top, zf}, {half, h, zf}, {-half, h, zf}};
   FillHull(fw, cam, img, far_wall);
   FillHull(fw, cam, water, 0);
   if (!s.side_banks) return;
@@ -314,16 +312,21 @@ cv::Scalar ToneColor(const ObjectSpec& o, PartTone tone, const Scenery& s) {
   const cv::Scalar base = ColorBgr(o.color);
   const double lum = (base[0] + base[1] + base[2]) / 3;
   switch (tone) {
-    case PartTone::kBase: return base;
-    case PartTone::kDark: return base * 0.55;
+    case PartTone::kBase:
+      return base;
+    case PartTone::kDark:
+      return base * 0.55;
     case PartTone::kLight:
       if (o.category == data::Category::kPier) return base * 1.15;
       return Mix(base, {225, 225, 222}, 0.7);
-    case PartTone::kAccent: return lum > 150 ? cv::Scalar(60, 60, 170) : cv::Scalar(215, 215, 210);
+    case PartTone::kAccent:
+      return lum > 150 ? cv::Scalar(60, 60, 170) : cv::Scalar(215, 215, 210);
     case PartTone::kWindow:
       return s.lighting == Lighting::kNight ? cv::Scalar(90, 200, 250) : cv::Scalar(75, 58, 48);
-    case PartTone::kSkin: return {120, 155, 205};
-    case PartTone::kMetal: return {95, 95, 100};
+    case PartTone::kSkin:
+      return {120, 155, 205};
+    case PartTone::kMetal:
+      return {95, 95, 100};
   }
   return base;
 }
@@ -374,8 +377,8 @@ Scenery SampleScenery(Waterway waterway, Lighting lighting, const CameraModel& c
     const bool left = rng.Bernoulli(0.5);
     s.left_bank_x = left ? -shore : -1e4;
     s.right_bank_x = left ? 1e4 : shore;
-    AddBankBlocks(left ? s.left_bank_x : s.right_bank_x, left ? -1 : 1, building_p, max_height,
-                  rng, &s);
+    AddBankBlocks(left ? s.left_bank_x : s.right_bank_x, left ? -1 : 1, building_p, max_height, rng,
+                  &s);
   } else {
     const double offset = rng.Uniform(-0.25, 0.25) * width;
     s.left_bank_x = -width / 2 + offset;
@@ -418,9 +421,9 @@ cv::Mat RenderBackground(const Scenery& s, const CameraModel& cam, uint64_t nois
   return img;
 }
 
-std::vector<RasterStats> RasterizeObjects(const std::vector<ObjectSpec>& objects,
-                                          const Scenery& s, const CameraModel& cam,
-                                          cv::Mat* bgr, cv::Mat* instance_map) {
+std::vector<RasterStats> RasterizeObjects(const std::vector<ObjectSpec>& objects, const Scenery& s,
+                                          const CameraModel& cam, cv::Mat* bgr,
+                                          cv::Mat* instance_map) {
   const int n = static_cast<int>(objects.size());
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);

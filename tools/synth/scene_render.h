@@ -33,14 +33,14 @@ struct Scenery {
   data::Waterway waterway = data::Waterway::kRiver;
   data::Lighting lighting = data::Lighting::kDay;
   double left_bank_x = -20, right_bank_x = 20;  // water spans x in (left, right)
-  bool side_banks = true;                       // false: only the far shore (lakes have one far side shore)
-  double bank_height_m = 1.5;                   // embankment top above the water
-  double far_shore_z = 400;                     // far shore distance along z
-  double ego_speed_mps = 1.0;                   // USV speed along +z
-  std::vector<Block> blocks;                    // sorted far to near
+  bool side_banks = true;      // false: only the far shore (lakes have one far side shore)
+  double bank_height_m = 1.5;  // embankment top above the water
+  double far_shore_z = 400;    // far shore distance along z
+  double ego_speed_mps = 1.0;  // USV speed along +z
+  std::vector<Block> blocks;   // sorted far to near
   // Lighting model.
   cv::Scalar sky_top, sky_horizon, water_near, water_far, fog_color;
-  double light_gain = 1.0;       // multiplies object and scenery colours
+  double light_gain = 1.0;        // multiplies object and scenery colours
   double fog_visibility_m = 1e9;  // e-folding distance of the fog blend
   double noise_amplitude = 3;     // sensor noise, 8-bit levels
 };
@@ -67,9 +67,9 @@ struct RasterStats {
 // rasterise only the instance map) and *instance_map (CV_16U, 0 = background, else the
 // object's `instance`). Reflections are drawn on the water first when bgr is non-null.
 // Returns per-object pixel counts, indexed like `objects`.
-std::vector<RasterStats> RasterizeObjects(const std::vector<ObjectSpec>& objects,
-                                          const Scenery& s, const CameraModel& cam,
-                                          cv::Mat* bgr, cv::Mat* instance_map);
+std::vector<RasterStats> RasterizeObjects(const std::vector<ObjectSpec>& objects, const Scenery& s,
+                                          const CameraModel& cam, cv::Mat* bgr,
+                                          cv::Mat* instance_map);
 
 // Adds sensor noise (deterministic in noise_seed), after the objects are drawn.
 void AddSensorNoise(const Scenery& s, uint64_t noise_seed, cv::Mat* bgr);

@@ -85,8 +85,9 @@ std::string FormatStatsText(const DatasetStats& st) {
   Table(os, "referred categories (targets)", st.categories, st.num_targets);
   Table(os, "sentence patterns", st.sentence_patterns, n);
   Table(os, "query types", st.query_types, n);
-  Table(os, absl::StrFormat("prompt length in words (min %d, max %d, mean %.1f)", st.min_words,
-                            st.max_words, st.mean_words),
+  Table(os,
+        absl::StrFormat("prompt length in words (min %d, max %d, mean %.1f)", st.min_words,
+                        st.max_words, st.mean_words),
         st.prompt_lengths, n);
   Table(os, "waterways", st.waterways, n);
   Table(os, "lighting", st.lighting, n);
@@ -117,7 +118,8 @@ nlohmann::ordered_json StatsToJson(const DatasetStats& st) {
   j["splits"] = st.splits;
   j["uses_radar"] = st.uses_radar;
   j["radar_only"] = st.radar_only;
-  j["radar_only_fraction"] = st.num_samples ? static_cast<double>(st.radar_only) / st.num_samples : 0.0;
+  j["radar_only_fraction"] =
+      st.num_samples ? static_cast<double>(st.radar_only) / st.num_samples : 0.0;
   j["mean_radar_points"] = st.mean_radar_points;
   j["labelled_point_fraction"] = st.labelled_point_fraction;
   return j;

@@ -9,20 +9,27 @@ namespace potamoi::engine::reference {
 float Activate(Activation act, float x) {
   const double v = x;
   switch (act) {
-    case Activation::kNone: return x;
-    case Activation::kRelu: return x > 0 ? x : 0.0f;
-    case Activation::kGelu: return static_cast<float>(0.5 * v * (1.0 + std::erf(v / std::sqrt(2.0))));
+    case Activation::kNone:
+      return x;
+    case Activation::kRelu:
+      return x > 0 ? x : 0.0f;
+    case Activation::kGelu:
+      return static_cast<float>(0.5 * v * (1.0 + std::erf(v / std::sqrt(2.0))));
     case Activation::kGeluTanh:
-      return static_cast<float>(0.5 * v * (1.0 + std::tanh(std::sqrt(2.0 / M_PI) * (v + 0.044715 * v * v * v))));
-    case Activation::kSilu: return static_cast<float>(v / (1.0 + std::exp(-v)));
-    case Activation::kSigmoid: return static_cast<float>(1.0 / (1.0 + std::exp(-v)));
-    case Activation::kTanh: return static_cast<float>(std::tanh(v));
+      return static_cast<float>(
+          0.5 * v * (1.0 + std::tanh(std::sqrt(2.0 / M_PI) * (v + 0.044715 * v * v * v))));
+    case Activation::kSilu:
+      return static_cast<float>(v / (1.0 + std::exp(-v)));
+    case Activation::kSigmoid:
+      return static_cast<float>(1.0 / (1.0 + std::exp(-v)));
+    case Activation::kTanh:
+      return static_cast<float>(std::tanh(v));
   }
   return x;
 }
 
-Vec Conv2d(const Vec& x, int n, int cin, int h, int w, const Vec& weight, const Vec& bias, int cout, int kh, int kw,
-           int sh, int sw, int ph, int pw, int groups, Activation act) {
+Vec Conv2d(const Vec& x, int n, int cin, int h, int w, const Vec& weight, const Vec& bias, int cout,
+           int kh, int kw, int sh, int sw, int ph, int pw, int groups, Activation act) {
   const int ho = (h + 2 * ph - kh) / sh + 1, wo = (w + 2 * pw - kw) / sw + 1;
   const int cin_g = cin / groups, cout_g = cout / groups;
   Vec y(static_cast<size_t>(n) * cout * ho * wo);
@@ -37,16 +44,19 @@ Vec Conv2d(const Vec& x, int n, int cin, int h, int w, const Vec& weight, const 
               for (int kx = 0; kx < kw; ++kx) {
                 const int iy = oy * sh - ph + ky, ix = ox * sw - pw + kx;
                 if (iy < 0 || iy >= h || ix < 0 || ix >= w) continue;
-                acc += static_cast<double>(x[((static_cast<size_t>(b) * cin + g * cin_g + ci) * h + iy) * w + ix]) *
+                acc += static_cast<double>(
+                           x[((static_cast<size_t>(b) * cin + g * cin_g + ci) * h + iy) * w + ix]) *
                        weight[((static_cast<size_t>(co) * cin_g + ci) * kh + ky) * kw + kx];
               }
-          y[((static_cast<size_t>(b) * cout + co) * ho + oy) * wo + ox] = Activate(act, static_cast<float>(acc));
+          y[((static_cast<size_t>(b) * cout + co) * ho + oy) * wo + ox] =
+              Activate(act, static_cast<float>(acc));
         }
     }
   return y;
 }
 
-Vec ConvTranspose2d(const Vec& x, int n, int cin, int h, int w, const Vec& weight, const Vec& bias, int cout, int k) {
+Vec ConvTranspose2d(const Vec& x, int n, int cin, int h, int w, const Vec& weight, const Vec& bias,
+                    int cout, int k) {
   const int ho = h * k, wo = w * k;
   Vec y(static_cast<size_t>(n) * cout * ho * wo);
   for (int b = 0; b < n; ++b)
@@ -63,12 +73,15 @@ Vec ConvTranspose2d(const Vec& x, int n, int cin, int h, int w, const Vec& weigh
   return y;
 }
 
-Vec Linear(const Vec& x, int rows, int in, const Vec& weight, const Vec& bias, int out, Activation act) {
+Vec Linear(const Vec& x, int rows, int in, const Vec& weight, const Vec& bias, int out,
+           Activation act) {
   Vec y(static_cast<size_t>(rows) * out);
   for (int r = 0; r < rows; ++r)
     for (int o = 0; o < out; ++o) {
       double acc = bias.empty() ? 0.0 : bias[o];
-      for (int i = 0; i < in; ++i) acc += static_cast<double>(x[static_cast<size_t>(r) * in + i]) * weight[static_cast<size_t>(o) * in + i];
+      for (int i = 0; i < in; ++i)
+        acc += static_cast<double>(x[static_cast<size_t>(r) * in + i]) *
+               weight[static_cast<size_t>(o) * in + i];
       y[static_cast<size_t>(r) * out + o] = Activate(act, static_cast<float>(acc));
     }
   return y;
@@ -86,8 +99,8 @@ Vec LayerNorm(const Vec& x, int rows, int dim, const Vec& gamma, const Vec& beta
     }
     var /= dim;
     for (int i = 0; i < dim; ++i)
-      y[static_cast<size_t>(r) * dim + i] =
-          static_cast<float>((x[static_cast<size_t>(r) * dim + i] - mean) / std::sqrt(var + eps) * gamma[i] + beta[i]);
+      y[static_cast<size_t>(r) * dim + i] = static_cast<float>(
+          (x[static_cast<size_t>(r) * dim + i] - mean) / std::sqrt(var + eps) * gamma[i] + beta[i]);
   }
   return y;
 }
@@ -97,21 +110,26 @@ Vec Softmax(const Vec& x, int rows, int cols, float scale, const std::vector<uin
   for (int r = 0; r < rows; ++r) {
     double m = -std::numeric_limits<double>::infinity();
     for (int j = 0; j < cols; ++j)
-      if (mask.empty() || mask[j]) m = std::max(m, static_cast<double>(scale) * x[static_cast<size_t>(r) * cols + j]);
+      if (mask.empty() || mask[j])
+        m = std::max(m, static_cast<double>(scale) * x[static_cast<size_t>(r) * cols + j]);
     double sum = 0;
     for (int j = 0; j < cols; ++j)
-      if (mask.empty() || mask[j]) sum += std::exp(static_cast<double>(scale) * x[static_cast<size_t>(r) * cols + j] - m);
+      if (mask.empty() || mask[j])
+        sum += std::exp(static_cast<double>(scale) * x[static_cast<size_t>(r) * cols + j] - m);
     for (int j = 0; j < cols; ++j)
       y[static_cast<size_t>(r) * cols + j] =
           (mask.empty() || mask[j]) && sum > 0
-              ? static_cast<float>(std::exp(static_cast<double>(scale) * x[static_cast<size_t>(r) * cols + j] - m) / sum)
+              ? static_cast<float>(
+                    std::exp(static_cast<double>(scale) * x[static_cast<size_t>(r) * cols + j] -
+                             m) /
+                    sum)
               : 0.0f;
   }
   return y;
 }
 
-Vec Attention(const Vec& q, const Vec& k, const Vec& v, int b, int heads, int lq, int lk, int dh, float scale,
-              const std::vector<uint8_t>& mask) {
+Vec Attention(const Vec& q, const Vec& k, const Vec& v, int b, int heads, int lq, int lk, int dh,
+              float scale, const std::vector<uint8_t>& mask) {
   const int d = heads * dh;
   Vec o(static_cast<size_t>(b) * lq * d);
   for (int s = 0; s < b; ++s)
@@ -126,13 +144,16 @@ Vec Attention(const Vec& q, const Vec& k, const Vec& v, int b, int heads, int lq
           scores[static_cast<size_t>(i) * lk + j] = static_cast<float>(acc);
         }
       std::vector<uint8_t> m;
-      if (!mask.empty()) m.assign(mask.begin() + static_cast<size_t>(s) * lk, mask.begin() + static_cast<size_t>(s + 1) * lk);
+      if (!mask.empty())
+        m.assign(mask.begin() + static_cast<size_t>(s) * lk,
+                 mask.begin() + static_cast<size_t>(s + 1) * lk);
       const Vec p = Softmax(scores, lq, lk, scale, m);
       for (int i = 0; i < lq; ++i)
         for (int e = 0; e < dh; ++e) {
           double acc = 0;
           for (int j = 0; j < lk; ++j)
-            acc += static_cast<double>(p[static_cast<size_t>(i) * lk + j]) * v[(static_cast<size_t>(s) * lk + j) * d + h * dh + e];
+            acc += static_cast<double>(p[static_cast<size_t>(i) * lk + j]) *
+                   v[(static_cast<size_t>(s) * lk + j) * d + h * dh + e];
           o[(static_cast<size_t>(s) * lq + i) * d + h * dh + e] = static_cast<float>(acc);
         }
     }
@@ -151,7 +172,8 @@ Vec AdaptiveAvgPool2d(const Vec& x, int n, int c, int h, int w, int oh, int ow) 
         double sum = 0;
         for (int yy = y0; yy < y1; ++yy)
           for (int xx = x0; xx < x1; ++xx) sum += x[(static_cast<size_t>(p) * h + yy) * w + xx];
-        y[(static_cast<size_t>(p) * oh + i) * ow + j] = static_cast<float>(sum / ((y1 - y0) * (x1 - x0)));
+        y[(static_cast<size_t>(p) * oh + i) * ow + j] =
+            static_cast<float>(sum / ((y1 - y0) * (x1 - x0)));
       }
   return y;
 }
@@ -172,9 +194,12 @@ Vec ResizeBilinear(const Vec& x, int n, int c, int h, int w, int oh, int ow) {
         double ly, lx;
         src(i, h, oh, &a0, &a1, &ly);
         src(j, w, ow, &b0, &b1, &lx);
-        auto at = [&](int yy, int xx) { return static_cast<double>(x[(static_cast<size_t>(p) * h + yy) * w + xx]); };
-        y[(static_cast<size_t>(p) * oh + i) * ow + j] = static_cast<float>(
-            (1 - ly) * ((1 - lx) * at(a0, b0) + lx * at(a0, b1)) + ly * ((1 - lx) * at(a1, b0) + lx * at(a1, b1)));
+        auto at = [&](int yy, int xx) {
+          return static_cast<double>(x[(static_cast<size_t>(p) * h + yy) * w + xx]);
+        };
+        y[(static_cast<size_t>(p) * oh + i) * ow + j] =
+            static_cast<float>((1 - ly) * ((1 - lx) * at(a0, b0) + lx * at(a0, b1)) +
+                               ly * ((1 - lx) * at(a1, b0) + lx * at(a1, b1)));
       }
   return y;
 }
