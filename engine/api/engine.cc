@@ -259,7 +259,7 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
       o.mask_mode != MaskMode::kNone || (!detections_.empty() && !s.projected_points.empty());
   if (need_mask) {
     const Tensor seg = out.seg.Sample(b);
-    masks_.DecodeUnion(seg.data(), static_cast<int>(seg.c()), g);
+    masks_.DecodeUnion(seg.data(), static_cast<int>(seg.c()), g, model_->cfg().res.mask_threshold);
   }
   if (o.mask_mode != MaskMode::kNone) r->mask = masks_.UnionRle();
   r->targets.resize(detections_.size());

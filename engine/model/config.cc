@@ -1,10 +1,10 @@
 #include "engine/model/config.h"
 
 #include <set>
-#include "absl/strings/string_view.h"
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/string_view.h"
 #include "engine/base/status_macros.h"
 
 namespace potamoi::engine {
@@ -20,8 +20,8 @@ class ObjectReader {
 
   absl::Status Start() const {
     if (!j_.is_object())
-      return absl::InvalidArgumentError(
-          absl::StrCat("config key '", prefix_.empty() ? "<root>" : prefix_, "': expected an object"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "config key '", prefix_.empty() ? "<root>" : prefix_, "': expected an object"));
     return absl::OkStatus();
   }
 
@@ -45,6 +45,14 @@ class ObjectReader {
     *out = v->get<float>();
     return absl::OkStatus();
   }
+  // Leaves *out as it is when the key is absent.
+  absl::Status OptionalFloat(absl::string_view key, float* out) {
+    if (!j_.contains(std::string(key))) {
+      known_.insert(std::string(key));
+      return absl::OkStatus();
+    }
+    return Float(key, out);
+  }
   absl::Status Bool(absl::string_view key, bool* out) {
     POTAMOI_ASSIGN_OR_RETURN(const json* v, Field(key));
     if (!v->is_boolean()) return TypeError(key, "bool", *v);
@@ -59,8 +67,9 @@ class ObjectReader {
     if (allowed.size() > 0) {
       for (auto a : allowed)
         if (a == *out) return absl::OkStatus();
-      return absl::InvalidArgumentError(absl::StrCat("config key '", Path(key), "': expected one of [",
-                                                      absl::StrJoin(allowed, ", "), "], got '", *out, "'"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("config key '", Path(key), "': expected one of [",
+                       absl::StrJoin(allowed, ", "), "], got '", *out, "'"));
     }
     return absl::OkStatus();
   }
@@ -100,9 +109,9 @@ class ObjectReader {
     for (auto it = j_.begin(); it != j_.end(); ++it)
       if (!known_.count(it.key())) unknown.push_back("'" + prefix_ + it.key() + "'");
     if (!unknown.empty())
-      return absl::InvalidArgumentError(absl::StrCat("unknown config key(s) ", absl::StrJoin(unknown, ", "),
-                                                     "; allowed at this level: [",
-                                                     absl::StrJoin(known_, ", "), "]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("unknown config key(s) ", absl::StrJoin(unknown, ", "),
+                       "; allowed at this level: [", absl::StrJoin(known_, ", "), "]"));
     return absl::OkStatus();
   }
 
@@ -127,21 +136,23 @@ absl::Status ParseImage(ObjectReader& r, ImageEncoderConfig* c) {
   POTAMOI_RETURN_IF_ERROR(r.IntList("dims", &c->dims));
   POTAMOI_RETURN_IF_ERROR(r.Float("mlp_ratio", &c->mlp_ratio));
   POTAMOI_ASSIGN_OR_RETURN(const json* mixers, r.Field("mixers"));
-  if (!mixers->is_array()) return absl::InvalidArgumentError("config key 'image_encoder.mixers': expected a list of str");
+  if (!mixers->is_array())
+    return absl::InvalidArgumentError("config key 'image_encoder.mixers': expected a list of str");
   c->mixers.clear();
   for (const auto& m : *mixers) {
     if (!m.is_string() || (m != "R" && m != "A"))
-      return absl::InvalidArgumentError(
-          absl::StrCat("config key 'image_encoder.mixers': entries must be 'R' or 'A', got ", m.dump()));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "config key 'image_encoder.mixers': entries must be 'R' or 'A', got ", m.dump()));
     c->mixers.push_back(m.get<std::string>()[0]);
   }
   POTAMOI_ASSIGN_OR_RETURN(const json* cpe, r.Field("repcpe"));
-  if (!cpe->is_array()) return absl::InvalidArgumentError("config key 'image_encoder.repcpe': expected a list of bool");
+  if (!cpe->is_array())
+    return absl::InvalidArgumentError("config key 'image_encoder.repcpe': expected a list of bool");
   c->repcpe.clear();
   for (const auto& b : *cpe) {
     if (!b.is_boolean())
-      return absl::InvalidArgumentError(
-          absl::StrCat("config key 'image_encoder.repcpe': expected a list of bool, got ", cpe->dump()));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "config key 'image_encoder.repcpe': expected a list of bool, got ", cpe->dump()));
     c->repcpe.push_back(b.get<bool>());
   }
   POTAMOI_RETURN_IF_ERROR(r.Int("down_patch_size", &c->down_patch_size));
@@ -170,66 +181,96 @@ absl::Status ParseText(ObjectReader& r, TextEncoderConfig* c) {
 
 absl::Status ParsePan(ObjectReader& r, PanConfig* c) {
   POTAMOI_RETURN_IF_ERROR(r.String("option", &c->option, {"A"}));
-  const std::pair<const char*, int*> ints[] = {
-      {"r4", &c->r4}, {"n3", &c->n3},     {"r3", &c->r3}, {"p2", &c->p2},     {"down2", &c->down2},
-      {"p3", &c->p3}, {"down3", &c->down3}, {"p4", &c->p4}, {"down4", &c->down4}, {"p5", &c->p5},
-      {"repblock_n", &c->repblock_n}};
+  const std::pair<const char*, int*> ints[] = {{"r4", &c->r4},
+                                               {"n3", &c->n3},
+                                               {"r3", &c->r3},
+                                               {"p2", &c->p2},
+                                               {"down2", &c->down2},
+                                               {"p3", &c->p3},
+                                               {"down3", &c->down3},
+                                               {"p4", &c->p4},
+                                               {"down4", &c->down4},
+                                               {"p5", &c->p5},
+                                               {"repblock_n", &c->repblock_n}};
   for (const auto& [k, p] : ints) POTAMOI_RETURN_IF_ERROR(r.Int(k, p));
   return r.Finish();
 }
 
 absl::Status CheckConsistency(const ModelConfig& c) {
   const auto& ie = c.image;
-  POTAMOI_RETURN_IF_ERROR(Need(c.input_h > 0 && c.input_w > 0 && c.input_h % 64 == 0 && c.input_w % 64 == 0,
-                               absl::StrCat("config key 'input_size': H and W must be positive multiples of 64, got ",
-                                            c.input_h, "x", c.input_w)));
-  for (auto [k, n] : {std::pair<const char*, size_t>{"layers", ie.layers.size()}, {"dims", ie.dims.size()},
-                      {"mixers", ie.mixers.size()}, {"repcpe", ie.repcpe.size()}})
-    POTAMOI_RETURN_IF_ERROR(
-        Need(n == 4, absl::StrCat("config key 'image_encoder.", k, "': expected 4 entries, got ", n)));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(c.input_h > 0 && c.input_w > 0 && c.input_h % 64 == 0 && c.input_w % 64 == 0,
+           absl::StrCat("config key 'input_size': H and W must be positive multiples of 64, got ",
+                        c.input_h, "x", c.input_w)));
+  for (auto [k, n] : {std::pair<const char*, size_t>{"layers", ie.layers.size()},
+                      {"dims", ie.dims.size()},
+                      {"mixers", ie.mixers.size()},
+                      {"repcpe", ie.repcpe.size()}})
+    POTAMOI_RETURN_IF_ERROR(Need(
+        n == 4, absl::StrCat("config key 'image_encoder.", k, "': expected 4 entries, got ", n)));
   for (int s = 0; s < 4; ++s) {
-    POTAMOI_RETURN_IF_ERROR(Need(ie.dims[s] > 0 && ie.layers[s] >= 0, "config key 'image_encoder.dims/layers': must be positive"));
+    POTAMOI_RETURN_IF_ERROR(Need(ie.dims[s] > 0 && ie.layers[s] >= 0,
+                                 "config key 'image_encoder.dims/layers': must be positive"));
     if (ie.mixers[s] == 'A')
       POTAMOI_RETURN_IF_ERROR(Need(ie.attn_head_dim > 0 && ie.dims[s] % ie.attn_head_dim == 0,
                                    "image_encoder dims must be multiples of attn_head_dim"));
     if (s > 0)
-      POTAMOI_RETURN_IF_ERROR(Need(ie.dims[s] % ie.dims[s - 1] == 0,
-                                   "image_encoder.dims[s] must be a multiple of dims[s-1] (grouped PatchEmbed)"));
+      POTAMOI_RETURN_IF_ERROR(
+          Need(ie.dims[s] % ie.dims[s - 1] == 0,
+               "image_encoder.dims[s] must be a multiple of dims[s-1] (grouped PatchEmbed)"));
   }
-  POTAMOI_RETURN_IF_ERROR(Need(ie.down_stride == 2, "config key 'image_encoder.down_stride': only 2 is supported"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(ie.down_stride == 2, "config key 'image_encoder.down_stride': only 2 is supported"));
   for (int k : {ie.down_patch_size, ie.repmixer_kernel, ie.cpe_kernel})
     POTAMOI_RETURN_IF_ERROR(Need(k > 0 && k % 2 == 1, "image_encoder kernel sizes must be odd"));
-  POTAMOI_RETURN_IF_ERROR(Need(ie.down_patch_size >= 3, "config key 'image_encoder.down_patch_size' must be >= 3"));
-  POTAMOI_RETURN_IF_ERROR(Need(ie.mlp_ratio > 0, "config key 'image_encoder.mlp_ratio' must be positive"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(ie.down_patch_size >= 3, "config key 'image_encoder.down_patch_size' must be >= 3"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(ie.mlp_ratio > 0, "config key 'image_encoder.mlp_ratio' must be positive"));
   {  // checked even for vision_only models, as the reference does
-    POTAMOI_RETURN_IF_ERROR(Need(c.radar.stem_dims.size() == 2, "config key 'radar_encoder.stem_dims': expected 2 entries"));
-    POTAMOI_RETURN_IF_ERROR(Need(c.radar.dims == ie.dims,
-                                 "config key 'radar_encoder.dims' must equal image_encoder.dims (fusion by add)"));
-    POTAMOI_RETURN_IF_ERROR(Need(c.radar.strides == std::vector<int>{1, 2, 2, 2},
-                                 "config key 'radar_encoder.strides': only [1, 2, 2, 2] is supported"));
+    POTAMOI_RETURN_IF_ERROR(Need(c.radar.stem_dims.size() == 2,
+                                 "config key 'radar_encoder.stem_dims': expected 2 entries"));
+    POTAMOI_RETURN_IF_ERROR(
+        Need(c.radar.dims == ie.dims,
+             "config key 'radar_encoder.dims' must equal image_encoder.dims (fusion by add)"));
+    POTAMOI_RETURN_IF_ERROR(
+        Need(c.radar.strides == std::vector<int>{1, 2, 2, 2},
+             "config key 'radar_encoder.strides': only [1, 2, 2, 2] is supported"));
   }
   const auto& te = c.text;
   POTAMOI_RETURN_IF_ERROR(Need(te.vocab_size > 0 && te.embedding_size > 0 && te.hidden_size > 0 &&
                                    te.num_attention_heads > 0 && te.intermediate_size > 0 &&
                                    te.num_hidden_layers >= 0,
                                "text_encoder sizes must be positive"));
-  POTAMOI_RETURN_IF_ERROR(Need(te.hidden_size % te.num_attention_heads == 0, "text_encoder.hidden_size must divide by heads"));
+  POTAMOI_RETURN_IF_ERROR(Need(te.hidden_size % te.num_attention_heads == 0,
+                               "text_encoder.hidden_size must divide by heads"));
   POTAMOI_RETURN_IF_ERROR(Need(c.max_tokens >= 2 && te.max_position_embeddings >= c.max_tokens,
                                "text_encoder.max_position_embeddings < max_tokens"));
-  POTAMOI_RETURN_IF_ERROR(Need(c.mhsca.heads.size() == 3, "config key 'mhsca.heads': expected 3 entries"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(c.mhsca.heads.size() == 3, "config key 'mhsca.heads': expected 3 entries"));
   for (int i = 0; i < 3; ++i)
-    POTAMOI_RETURN_IF_ERROR(Need(c.mhsca.heads[i] > 0 && ie.dims[i + 1] % c.mhsca.heads[i] == 0,
-                                 absl::StrCat("mhsca.heads[", i, "] must divide image_encoder.dims[", i + 1, "]")));
-  POTAMOI_RETURN_IF_ERROR(Need(c.mhsca.agent_size > 0, "config key 'mhsca.agent_size' must be positive"));
+    POTAMOI_RETURN_IF_ERROR(
+        Need(c.mhsca.heads[i] > 0 && ie.dims[i + 1] % c.mhsca.heads[i] == 0,
+             absl::StrCat("mhsca.heads[", i, "] must divide image_encoder.dims[", i + 1, "]")));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(c.mhsca.agent_size > 0, "config key 'mhsca.agent_size' must be positive"));
   POTAMOI_RETURN_IF_ERROR(Need(c.pan.repblock_n >= 1, "config key 'pan.repblock_n' must be >= 1"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.reg_max > 0 && c.rec.nc > 0 && c.rec.c2 > 0 && c.rec.c3 > 0,
                                "rec_head sizes must be positive"));
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
-  POTAMOI_RETURN_IF_ERROR(Need(!rh.cm_bins.empty(), "config key 'res_head.cm_bins' must not be empty"));
-  for (int b : rh.cm_bins) POTAMOI_RETURN_IF_ERROR(Need(b > 0, "res_head.cm_bins entries must be positive"));
-  POTAMOI_RETURN_IF_ERROR(Need(rh.num_classes > 0 && rh.cm_out_ch > 0, "res_head sizes must be positive"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(!rh.cm_bins.empty(), "config key 'res_head.cm_bins' must not be empty"));
+  for (int b : rh.cm_bins)
+    POTAMOI_RETURN_IF_ERROR(Need(b > 0, "res_head.cm_bins entries must be positive"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(rh.num_classes > 0 && rh.cm_out_ch > 0, "res_head sizes must be positive"));
+  POTAMOI_RETURN_IF_ERROR(Need(rh.mask_threshold > 0 && rh.mask_threshold < 1,
+                               "config key 'res_head.mask_threshold' must be in (0, 1)"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(rh.num_classes == 2 || rh.mask_threshold == 0.5f,
+           "config key 'res_head.mask_threshold' needs res_head.num_classes 2 (else argmax)"));
   return absl::OkStatus();
 }
 
@@ -242,7 +283,8 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
   POTAMOI_RETURN_IF_ERROR(r.String("name", &c.name));
   std::vector<int> input;
   POTAMOI_RETURN_IF_ERROR(r.IntList("input_size", &input));
-  if (input.size() != 2) return absl::InvalidArgumentError("config key 'input_size': expected [H, W]");
+  if (input.size() != 2)
+    return absl::InvalidArgumentError("config key 'input_size': expected [H, W]");
   c.input_h = input[0];
   c.input_w = input[1];
   POTAMOI_RETURN_IF_ERROR(r.String("resize", &c.resize, {"stretch", "letterbox"}));
@@ -299,6 +341,7 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.IntList("arm_out_chs", &c.res.arm_out_chs));
     POTAMOI_RETURN_IF_ERROR(o.IntList("seg_head_inter_chs", &c.res.seg_head_inter_chs));
     POTAMOI_RETURN_IF_ERROR(o.Int("num_classes", &c.res.num_classes));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("mask_threshold", &c.res.mask_threshold));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   POTAMOI_RETURN_IF_ERROR(r.Finish());

@@ -16,8 +16,8 @@
 namespace potamoi::engine {
 
 struct ImageEncoderConfig {
-  std::vector<int> layers;   // blocks per stage (4)
-  std::vector<int> dims;     // channels per stage (4)
+  std::vector<int> layers;  // blocks per stage (4)
+  std::vector<int> dims;    // channels per stage (4)
   float mlp_ratio = 4;
   std::vector<char> mixers;  // 'R' (RepMixer) or 'A' (attention) per stage
   std::vector<bool> repcpe;  // RepCPE before the stage's blocks
@@ -62,6 +62,10 @@ struct ResHeadConfig {
   int cm_out_ch = 0;
   std::vector<int> cm_bins, arm_out_chs, seg_head_inter_chs;
   int num_classes = 2;
+  // A pixel is foreground when its foreground softmax probability exceeds this (two
+  // classes only). 0.5 is the argmax; a model whose probabilities are skewed carries the
+  // threshold calibrated on its validation split (tools/reference/calibrate_mask.py).
+  float mask_threshold = 0.5f;
 };
 
 struct ModelConfig {

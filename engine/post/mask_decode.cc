@@ -14,15 +14,23 @@ void MaskDecoder::NearestIndices(int src, int dst, std::vector<int>* out) {
   }
 }
 
-void MaskDecoder::DecodeUnion(const float* seg, int num_classes, const pre::ResizeGeometry& g) {
+void MaskDecoder::DecodeUnion(const float* seg, int num_classes, const pre::ResizeGeometry& g,
+                              float fg_threshold) {
   const int64_t plane = int64_t{g.input_h} * g.input_w;
   src_w_ = g.content_w;
   src_h_ = g.content_h;
   columns_.resize(int64_t{src_w_} * src_h_);
+  // softmax(l)[1] > t  <=>  l1 - l0 > log(t / (1 - t)); the same float32 margin as decode.py.
+  const float margin = static_cast<float>(
+      std::log(static_cast<double>(fg_threshold) / (1.0 - static_cast<double>(fg_threshold))));
   for (int y = 0; y < src_h_; ++y) {
     const int64_t row = int64_t{y + g.pad_y} * g.input_w + g.pad_x;
     for (int x = 0; x < src_w_; ++x) {
       const int64_t p = row + x;
+      if (num_classes == 2) {
+        columns_[int64_t{x} * src_h_ + y] = seg[plane + p] - seg[p] > margin ? 1 : 0;
+        continue;
+      }
       float best = seg[p];
       uint8_t arg = 0;
       for (int c = 1; c < num_classes; ++c) {

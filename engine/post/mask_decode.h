@@ -7,8 +7,10 @@
 //   data::RleMask t = masks.TargetRle(box);      // union ∩ box
 //   TargetRadar r = masks.TargetRadarStats(box, projected_points);
 //
-// The union mask mirrors tools/reference/potamoi_ref/decode.py decode_mask: argmax over
-// the class logits (first maximum wins, so ties are background), crop the letterbox
+// The union mask mirrors tools/reference/potamoi_ref/decode.py decode_mask: with two
+// classes, foreground where l1 - l0 > log(t / (1 - t)) for the model's mask threshold t
+// (t = 0.5: l1 > l0, the argmax with ties to background); with more classes the argmax
+// (first maximum wins); then crop the letterbox
 // content, then nearest-neighbour resize to W0 x H0 exactly as OpenCV's INTER_NEAREST
 // (source index floor(dst · (1 / (dst_size / src_size))), clamped; tested against
 // cv::resize). The full-resolution mask is never materialised: RLE runs are built per
@@ -48,8 +50,10 @@ struct TargetRadar {
 
 class MaskDecoder {
  public:
-  // seg: [num_classes, input_h, input_w] logits of one sample.
-  void DecodeUnion(const float* seg, int num_classes, const pre::ResizeGeometry& geometry);
+  // seg: [num_classes, input_h, input_w] logits of one sample. With two classes a pixel is
+  // foreground when its foreground probability exceeds fg_threshold (0.5: the argmax).
+  void DecodeUnion(const float* seg, int num_classes, const pre::ResizeGeometry& geometry,
+                   float fg_threshold = 0.5f);
 
   // After DecodeUnion: the union mask at original size.
   int width() const { return static_cast<int>(x_src_.size()); }

@@ -1,6 +1,8 @@
 // Model loading (config validation, corrupt and mismatched files, F16), Session argument
 // checks, the arena's zero-allocation steady state, and module costs against the
 // reference's counter. Uses a `tiny` model written by tests/engine/engine_fixtures.py.
+#include "engine/model/model.h"
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -9,7 +11,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "engine/model/config.h"
-#include "engine/model/model.h"
 #include "engine/weights/reader.h"
 #include "engine/weights/writer.h"
 #include "gmock/gmock.h"
@@ -44,7 +45,8 @@ class ModelTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     if (!fs::exists(Root() + "/tiny/model.safetensors")) {
-      const std::string cmd = "/usr/bin/python3 '" + SourceDir() + "/tests/engine/engine_fixtures.py' --out '" + Root() +
+      const std::string cmd = "/usr/bin/python3 '" + SourceDir() +
+                              "/tests/engine/engine_fixtures.py' --out '" + Root() +
                               "' --variants tiny,tiny_vision > '" + Root() + ".log' 2>&1";
       fs::create_directories(Root());
       ok_ = std::system(cmd.c_str()) == 0;
@@ -55,10 +57,13 @@ class ModelTest : public ::testing::Test {
   void SetUp() override {
     if (!ok_) GTEST_SKIP() << "fixture generation failed, see " << Root() << ".log";
   }
-  std::string ModelPath(const std::string& v = "tiny") const { return Root() + "/" + v + "/model.safetensors"; }
+  std::string ModelPath(const std::string& v = "tiny") const {
+    return Root() + "/" + v + "/model.safetensors";
+  }
 
   // Rewrites the tiny model through `edit` (tensors as F32 unless to_f16) into a new file.
-  std::string Rewrite(const std::string& tag, const std::function<void(WeightWriter&, const WeightFile&)>& edit,
+  std::string Rewrite(const std::string& tag,
+                      const std::function<void(WeightWriter&, const WeightFile&)>& edit,
                       bool to_f16 = false, bool copy_all = true,
                       const std::function<bool(const std::string&)>& keep = nullptr) {
     auto src = WeightFile::Open(ModelPath());
@@ -107,20 +112,45 @@ TEST(ModelConfig, RejectsUnknownMissingAndIllTypedKeys) {
   EXPECT_THAT(std::string(s.message()), HasSubstr("'image_encoder.dropout'"));
   j = base;
   j["extra"] = 1;
-  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()), HasSubstr("unknown config key(s) 'extra'"));
+  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+              HasSubstr("unknown config key(s) 'extra'"));
   j = base;
   j["pan"].erase("p5");
-  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()), HasSubstr("missing config key 'pan.p5'"));
+  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+              HasSubstr("missing config key 'pan.p5'"));
   j = base;
   j["max_tokens"] = "50";
-  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()), HasSubstr("'max_tokens': expected int"));
+  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+              HasSubstr("'max_tokens': expected int"));
   j = base;
   j["mhsca"]["mode"] = "mhlca";
   EXPECT_EQ(ParseModelConfig(j).status().code(), absl::StatusCode::kInvalidArgument);
   j = base;
   j["mhsca"]["heads"] = {3, 3, 3};  // does not divide 32
   EXPECT_EQ(ParseModelConfig(j).status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(ParseModelConfig(std::string("{not json")).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ParseModelConfig(std::string("{not json")).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(ModelConfig, MaskThresholdIsOptionalAndChecked) {
+  auto base = nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
+  auto cfg = ParseModelConfig(base);
+  ASSERT_TRUE(cfg.ok()) << cfg.status();
+  EXPECT_EQ(cfg->res.mask_threshold, 0.5f);  // absent: the argmax
+  auto j = base;
+  j["res_head"]["mask_threshold"] = 0.3;
+  cfg = ParseModelConfig(j);
+  ASSERT_TRUE(cfg.ok()) << cfg.status();
+  EXPECT_FLOAT_EQ(cfg->res.mask_threshold, 0.3f);
+  for (const double bad : {0.0, 1.0, -0.2, 1.5}) {
+    j["res_head"]["mask_threshold"] = bad;
+    EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+                HasSubstr("'res_head.mask_threshold' must be in (0, 1)"))
+        << bad;
+  }
+  j["res_head"]["mask_threshold"] = "0.3";
+  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+              HasSubstr("'res_head.mask_threshold': expected float"));
 }
 
 TEST_F(ModelTest, LoadsAndDescribesTheModel) {
@@ -146,7 +176,8 @@ TEST_F(ModelTest, CostsMatchTheReferenceCounter) {
     for (const ModuleStats& s : (*m)->module_stats()) {
       ASSERT_TRUE(ref["macs"].contains(s.name)) << v << " " << s.name;
       EXPECT_EQ(s.macs, ref["macs"][s.name].get<uint64_t>()) << v << " MACs of " << s.name;
-      EXPECT_EQ(s.parameters, ref["params"][s.name].get<uint64_t>()) << v << " params of " << s.name;
+      EXPECT_EQ(s.parameters, ref["params"][s.name].get<uint64_t>())
+          << v << " params of " << s.name;
     }
     for (auto& [k, val] : ref["macs"].items()) macs += val.get<uint64_t>();
     for (auto& [k, val] : ref["params"].items()) params += val.get<uint64_t>();
@@ -185,7 +216,8 @@ TEST_F(ModelTest, TruncatedHeaderIsDataLoss) {
   const std::string path = Root() + "/truncated.safetensors";
   std::ofstream(path, std::ios::binary) << bytes.substr(0, 200);
   EXPECT_EQ(Model::Load(path).status().code(), absl::StatusCode::kDataLoss);
-  std::ofstream(path, std::ios::binary) << bytes.substr(0, bytes.size() - 100);  // data cut: offsets out of range
+  std::ofstream(path, std::ios::binary)
+      << bytes.substr(0, bytes.size() - 100);  // data cut: offsets out of range
   const auto s = Model::Load(path).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kDataLoss);
   EXPECT_THAT(std::string(s.message()), HasSubstr("out of range"));
@@ -201,8 +233,9 @@ TEST_F(ModelTest, BadHeaderJsonIsDataLoss) {
 }
 
 TEST_F(ModelTest, MissingTensorIsInvalidArgument) {
-  const std::string path = Rewrite("missing", [](WeightWriter&, const WeightFile&) {}, false, true,
-                                   [](const std::string& n) { return n != "pan.p3.0.bias"; });
+  const std::string path = Rewrite(
+      "missing", [](WeightWriter&, const WeightFile&) {}, false, true,
+      [](const std::string& n) { return n != "pan.p3.0.bias"; });
   const auto s = Model::Load(path).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(s.message()), HasSubstr("'pan.p3.0.bias'"));
@@ -215,7 +248,8 @@ TEST_F(ModelTest, WrongShapeIsInvalidArgument) {
   });
   const auto s = Model::Load(path).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(std::string(s.message()), HasSubstr("'rad.stages.1.2.weight': expected [16, 8, 3, 3], got [16, 8, 3, 1]"));
+  EXPECT_THAT(std::string(s.message()),
+              HasSubstr("'rad.stages.1.2.weight': expected [16, 8, 3, 3], got [16, 8, 3, 1]"));
 }
 
 TEST_F(ModelTest, UnusedTensorIsInvalidArgument) {
@@ -249,7 +283,8 @@ TEST_F(ModelTest, ConfigDisagreeingWithTensorsIsInvalidArgument) {
 }
 
 TEST_F(ModelTest, WrongFormatIsDataLoss) {
-  const std::string path = Rewrite("format", [](WeightWriter& w, const WeightFile&) { w.SetMetadata("format", "gguf"); });
+  const std::string path = Rewrite(
+      "format", [](WeightWriter& w, const WeightFile&) { w.SetMetadata("format", "gguf"); });
   EXPECT_EQ(Model::Load(path).status().code(), absl::StatusCode::kDataLoss);
 }
 
@@ -271,12 +306,15 @@ std::vector<float> RunOnce(const Model& m, int threads, Session* reuse = nullptr
   std::vector<uint8_t> mask(batch * l, 1);
   mask[l + 8] = 0;
   Session::Outputs out;
-  EXPECT_TRUE(s.Forward(batch, image.data(), m.vision_only() ? nullptr : rvp.data(), text.data(), mask.data(), l, &out).ok());
+  EXPECT_TRUE(s.Forward(batch, image.data(), m.vision_only() ? nullptr : rvp.data(), text.data(),
+                        mask.data(), l, &out)
+                  .ok());
   return std::vector<float>(out.seg.data(), out.seg.data() + out.seg.numel());
 }
 
 TEST_F(ModelTest, F16ModelMatchesF32) {
-  const std::string path = Rewrite("f16", [](WeightWriter&, const WeightFile&) {}, /*to_f16=*/true);
+  const std::string path = Rewrite(
+      "f16", [](WeightWriter&, const WeightFile&) {}, /*to_f16=*/true);
   auto m16 = Model::Load(path);
   ASSERT_TRUE(m16.ok()) << m16.status();
   auto m32 = Model::Load(ModelPath());
@@ -337,7 +375,8 @@ TEST_F(ModelTest, SessionRejectsBadArguments) {
   EXPECT_TRUE(sv.Forward(1, image.data(), nullptr, text.data(), mask.data(), 4, &out).ok());
   std::vector<int32_t> ids = {2, 199, 200, 3};
   std::vector<float> enc(4 * 32);
-  EXPECT_EQ(code(s.EncodeText(ids.data(), 4, enc.data())), absl::StatusCode::kInvalidArgument);  // id >= vocab
+  EXPECT_EQ(code(s.EncodeText(ids.data(), 4, enc.data())),
+            absl::StatusCode::kInvalidArgument);  // id >= vocab
   EXPECT_EQ(code(s.EncodeText(ids.data(), 0, enc.data())), absl::StatusCode::kInvalidArgument);
   ids[2] = 5;
   EXPECT_TRUE(s.EncodeText(ids.data(), 4, enc.data()).ok());

@@ -1,5 +1,6 @@
 // engine/post against the reference's decode.py on the fixture's head outputs, plus RLE
 // and per-target statistics.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -157,6 +158,33 @@ TEST(MaskDecoder, MatchesOpenCvNearestResize) {
   std::fill(seg.begin() + 64, seg.end(), 1.0f);
   masks.DecodeUnion(seg.data(), 2, g);
   EXPECT_EQ(masks.UnionRle().counts, (std::vector<uint32_t>{0, 13 * 9}));
+}
+
+// Foreground where softmax(l)[1] > t. Row 0 columns 0..3: p = 0.4; row 1: equal logits,
+// p = 0.5 exactly; the rest: p = 0.0067. The argmax (t = 0.5) keeps ties as background.
+TEST(MaskDecoder, ThresholdOnForegroundProbability) {
+  pre::PreprocessConfig c;
+  c.input_h = c.input_w = 8;
+  const pre::ResizeGeometry g = pre::ComputeGeometry(c, 8, 8);
+  std::vector<float> seg(2 * 64, 0.0f);
+  for (int p = 16; p < 64; ++p) seg[64 + p] = -5.0f;
+  for (int x = 0; x < 4; ++x) seg[64 + x] = static_cast<float>(std::log(0.4 / 0.6));
+  for (int x = 4; x < 8; ++x) seg[64 + x] = -5.0f;
+  MaskDecoder masks;
+  const auto fg_pixels = [&] {
+    const std::vector<uint8_t> m = masks.RowMajor();
+    return std::count(m.begin(), m.end(), 1);
+  };
+  masks.DecodeUnion(seg.data(), 2, g, 0.5f);
+  EXPECT_EQ(fg_pixels(), 0);
+  masks.DecodeUnion(seg.data(), 2, g, 0.45f);
+  EXPECT_EQ(fg_pixels(), 8);
+  EXPECT_TRUE(masks.At(0, 1) && masks.At(7, 1) && !masks.At(0, 0));
+  masks.DecodeUnion(seg.data(), 2, g, 0.3f);
+  EXPECT_EQ(fg_pixels(), 12);
+  EXPECT_TRUE(masks.At(0, 0) && masks.At(3, 0) && !masks.At(4, 0) && !masks.At(0, 2));
+  masks.DecodeUnion(seg.data(), 2, g, 0.001f);
+  EXPECT_EQ(fg_pixels(), 64);
 }
 
 TEST(MaskDecoder, TargetRadarTakesMedianInsideMask) {

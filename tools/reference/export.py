@@ -18,7 +18,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import torch  # noqa: E402
 
 from potamoi_ref.checkpoint import export_inference, load_checkpoint  # noqa: E402
-from potamoi_ref.config import load_config  # noqa: E402
+from potamoi_ref.config import load_config, validate_config  # noqa: E402
 from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
 from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes  # noqa: E402
 
@@ -39,6 +39,10 @@ def main(argv=None):
     ap.add_argument("--out", required=True)
     ap.add_argument("--fp16", action="store_true", help="store float tensors as F16")
     ap.add_argument("--version", help="model version string for the metadata")
+    ap.add_argument("--mask-threshold", type=float,
+                    help="foreground-probability threshold of the mask, stored in the config "
+                         "(res_head.mask_threshold; default: the checkpoint's, else 0.5 = argmax); "
+                         "tools/reference/calibrate_mask.py picks one on a validation split")
     a = ap.parse_args(argv)
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
@@ -51,6 +55,12 @@ def main(argv=None):
         model = build_random(load_config(a.config), a.seed)
         version = a.version or f"random-seed{a.seed}"
     cfg = model.cfg
+    if a.mask_threshold is not None:
+        cfg["res_head"]["mask_threshold"] = a.mask_threshold
+        try:
+            validate_config(cfg)
+        except ValueError as e:
+            ap.error(str(e))
     if a.tokenizer:
         with open(a.tokenizer, "rb") as f:
             tok = f.read()

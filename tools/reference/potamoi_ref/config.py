@@ -85,6 +85,20 @@ SCHEMA = {
 }
 
 
+# Keys a config may leave out (older files, and the argmax default), with their types.
+OPTIONAL = {
+    "res_head": {
+        "mask_threshold": "float",     # foreground probability above which a pixel is fg
+    },
+}
+MASK_THRESHOLD_DEFAULT = 0.5
+
+
+def mask_threshold(cfg):
+    """The model's foreground-probability threshold (0.5 = the argmax)."""
+    return float(cfg["res_head"].get("mask_threshold", MASK_THRESHOLD_DEFAULT))
+
+
 class ConfigError(ValueError):
     pass
 
@@ -109,20 +123,24 @@ def _check_value(path, tag, value):
         raise ConfigError(f"config key '{path}': expected {tag}, got {value!r}")
 
 
-def _validate(obj, schema, prefix=""):
+def _validate(obj, schema, prefix="", optional=None):
+    optional = optional or {}
     if not isinstance(obj, dict):
         raise ConfigError(f"config key '{prefix or '<root>'}': expected an object")
-    unknown = sorted(set(obj) - set(schema))
+    unknown = sorted(set(obj) - set(schema) - set(optional))
     if unknown:
         raise ConfigError(f"unknown config key(s) {', '.join(repr(prefix + k) for k in unknown)}; "
-                          f"allowed at this level: {sorted(schema)}")
+                          f"allowed at this level: {sorted(set(schema) | set(optional))}")
     missing = sorted(set(schema) - set(obj))
     if missing:
         raise ConfigError(f"missing config key(s) {', '.join(repr(prefix + k) for k in missing)}")
     for k, tag in schema.items():
         if isinstance(tag, dict):
-            _validate(obj[k], tag, prefix + k + ".")
+            _validate(obj[k], tag, prefix + k + ".", OPTIONAL.get(k) if not prefix else None)
         else:
+            _check_value(prefix + k, tag, obj[k])
+    for k, tag in optional.items():
+        if k in obj:
             _check_value(prefix + k, tag, obj[k])
 
 
@@ -150,6 +168,10 @@ def _check_consistency(c):
     for i, hh in enumerate(ms["heads"]):
         need(ie["dims"][i + 1] % hh == 0, f"mhsca.heads[{i}] must divide image_encoder.dims[{i + 1}]")
     rh = c["res_head"]
+    t = mask_threshold(c)
+    need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")
+    need(rh["num_classes"] == 2 or t == MASK_THRESHOLD_DEFAULT,
+         "config key 'res_head.mask_threshold' needs res_head.num_classes 2 (else argmax)")
     need(len(rh["arm_out_chs"]) == 3 and len(rh["seg_head_inter_chs"]) == 3, "res_head lists need 3 entries")
     need(len(c["image_mean"]) == 3 and len(c["image_std"]) == 3, "image_mean/image_std need 3 entries")
     rn = c["rvp_norm"]

@@ -1,7 +1,10 @@
 """Post-processing mirror of the engine (docs/model-format.md §5): anchors, DFL decode,
 sigmoid confidence, score threshold, NMS, rescaling to the original image, mask."""
 
+import math
+
 import cv2
+
 import numpy as np
 import torch
 
@@ -77,9 +80,16 @@ def decode_boxes(rec, geometry, reg_max, score_thr=0.25, iou_thr=0.7, max_det=30
     return out.astype(np.float32).reshape(-1, 4), scores.astype(np.float32)
 
 
-def decode_mask(seg, geometry):
-    """seg [2, H, W] logits -> uint8 mask [H0, W0] (1 = referred foreground)."""
-    m = torch.argmax(seg, dim=0).to(torch.uint8).numpy()
+def decode_mask(seg, geometry, threshold=0.5):
+    """seg [C, H, W] logits -> uint8 mask [H0, W0] (1 = referred foreground). Two classes:
+    foreground where softmax(seg)[1] > threshold, computed as l1 - l0 > log(t / (1 - t)) in
+    float32 (t = 0.5: l1 > l0, the argmax with ties to background); else the argmax."""
+    if seg.shape[0] == 2:
+        t = float(np.float32(threshold))  # the engine reads the threshold as float32
+        margin = np.float32(math.log(t / (1.0 - t)))
+        m = ((seg[1].float() - seg[0].float()).numpy() > margin).astype(np.uint8)
+    else:
+        m = torch.argmax(seg, dim=0).to(torch.uint8).numpy()
     g = geometry
     m = m[g.top:g.top + g.nh, g.left:g.left + g.nw]
     return cv2.resize(m, (g.w0, g.h0), interpolation=cv2.INTER_NEAREST)

@@ -28,6 +28,7 @@ EVAL_MAX_DET = 100
 def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=EVAL_NMS_IOU,
             max_det=EVAL_MAX_DET, log=None):
     """Returns prediction records (metrics.prediction_record) in dataset order."""
+    from .config import mask_threshold
     from .decode import decode_boxes, decode_mask
     was_training = model.training
     model.eval()
@@ -42,7 +43,7 @@ def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=EVAL
             for j, it in enumerate(items):
                 boxes, scores = decode_boxes([r[j] for r in out["rec"]], it["geometry"], reg_max,
                                              score_thr=score_thr, iou_thr=iou_thr, max_det=max_det)
-                mask = decode_mask(out["seg"][j], it["geometry"])
+                mask = decode_mask(out["seg"][j], it["geometry"], mask_threshold(model.cfg))
                 records.append(M.prediction_record(it["id"], boxes.tolist(), scores.tolist(), D.rle_encode(mask)))
             if log:
                 done = min(n, start + batch_size)

@@ -42,6 +42,24 @@ class ConfigTest(unittest.TestCase):
         with self.assertRaisesRegex(ConfigError, "max_tokens"):
             validate_config(c)
 
+    def test_optional_mask_threshold(self):
+        from potamoi_ref.config import mask_threshold
+        c = load_config("tiny")
+        self.assertEqual(mask_threshold(c), 0.5)  # absent: the argmax
+        c["res_head"]["mask_threshold"] = 0.3
+        self.assertEqual(mask_threshold(validate_config(c)), 0.3)
+        for bad in (0, 1.0, -0.1):
+            c["res_head"]["mask_threshold"] = bad
+            with self.assertRaisesRegex(ConfigError, "mask_threshold"):
+                validate_config(c)
+        c["res_head"]["mask_threshold"] = "0.3"
+        with self.assertRaisesRegex(ConfigError, "mask_threshold"):
+            validate_config(c)
+        c = load_config("tiny")
+        c["mask_threshold"] = 0.3  # optional only under res_head
+        with self.assertRaisesRegex(ConfigError, "unknown config key"):
+            validate_config(c)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

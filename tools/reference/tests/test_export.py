@@ -105,6 +105,15 @@ class ExportTest(unittest.TestCase):
             export_cli.main(["--checkpoint", ck, "--tokenizer", tok_path, "--out", out])
             m3, meta, _ = load_inference(out)
             self.assertEqual(meta["version"], "ck-1")
+            self.assertNotIn("mask_threshold", json.loads(meta["config"])["res_head"])
+            out_t = os.path.join(d, "thr.safetensors")
+            export_cli.main(["--checkpoint", ck, "--tokenizer", tok_path, "--out", out_t,
+                             "--mask-threshold", "0.3"])
+            self.assertEqual(json.loads(load_inference(out_t)[1]["config"])["res_head"]["mask_threshold"], 0.3)
+            with self.assertRaises(SystemExit):  # out of (0, 1): a usage error, no file
+                export_cli.main(["--checkpoint", ck, "--tokenizer", tok_path, "--out",
+                                 os.path.join(d, "bad.safetensors"), "--mask-threshold", "1.5"])
+            self.assertFalse(os.path.exists(os.path.join(d, "bad.safetensors")))
             out2 = os.path.join(d, "rand.safetensors")
             export_cli.main(["--config", "tiny", "--random-init", "--seed", "0", "--out", out2, "--fp16"])
             _, meta2, tok2 = load_inference(out2)

@@ -115,6 +115,36 @@ class DecodeTest(unittest.TestCase):
         self.assertEqual(int(m[:, :100].max()), 0)
         self.assertEqual(int(m[:, 100:].min()), 1)
 
+    def test_mask_threshold_on_foreground_probability(self):
+        import math
+        seg = torch.zeros(2, 8, 8)
+        seg[1, 0, :4] = math.log(0.4 / 0.6)  # p_fg = 0.4; elsewhere p_fg = 0.5 (equal logits)
+        g = Geometry((8, 8), (8, 8), "stretch")
+        self.assertEqual(int(decode_mask(seg, g).sum()), 0)         # argmax: ties are background
+        self.assertEqual(int(decode_mask(seg, g, 0.3).sum()), 64)   # 0.4 and 0.5 > 0.3
+        self.assertEqual(int(decode_mask(seg, g, 0.45).sum()), 60)  # only the 0.5 pixels
+        self.assertEqual(int(decode_mask(seg, g, 0.5).sum()), 0)
+
+
+class CalibrateTest(unittest.TestCase):
+    def test_best_threshold_from_histograms(self):
+        from potamoi_ref import calibrate
+        bins = 100
+        fg = torch.zeros(bins, dtype=torch.float64)
+        bg = torch.zeros(bins, dtype=torch.float64)
+        fg[40] = 10   # foreground at p in (0.40, 0.41]
+        bg[10] = 980  # background at p in (0.10, 0.11]
+        bg[45] = 10   # some background at p in (0.45, 0.46]
+        m, iou_fg, iou_bg = calibrate.miou_at(fg, bg, 0.5)
+        self.assertEqual((iou_fg, iou_bg), (0.0, 990 / 1000))
+        m, iou_fg, iou_bg = calibrate.miou_at(fg, bg, 0.3)
+        self.assertAlmostEqual(iou_fg, 10 / 20)
+        self.assertAlmostEqual(iou_bg, 980 / 990)
+        t, table = calibrate.best_threshold(fg, bg)
+        self.assertEqual(len(table), len(calibrate.GRID))
+        self.assertIn(t, (0.15, 0.2, 0.25, 0.3, 0.35, 0.4))  # every cut in (0.11, 0.40] ties
+        self.assertEqual(t, 0.15)  # the first of the tied best
+
 
 if __name__ == "__main__":
     unittest.main()
