@@ -46,12 +46,13 @@ def main(argv=None):
     fg, bg = calibrate.probability_histograms(model, ds, a.batch,
                                               log=lambda s: print(s, file=sys.stderr, flush=True))
     t, table = calibrate.best_threshold(fg, bg)
+    best = next(row for row in table if row[0] == t)
     print(f"{a.split}: {len(ds)} samples; threshold  mIoU  IoU_fg  IoU_bg")
     for row in table:
-        mark = "  <- best" if row[0] == t else ""
+        mark = "  <- best" if row is best else ""
         print(f"  {row[0]:.2f}  {100 * row[1]:.2f}  {100 * row[2]:.2f}  {100 * row[3]:.2f}{mark}")
     argmax = calibrate.miou_at(fg, bg, 0.5)[0]
-    print(f"best threshold {t:.2f} (mIoU {100 * max(r[1] for r in table):.2f}; "
+    print(f"best threshold {t:.2f} (mIoU {100 * best[1]:.2f}; "
           f"argmax 0.5: {100 * argmax:.2f})")
     if a.json:
         with open(a.json, "w") as f:

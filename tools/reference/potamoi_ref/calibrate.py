@@ -8,7 +8,11 @@ The chosen threshold goes into the exported config (export.py --mask-threshold),
 engine and decode.decode_mask read it.
 """
 
+import math
+
 import torch
+
+from .metrics import miou_from_confusion
 
 GRID = tuple(round(0.05 * k, 2) for k in range(1, 20))  # 0.05 .. 0.95
 
@@ -37,17 +41,16 @@ def probability_histograms(model, dataset, batch_size=8, bins=2000, log=None):
 
 
 def miou_at(fg_hist, bg_hist, threshold):
-    """Dataset-level mIoU (mean of background and foreground IoU) when pixels with p_fg in
-    bins above `threshold` are foreground; thresholds are rounded to the bin edges."""
+    """(mIoU, IoU_fg, IoU_bg) of metrics.miou_from_confusion when pixels with p_fg in bins
+    above `threshold` are foreground (thresholds are rounded to the bin edges); nan where
+    a class has an empty union."""
     bins = fg_hist.numel()
     k = min(max(int(round(threshold * bins)), 0), bins)
-    tp = float(fg_hist[k:].sum())
-    fn = float(fg_hist[:k].sum())
-    fp = float(bg_hist[k:].sum())
-    tn = float(bg_hist[:k].sum())
-    iou_fg = tp / max(tp + fp + fn, 1.0)
-    iou_bg = tn / max(tn + fp + fn, 1.0)
-    return 0.5 * (iou_fg + iou_bg), iou_fg, iou_bg
+    cm = [[float(bg_hist[:k].sum()), float(bg_hist[k:].sum())],   # gt background: tn, fp
+          [float(fg_hist[:k].sum()), float(fg_hist[k:].sum())]]   # gt foreground: fn, tp
+    r = miou_from_confusion(cm)
+    return tuple(math.nan if r[key] is None else r[key]
+                 for key in ("miou", "iou_foreground", "iou_background"))
 
 
 def best_threshold(fg_hist, bg_hist, grid=GRID):
