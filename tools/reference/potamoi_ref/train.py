@@ -46,6 +46,10 @@ def build_parser():
     p.add_argument("--momentum", type=float, default=0.937)
     p.add_argument("--weight-decay", type=float, default=5e-4)
     p.add_argument("--clip-grad", type=float, default=10.0, help="max grad norm (0 = off)")
+    p.add_argument("--loss-gain", type=float, default=1.0,
+                   help="multiplies the joint loss before backward; the uncertainty weighting "
+                   "makes each task's gradient about 1/2 grad(log L), independent of the loss's "
+                   "scale, so this sets the step size like ultralytics' loss * batch")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
@@ -267,9 +271,11 @@ def train(args, log=print):
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"non-finite loss at iteration {it}: {parts}")
             opt.zero_grad(set_to_none=True)
-            loss.backward()
+            (loss * args.loss_gain).backward()
+            grad_norm = float("nan")
             if args.clip_grad > 0:
-                torch.nn.utils.clip_grad_norm_([p for g in opt.param_groups for p in g["params"]], args.clip_grad)
+                grad_norm = float(torch.nn.utils.clip_grad_norm_(
+                    [p for g in opt.param_groups for p in g["params"]], args.clip_grad))
             opt.step()
             it += 1
             ei += 1
@@ -284,7 +290,7 @@ def train(args, log=print):
                 log(f"epoch {epoch + 1}/{args.epochs} iter {ei}/{len(batches)} (total {it}/{total_run}) "
                     f"loss {parts['loss']:.4f} rec {parts['rec']:.4f} (box {parts['box']:.3f} dfl {parts['dfl']:.3f} "
                     f"cls {parts['cls']:.3f}) res {parts['res']:.4f} s {parts['s1']:+.3f}/{parts['s2']:+.3f} "
-                    f"lr {lr:.2e} {rate:.2f} it/s ETA {_fmt_time(eta)}")
+                    f"grad {grad_norm:.2f} lr {lr:.2e} {rate:.2f} it/s ETA {_fmt_time(eta)}")
             if args.max_iters and it >= args.max_iters:
                 stopped = True
                 break

@@ -115,6 +115,24 @@ class SmokeTrainTest(unittest.TestCase):
         self.assertEqual(tok, a["tokenizer"])
         self.assertEqual(json.loads(meta["config"])["input_size"], [64, 64])
 
+    def test_loss_gain_scales_the_step_like_the_learning_rate(self):
+        # Without weight decay and clipping, SGD's first step is linear in lr * gradient, so
+        # gain 2 at half the learning rate lands on the same weights as gain 1.
+        plain = ("--max-iters", "1", "--val-every", "0", "--no-final-eval", "--weight-decay", "0",
+                 "--clip-grad", "0", "--warmup-epochs", "0")
+        runs = {}
+        for name, gain, lr in (("g1", "1", "0.01"), ("g2", "2", "0.005"), ("g2lr", "2", "0.01")):
+            out = os.path.join(self.tmp.name, name)
+            T.train(args_for(self.data, out, *plain, "--loss-gain", gain, "--lr", lr), log=quiet)
+            runs[name] = torch.load(os.path.join(out, "last.pt"))["model"]
+        changed = False
+        for k, v in runs["g1"].items():
+            if not v.is_floating_point():
+                continue
+            torch.testing.assert_close(runs["g2"][k], v, rtol=1e-4, atol=1e-6, msg=k)
+            changed = changed or not torch.allclose(runs["g2lr"][k], v, rtol=1e-4, atol=1e-6)
+        self.assertTrue(changed, "gain 2 at the same learning rate should take a larger step")
+
     def test_vision_only_and_errors(self):
         out = os.path.join(self.tmp.name, "vo")
         s = T.train(args_for(self.data, out, "--max-iters", "1", "--vision-only", "--val-every", "0",
