@@ -270,8 +270,8 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     if (need_mask && !s.projected_points.empty()) {
       const post::TargetRadar radar = masks_.TargetRadarStats(t.box, s.projected_points);
       t.radar_point_count = radar.count;
-      t.range_m = radar.median_range_m;
-      t.radial_velocity_mps = radar.median_velocity_mps;
+      t.range_m = radar.range_m;
+      t.radial_velocity_mps = radar.velocity_mps;
       t.radar_from_box = radar.from_box;
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);

@@ -95,9 +95,11 @@ struct PreparedSample {
 struct GroundedTarget {
   std::array<float, 4> box{};  // x1, y1, x2, y2 in original pixels
   float score = 0;
-  float range_m = 0, radial_velocity_mps = 0;  // medians over points in the mask
+  // Medians over the nearest cluster of radar points in the mask within the box
+  // (engine/post/radar_cluster.h); radar_point_count is that cluster's size.
+  float range_m = 0, radial_velocity_mps = 0;
   int radar_point_count = 0;
-  bool radar_from_box = false;  // the mask held no point: medians over the box's points
+  bool radar_from_box = false;  // the mask held no point: the box's points were used
   data::RleMask mask;           // only with MaskMode::kPerTarget
 };
 

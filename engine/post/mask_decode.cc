@@ -142,36 +142,24 @@ TargetRadar MaskDecoder::TargetRadarStats(const std::array<float, 4>& box,
   TargetRadar r;
   if (width() == 0 || height() == 0) return r;
   const auto p = BoxPixels(box, width(), height());
-  ranges_.clear();
-  velocities_.clear();
+  returns_.clear();
   for (const bool in_mask_only : {true, false}) {
     for (const auto& pt : points) {
       const int x = static_cast<int>(std::floor(pt.u)), y = static_cast<int>(std::floor(pt.v));
       if (x < p[0] || x >= p[2] || y < p[1] || y >= p[3]) continue;
       if (in_mask_only && !At(x, y)) continue;
-      ranges_.push_back(pt.range);
-      velocities_.push_back(pt.velocity);
+      returns_.push_back({pt.range, pt.velocity});
     }
-    if (!ranges_.empty()) {
+    if (!returns_.empty()) {
       r.from_box = !in_mask_only;
       break;
     }
   }
-  r.count = static_cast<int>(ranges_.size());
-  r.median_range_m = Median(&ranges_);
-  r.median_velocity_mps = Median(&velocities_);
+  const RadarCluster c = NearestRadarCluster(&returns_);
+  r.count = c.count;
+  r.range_m = c.range_m;
+  r.velocity_mps = c.velocity_mps;
   return r;
-}
-
-float Median(std::vector<float>* values) {
-  const size_t n = values->size();
-  if (n == 0) return 0;
-  auto mid = values->begin() + n / 2;
-  std::nth_element(values->begin(), mid, values->end());
-  if (n % 2 == 1) return *mid;
-  const float upper = *mid;
-  const float lower = *std::max_element(values->begin(), mid);
-  return static_cast<float>((static_cast<double>(lower) + upper) / 2);
 }
 
 }  // namespace potamoi::engine::post

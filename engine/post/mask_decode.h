@@ -21,9 +21,8 @@
 // restricted to the target's box, the box covering the pixels whose centres lie inside
 // it: columns [floor(x1 + 0.5), floor(x2 + 0.5)), rows likewise. The per-target radar
 // statistics take the kept radar points (original pixels, not rounded) whose pixel
-// (floor(u), floor(v)) is in that mask: their count and the median range and radial
-// velocity (numpy's median: the mean of the two middle values for an even count; 0 when
-// there is no point).
+// (floor(u), floor(v)) is in that mask, and report the nearest cluster of them in range
+// (radar_cluster.h): its size and median range and radial velocity.
 // RLE is COCO's (column-major runs, zeros first) exactly as data::EncodeMask writes it.
 // Not thread-safe; one Engine at a time.
 #pragma once
@@ -35,13 +34,14 @@
 
 #include "data/rle.h"
 #include "engine/api/engine.h"
+#include "engine/post/radar_cluster.h"
 #include "engine/pre/preprocess_config.h"
 
 namespace potamoi::engine::post {
 
 struct TargetRadar {
-  int count = 0;
-  float median_range_m = 0, median_velocity_mps = 0;
+  int count = 0;  // returns the statistics are over (the chosen cluster's)
+  float range_m = 0, velocity_mps = 0;
   // No point fell inside the mask within the box (an empty or missed mask), so the
   // statistics are over every point inside the box instead: coarser (water and shore
   // returns count too) but better than nothing for a box the mask head missed.
@@ -81,10 +81,7 @@ class MaskDecoder {
   std::vector<int> x_src_, y_src_;   // original pixel -> source column / row
   std::vector<Run> runs_;            // foreground runs per source column, in rows of H0
   std::vector<uint32_t> run_begin_;  // [src_w + 1] offsets into runs_
-  std::vector<float> ranges_, velocities_;
+  std::vector<RadarReturn> returns_;
 };
-
-// numpy.median of `values` (reordered in place); 0 for an empty list.
-float Median(std::vector<float>* values);
 
 }  // namespace potamoi::engine::post

@@ -8,6 +8,7 @@
 #include "data/rle.h"
 #include "engine/post/box_decode.h"
 #include "engine/post/mask_decode.h"
+#include "engine/post/radar_cluster.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgproc.hpp"
 #include "tests/engine/api_test_util.h"
@@ -187,7 +188,7 @@ TEST(MaskDecoder, ThresholdOnForegroundProbability) {
   EXPECT_EQ(fg_pixels(), 64);
 }
 
-TEST(MaskDecoder, TargetRadarTakesMedianInsideMask) {
+TEST(MaskDecoder, TargetRadarUsesTheNearestClusterInsideTheMask) {
   pre::PreprocessConfig c;
   c.input_h = c.input_w = 8;
   const pre::ResizeGeometry g = pre::ComputeGeometry(c, 8, 8);
@@ -197,27 +198,29 @@ TEST(MaskDecoder, TargetRadarTakesMedianInsideMask) {
   }
   MaskDecoder masks;
   masks.DecodeUnion(seg.data(), 2, g);
-  std::vector<PreparedSample::ProjectedPoint> pts = {{2.5f, 2.5f, 10, -1}, {3.9f, 5.9f, 20, -3},
-                                                     {4.0f, 4.0f, 40, 5},  {5.2f, 3.3f, 30, 1},
-                                                     {1.5f, 2.5f, 99, 99},   // outside the mask
+  std::vector<PreparedSample::ProjectedPoint> pts = {{2.5f, 2.5f, 10, -1},   {3.9f, 5.9f, 20, -3},
+                                                     {4.0f, 4.0f, 20.5f, 5}, {5.2f, 3.3f, 30, 1},
+                                                     {1.5f, 2.5f, 20, 99},   // outside the mask
                                                      {6.5f, 6.5f, 99, 99}};  // outside
+  // In the mask: 10 (alone), {20, 20.5}, 30 (alone): the pair is the nearest cluster.
   TargetRadar r = masks.TargetRadarStats({0, 0, 8, 8}, pts);
-  EXPECT_EQ(r.count, 4);
-  EXPECT_FLOAT_EQ(r.median_range_m, 25);      // (20 + 30) / 2
-  EXPECT_FLOAT_EQ(r.median_velocity_mps, 0);  // (-1 + 1) / 2
-  r = masks.TargetRadarStats({2, 2, 4, 4}, pts);
+  EXPECT_EQ(r.count, 2);
+  EXPECT_FLOAT_EQ(r.range_m, 20.25f);
+  EXPECT_FLOAT_EQ(r.velocity_mps, 1);  // (-3 + 5) / 2
+  EXPECT_FALSE(r.from_box);
+  r = masks.TargetRadarStats({2, 2, 4, 4}, pts);  // one point: it is the answer
   EXPECT_EQ(r.count, 1);
-  EXPECT_FLOAT_EQ(r.median_range_m, 10);
+  EXPECT_FLOAT_EQ(r.range_m, 10);
   EXPECT_FALSE(r.from_box);
   // No mask pixel in this box: the points inside the box are used, and it says so.
   r = masks.TargetRadarStats({6, 6, 8, 8}, pts);
   EXPECT_EQ(r.count, 1);
   EXPECT_TRUE(r.from_box);
-  EXPECT_FLOAT_EQ(r.median_range_m, 99);
+  EXPECT_FLOAT_EQ(r.range_m, 99);
   r = masks.TargetRadarStats({0, 6, 2, 8}, pts);  // no mask and no point
   EXPECT_EQ(r.count, 0);
   EXPECT_FALSE(r.from_box);
-  EXPECT_EQ(r.median_range_m, 0);
+  EXPECT_EQ(r.range_m, 0);
 }
 
 TEST(BoxDecoder, NmsSuppressesOverlapsStably) {
@@ -260,13 +263,40 @@ TEST(BoxDecoder, DecodesOneAnchor) {
   EXPECT_TRUE(out.empty());
 }
 
-TEST(Median, MatchesNumpy) {
-  std::vector<float> v = {3, 1, 2};
-  EXPECT_EQ(Median(&v), 2);
-  v = {4, 1, 3, 2};
-  EXPECT_EQ(Median(&v), 2.5);
-  v = {};
-  EXPECT_EQ(Median(&v), 0);
+RadarCluster ClusterOf(std::vector<float> ranges, std::vector<float> velocities = {}) {
+  std::vector<RadarReturn> r;
+  for (size_t i = 0; i < ranges.size(); ++i) {
+    r.push_back({ranges[i], i < velocities.size() ? velocities[i] : 0.0f});
+  }
+  return NearestRadarCluster(&r);
+}
+
+TEST(NearestRadarCluster, TargetInFrontOfTheShore) {
+  // A buoy at 9 m seen against shore returns at 44-60 m: the median of all would be 45.
+  const RadarCluster c = ClusterOf({55, 8.8f, 44, 9.1f, 45, 9.0f, 46, 50, 60});
+  EXPECT_EQ(c.count, 3);
+  EXPECT_FLOAT_EQ(c.range_m, 9.0f);
+}
+
+TEST(NearestRadarCluster, MediansAreNumpys) {
+  const RadarCluster c = ClusterOf({11.2f, 10, 11, 10.5f}, {4, 1, 3, 2});
+  EXPECT_EQ(c.count, 4);
+  EXPECT_FLOAT_EQ(c.range_m, 10.75f);  // (10.5 + 11) / 2
+  EXPECT_FLOAT_EQ(c.velocity_mps, 2.5f);
+}
+
+TEST(NearestRadarCluster, LoneReturnsAreSkippedUnlessNothingAgrees) {
+  EXPECT_FLOAT_EQ(ClusterOf({3, 20, 20.4f, 20.8f}).range_m, 20.4f);  // clutter at 3 m
+  const RadarCluster alone = ClusterOf({40, 5, 20});
+  EXPECT_EQ(alone.count, 1);
+  EXPECT_FLOAT_EQ(alone.range_m, 5);
+  EXPECT_EQ(ClusterOf({}).count, 0);
+}
+
+TEST(NearestRadarCluster, GapGrowsWithRange) {
+  // 1.6 m apart splits at 10 m (gap max(1.5, 0.5)); 4 m apart joins at 100 m (gap 5).
+  EXPECT_FLOAT_EQ(ClusterOf({10, 11.6f, 20, 20.5f}).range_m, 20.25f);
+  EXPECT_FLOAT_EQ(ClusterOf({100, 104, 150, 151}).range_m, 102);
 }
 
 }  // namespace

@@ -267,6 +267,7 @@ class StreamClient {
     *r.mutable_frame() = f;
     return rw_->Write(r);
   }
+  bool Read(v1::StreamResponse* r) { return rw_->Read(r); }
   std::vector<v1::StreamResponse> CloseAndReadAll() {
     rw_->WritesDone();
     std::vector<v1::StreamResponse> out;
@@ -470,14 +471,21 @@ TEST(ServerE2E, ShutdownDrainsInFlightRequests) {
   ASSERT_TRUE(stream.Send(RawFrame(1)));
   ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 6; }));
   std::thread stopper([&] { s->Shutdown(absl::Seconds(10)); });  // releases the backend
-  for (auto& c : calls) {
-    ASSERT_TRUE(c->Wait());
-    EXPECT_TRUE(c->status.ok()) << "in-flight work finishes: " << c->status.error_message();
-  }
-  auto answers = stream.CloseAndReadAll();
-  ASSERT_EQ(answers.size(), 1u) << "the pending frame is answered";
-  EXPECT_EQ(answers[0].status_code(), 0);
+  // Read as a vessel's client does, while the server drains: once the drain is over the
+  // server closes the connection, and answers still unread in the socket would be lost.
+  v1::StreamResponse answer;
+  const bool answered = stream.Read(&answer);
+  std::vector<bool> finished;
+  for (auto& c : calls) finished.push_back(c->Wait());
   stopper.join();
+  ASSERT_TRUE(answered) << "the pending frame is answered";
+  EXPECT_EQ(answer.status_code(), 0);
+  for (size_t i = 0; i < calls.size(); ++i) {
+    ASSERT_TRUE(finished[i]);
+    EXPECT_TRUE(calls[i]->status.ok())
+        << "in-flight work finishes: " << calls[i]->status.error_message();
+  }
+  EXPECT_TRUE(stream.CloseAndReadAll().empty());
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
   v1::GroundResponse resp;

@@ -22,6 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import grpc  # noqa: E402
 
+from potamoi_client import Client  # noqa: E402
 from test_python_client import _wait_for_port  # noqa: E402
 
 K = [50, 0, 32, 0, 50, 24, 0, 0, 1]  # for the 64 x 48 test frame
@@ -58,14 +59,11 @@ class HostileInputTest(unittest.TestCase):
         grpc.channel_ready_future(cls.channel).result(timeout=30)
         cls.stub = grounding_pb2_grpc.GroundingStub(cls.channel)
         cls.png = cls._png(64, 48)
-        # The daemon answers UNAVAILABLE until warmed up: wait for the first OK.
-        for _ in range(300):
-            try:
-                cls.stub.Ground(cls._request(cls), timeout=10)
-                break
-            except grpc.RpcError as e:
-                if e.code() != grpc.StatusCode.UNAVAILABLE:
-                    raise
+        # Until the model is loaded and warmed up the daemon answers FAILED_PRECONDITION
+        # (health NOT_SERVING); on a loaded machine that takes seconds, so wait on health.
+        ready = Client(f"127.0.0.1:{port}")
+        ready.wait_until_serving(timeout=120)
+        ready.channel.close()
 
     @classmethod
     def tearDownClass(cls):
