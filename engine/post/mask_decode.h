@@ -43,7 +43,7 @@ struct TargetRadar {
   int count = 0;  // returns the statistics are over (the chosen cluster's)
   float range_m = 0, velocity_mps = 0;
   // No point fell inside the mask within the box (an empty or missed mask), so the
-  // statistics are over every point inside the box instead: coarser (water and shore
+  // cluster is chosen among every point inside the box instead: coarser (water and shore
   // returns count too) but better than nothing for a box the mask head missed.
   bool from_box = false;
 };

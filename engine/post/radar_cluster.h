@@ -8,7 +8,7 @@
 // covers returns from behind the target (shore, structures, other objects seen past its
 // silhouette, multipath ghosts), and the median lands between target and background. On
 // the synthetic test split with ground-truth masks, the median is off by 2.3 m (median
-// absolute error), this cluster by 0.5 m (docs/engine.md, "Per-target radar").
+// absolute error), this cluster by 0.5 m (docs/engine.md, post-processing).
 //
 // Clusters split where the sorted ranges jump by more than max(1.5 m, 5 % of the range);
 // a lone return is clutter or noise unless no two returns agree, then the nearest one is

@@ -5,7 +5,7 @@ For every referred target of a split, the radar points (the CSV's u, v) inside i
 ground-truth box, and inside its ground-truth mask within that box, are reduced to one
 range by the median of all of them (the engine before 2026-12-16) and by the nearest
 cluster of at least two (engine/post/radar_cluster.cc, mirrored here); each is compared
-with the object's `distance_m`. docs/engine.md ("Per-target radar") quotes the output.
+with the object's `distance_m`. docs/engine.md (post-processing) quotes the output.
 
   /usr/bin/python3 tools/reference/range_estimators.py --data DATA --split test
 """
