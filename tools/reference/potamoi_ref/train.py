@@ -51,6 +51,10 @@ def build_parser():
                    "makes each task's gradient about 1/2 grad(log L), independent of the loss's "
                    "scale, so this sets the step size like ultralytics' loss * batch")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("--init", metavar="CKPT",
+                   help="fine-tune: start from this training checkpoint's weights, uncertainty "
+                   "weights and tokenizer, with a fresh optimizer and schedule; --config may "
+                   "change the input size (e.g. a higher resolution), not the layer sizes")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -118,6 +122,21 @@ def ensure_tokenizer(out_dir, root, split, cfg, log=print):
     if tok.vocab_size > cfg["text_encoder"]["vocab_size"]:
         raise ValueError(f"{path}: {tok.vocab_size} pieces > config vocab_size {cfg['text_encoder']['vocab_size']}")
     return tok
+
+
+def fit_spatial_positions(state, target):
+    """MHSCA's spatial positional encodings (`*.pos_s`, [1, D, h, w]) are sized to the feature
+    maps of the training input; for another input size they are resized bilinearly, the same
+    resize the model applies when it meets another size at run time, so the initialised model
+    starts as the source model would run at the new size."""
+    from .infer import resize_pos
+    out = dict(state)
+    for k, v in state.items():
+        want = target.get(k)
+        if (k.endswith("pos_s") and want is not None and v.dim() == 4 and want.dim() == 4
+                and v.shape[:2] == want.shape[:2] and v.shape != want.shape):
+            out[k] = resize_pos(v, tuple(want.shape[-2:])).contiguous()
+    return out
 
 
 def param_groups(model, extra_modules=(), weight_decay=5e-4):
@@ -202,6 +221,16 @@ def train(args, log=print):
                 f.write(ck["tokenizer"])
     else:
         seed_everything(args.seed)
+    init = None
+    if args.init and not ck:
+        if args.tokenizer or args.text_init:
+            raise ValueError("--init brings its checkpoint's tokenizer and text encoder; "
+                             "drop --tokenizer/--text-init")
+        init = torch.load(args.init, map_location="cpu")
+        if not init.get("tokenizer"):
+            raise ValueError(f"--init: {args.init} carries no tokenizer")
+        with open(os.path.join(args.out, TOKENIZER_FILE), "wb") as f:
+            f.write(init["tokenizer"])
     cfg = make_config(args, ck["config"] if ck else None)
     if args.batch < 2:
         raise ValueError("--batch must be at least 2 (BatchNorm after global pooling)")
@@ -221,6 +250,15 @@ def train(args, log=print):
         loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
         log(f"text encoder initialised from {args.text_init} ({len(loaded)} tensors)")
     loss_fn = PotamoiLoss(cfg)
+    if init is not None:
+        try:
+            model.load_state_dict(fit_spatial_positions(init["model"], model.state_dict()))
+        except RuntimeError as e:
+            raise ValueError(f"--init: {args.init} does not fit config {cfg['name']}: {e}") from None
+        loss_fn.load_state_dict(init["loss"])
+        log(f"initialised from {args.init} (iteration {init.get('iteration', '?')}, "
+            f"input {'x'.join(map(str, init['config']['input_size']))})")
+        del init
     opt = torch.optim.SGD(param_groups(model, [loss_fn], args.weight_decay), lr=args.lr,
                           momentum=args.momentum, nesterov=True)
     start_epoch, start_iter, it, best, history = 0, 0, 0, -1.0, []

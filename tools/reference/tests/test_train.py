@@ -133,6 +133,41 @@ class SmokeTrainTest(unittest.TestCase):
             changed = changed or not torch.allclose(runs["g2lr"][k], v, rtol=1e-4, atol=1e-6)
         self.assertTrue(changed, "gain 2 at the same learning rate should take a larger step")
 
+    def test_init_fine_tunes_at_another_input_size(self):
+        base = os.path.join(self.tmp.name, "init-src")
+        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        src = torch.load(os.path.join(base, "last.pt"))
+        out = os.path.join(self.tmp.name, "init-128")
+        lines = []
+        # At lr 0 the weights (BatchNorm statistics aside) must stay the source's, now at 128x128 input.
+        s = T.train(args_for(self.data, out, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                             "--imgsz", "128", "--lr", "0", "--lr-min", "0", "--init",
+                             os.path.join(base, "last.pt")), log=lines.append)
+        self.assertEqual(s["iterations"], 1)  # a fresh schedule: iteration count restarts
+        ck = torch.load(os.path.join(out, "last.pt"))
+        self.assertEqual(ck["config"]["input_size"], [128, 128])
+        self.assertEqual(ck["tokenizer"], src["tokenizer"])
+        with open(os.path.join(out, "tokenizer.model"), "rb") as f:
+            self.assertEqual(f.read(), src["tokenizer"])
+        from potamoi_ref.infer import resize_pos
+        resized = 0
+        for k, v in src["model"].items():
+            if not v.is_floating_point() or "running" in k:
+                continue
+            if k.endswith("pos_s"):  # MHSCA's spatial encodings follow the feature map size
+                self.assertEqual(ck["model"][k].shape[-2:], tuple(2 * n for n in v.shape[-2:]), k)
+                v = resize_pos(v, tuple(ck["model"][k].shape[-2:]))
+                resized += 1
+            torch.testing.assert_close(ck["model"][k], v, rtol=0, atol=0, msg=k)
+        self.assertGreater(resized, 0)
+        torch.testing.assert_close(ck["loss"]["weighting.log_vars"], src["loss"]["weighting.log_vars"])
+        self.assertTrue(any("initialised from" in line for line in lines))
+        # A checkpoint of another architecture (here: with radar, into vision-only) is refused.
+        with self.assertRaisesRegex(ValueError, "does not fit"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "init-vo"), "--max-iters", "1",
+                             "--vision-only", "--init", os.path.join(base, "last.pt")), log=quiet)
+
     def test_vision_only_and_errors(self):
         out = os.path.join(self.tmp.name, "vo")
         s = T.train(args_for(self.data, out, "--max-iters", "1", "--vision-only", "--val-every", "0",

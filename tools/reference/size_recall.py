@@ -1,0 +1,95 @@
+#!/usr/bin/python3
+"""How box recall depends on the referred target's size: for each size bucket (square root
+of the ground-truth box's area, in frame pixels), the share of targets that
+
+  located  some predicted box, whatever its score, overlaps with IoU >= 0.5 (a ceiling for
+           AP50 that no re-ranking can pass)
+  top_k    one of the prompt's k best-scored boxes (k = its number of targets) overlaps with
+           IoU >= 0.5, each box matched to one target (what a caller keeping k answers gets)
+
+  /usr/bin/python3 tools/reference/size_recall.py --data DS --split test \
+      --predictions P.jsonl [--predictions Q.jsonl ...] [--names P Q] [--json OUT]
+
+Use the mAP protocol's predictions (score threshold 0.001, up to 100 boxes per prompt).
+"""
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from potamoi_ref import data as D  # noqa: E402
+from potamoi_ref import metrics as M  # noqa: E402
+
+EDGES = (0, 8, 16, 32, 64, float("inf"))
+IOU = 0.5
+
+
+def bucket_name(lo, hi):
+    return f"{lo:g}-{hi:g}" if hi != float("inf") else f">={lo:g}"
+
+
+def greedy_hits(iou):
+    """iou [D, G] with D in score order -> bool [G]: target matched one-to-one at IoU >= 0.5."""
+    hit = np.zeros(iou.shape[1], bool)
+    for d in range(iou.shape[0]):
+        free = np.where(~hit & (iou[d] >= IOU), iou[d], -1.0)
+        if free.size and free.max() >= IOU:
+            hit[int(free.argmax())] = True
+    return hit
+
+
+def size_recall(preds, root, split):
+    """-> {bucket: {"targets", "share", "located", "top_k"}} (fractions)."""
+    sizes, located, top_k = [], [], []
+    for sid in D.read_split(root, split):
+        gt = D.gt_boxes(D.read_annotation(root, sid))
+        targets = sorted((preds.get(sid) or {}).get("targets", []), key=lambda t: -t["score"])
+        iou = M.box_iou_matrix([t["box"] for t in targets], gt)
+        sizes.extend(np.sqrt(np.clip((gt[:, 2] - gt[:, 0]) * (gt[:, 3] - gt[:, 1]), 0, None)))
+        located.extend(iou.max(axis=0) >= IOU if len(targets) else np.zeros(len(gt), bool))
+        top_k.extend(greedy_hits(iou[: len(gt)]))
+    sizes, located, top_k = map(np.asarray, (sizes, located, top_k))
+    out = {}
+    for lo, hi in zip(EDGES[:-1], EDGES[1:]):
+        m = (sizes >= lo) & (sizes < hi)
+        n = int(m.sum())
+        out[bucket_name(lo, hi)] = {"targets": n, "share": n / max(len(sizes), 1),
+                                    "located": float(located[m].mean()) if n else None,
+                                    "top_k": float(top_k[m].mean()) if n else None}
+    out["all"] = {"targets": len(sizes), "share": 1.0,
+                  "located": float(located.mean()) if len(sizes) else None,
+                  "top_k": float(top_k.mean()) if len(sizes) else None}
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--data", required=True)
+    p.add_argument("--split", default="test")
+    p.add_argument("--predictions", action="append", required=True)
+    p.add_argument("--names", nargs="*")
+    p.add_argument("--json")
+    a = p.parse_args(argv)
+    names = a.names or [os.path.basename(x) for x in a.predictions]
+    res = {name: size_recall(M.read_predictions(path), a.data, a.split)
+           for name, path in zip(names, a.predictions)}
+    pct = lambda v: "n/a" if v is None else f"{100 * v:.1f}"  # noqa: E731
+    print(f"{'sqrt(area) px':14s} {'model':10s} {'targets':>7s} {'share':>6s} {'located':>8s} {'top_k':>6s}")
+    for b in next(iter(res.values())):
+        for name in names:
+            o = res[name][b]
+            print(f"{b:14s} {name:10s} {o['targets']:7d} {pct(o['share']):>6s} {pct(o['located']):>8s} "
+                  f"{pct(o['top_k']):>6s}")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(res, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
