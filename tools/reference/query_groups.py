@@ -15,14 +15,13 @@ Metrics as metrics.score_predictions (AP on the group's pooled detections, mIoU 
 confusion matrix), in percent.
 """
 
-import argparse
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import data as D  # noqa: E402
+from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
 
 GROUPS = ("distance", "motion", "radar_dependent", "camera_only")
@@ -49,14 +48,7 @@ def group_ids(root, split):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--data", required=True)
-    p.add_argument("--split", default="test")
-    p.add_argument("--predictions", action="append", required=True)
-    p.add_argument("--names", nargs="*")
-    p.add_argument("--json")
-    a = p.parse_args(argv)
-    names = a.names or [os.path.basename(x) for x in a.predictions]
+    a, names = parse_comparison_args(__doc__.split("\n")[0], argv)
     groups = group_ids(a.data, a.split)
     res = {}
     for name, path in zip(names, a.predictions):
@@ -72,9 +64,7 @@ def main(argv=None):
             o = res[name][g]
             print(f"{g:18s} {name:10s} {o['samples']:7d} {o['ground_truth']:7d} {pct(o['ap50']):>7s} "
                   f"{pct(o['ap50_95']):>7s} {pct(o['ar50_95']):>7s} {pct(o['miou']):>7s}")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f, indent=1)
+    write_json_if_asked(a, res)
     return 0
 
 

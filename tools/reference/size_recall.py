@@ -13,8 +13,6 @@ of the ground-truth box's area, in frame pixels), the share of targets that
 Use the mAP protocol's predictions (score threshold 0.001, up to 100 boxes per prompt).
 """
 
-import argparse
-import json
 import os
 import sys
 
@@ -23,6 +21,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import data as D  # noqa: E402
+from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
 
 EDGES = (0, 8, 16, 32, 64, float("inf"))
@@ -68,14 +67,7 @@ def size_recall(preds, root, split):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--data", required=True)
-    p.add_argument("--split", default="test")
-    p.add_argument("--predictions", action="append", required=True)
-    p.add_argument("--names", nargs="*")
-    p.add_argument("--json")
-    a = p.parse_args(argv)
-    names = a.names or [os.path.basename(x) for x in a.predictions]
+    a, names = parse_comparison_args(__doc__.split("\n")[0], argv)
     res = {name: size_recall(M.read_predictions(path), a.data, a.split)
            for name, path in zip(names, a.predictions)}
     pct = lambda v: "n/a" if v is None else f"{100 * v:.1f}"  # noqa: E731
@@ -85,9 +77,7 @@ def main(argv=None):
             o = res[name][b]
             print(f"{b:14s} {name:10s} {o['targets']:7d} {pct(o['share']):>6s} {pct(o['located']):>8s} "
                   f"{pct(o['top_k']):>6s}")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f, indent=1)
+    write_json_if_asked(a, res)
     return 0
 
 
