@@ -3,7 +3,8 @@
 SGD (momentum 0.937, Nesterov), weight decay 5e-4 on conv/linear weights only, per-iteration
 cosine learning rate from --lr to --lr-min with linear warm-up over the first 3 epochs,
 joint loss with uncertainty weighting (losses.py), a checkpoint after every epoch
-(`last.pt`; `best.pt` when the validation fitness improves), exact resume, and a final
+(`last.pt`; `best.pt` when the validation fitness improves), exact resume, fine-tuning
+from another run's checkpoint (`--init`, also at another input size), and a final
 validation evaluation with the best weights.
 
 Checkpoints are the reference's training-form format (checkpoint.load_checkpoint reads them:
