@@ -53,16 +53,15 @@ def size_recall(preds, root, split):
         located.extend(iou.max(axis=0) >= IOU if len(targets) else np.zeros(len(gt), bool))
         top_k.extend(greedy_hits(iou[: len(gt)]))
     sizes, located, top_k = map(np.asarray, (sizes, located, top_k))
-    out = {}
-    for lo, hi in zip(EDGES[:-1], EDGES[1:]):
-        m = (sizes >= lo) & (sizes < hi)
+
+    def summary(m):
         n = int(m.sum())
-        out[bucket_name(lo, hi)] = {"targets": n, "share": n / max(len(sizes), 1),
-                                    "located": float(located[m].mean()) if n else None,
-                                    "top_k": float(top_k[m].mean()) if n else None}
-    out["all"] = {"targets": len(sizes), "share": 1.0,
-                  "located": float(located.mean()) if len(sizes) else None,
-                  "top_k": float(top_k.mean()) if len(sizes) else None}
+        return {"targets": n, "share": n / max(len(sizes), 1),
+                "located": float(located[m].mean()) if n else None,
+                "top_k": float(top_k[m].mean()) if n else None}
+
+    out = {bucket_name(lo, hi): summary((sizes >= lo) & (sizes < hi)) for lo, hi in zip(EDGES[:-1], EDGES[1:])}
+    out["all"] = summary(np.ones(len(sizes), bool))
     return out
 
 
