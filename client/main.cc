@@ -1,6 +1,7 @@
 // potamoi-client: global connection flags, then one subcommand from the command table.
 //
-//   potamoi-client [--target HOST:PORT ...] [--tls --ca ca.pem] [--token T] <command> ...
+//   potamoi-client [--target HOST:PORT ...] [--tls --ca ca.pem] [--token T] [--wait-ready-ms MS]
+//                  <command> ...
 //
 // Exit status: 0 on success, 1 when the command fails (the status is printed to stderr),
 // 2 on a usage error.
@@ -36,6 +37,10 @@ void AddGlobalFlags(CLI::App& app, potamoi::client::GlobalOptions* g) {
   app.add_option("--max-backoff-ms", c.retry.max_backoff_ms, "retry delay cap")
       ->check(CLI::Range(1, 600000))
       ->capture_default_str();
+  app.add_option("--wait-ready-ms", g->wait_ready_ms,
+                 "first wait up to this long until every target serves the model (the daemon "
+                 "answers FAILED_PRECONDITION while it loads); 0 = do not wait")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--verbose,-v", g->verbose, "diagnostics on stderr");
 }
 

@@ -41,6 +41,10 @@ absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& gl
                                                absl::StrJoin(global.connection.targets, ", "),
                                                " within ", wait_ms, " ms"));
   }
+  if (global.wait_ready_ms > 0) {
+    POTAMOI_CLIENT_RETURN_IF_ERROR(
+        c->WaitUntilServing(std::chrono::milliseconds(global.wait_ready_ms)));
+  }
   return c;
 }
 

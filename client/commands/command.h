@@ -23,6 +23,7 @@ namespace potamoi::client {
 
 struct GlobalOptions {
   rpc::ConnectionOptions connection;
+  int wait_ready_ms = 0;  // > 0: wait this long for every target to serve before the command
   bool verbose = false;
 };
 
@@ -51,7 +52,8 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags);
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags);
 
 // Connects and, with `wait_ms` > 0, waits for the channels (Unavailable when they do not
-// come up in time).
+// come up in time); with global.wait_ready_ms > 0, then waits until every target serves
+// the model (rpc::Connection::WaitUntilServing).
 absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global, int wait_ms);
 
 // grpc::Status -> absl::Status with the same code and "<what>: <message>".

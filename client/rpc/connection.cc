@@ -96,6 +96,9 @@ absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(const ConnectionO
     args.SetMaxSendMessageSize(options.max_message_bytes);
     // Retries are ours (counted, bounded); keep gRPC's transparent ones out of the way.
     args.SetInt(GRPC_ARG_ENABLE_RETRIES, 0);
+    // gRPC backs reconnects off up to 120 s; a client waiting for a (re)starting daemon
+    // should see it within a couple of seconds.
+    args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
     if (!options.tls_server_name.empty()) {
       args.SetSslTargetNameOverride(options.tls_server_name);
     }
@@ -145,6 +148,42 @@ bool Connection::WaitForReady(std::chrono::milliseconds timeout) {
   bool ok = true;
   for (auto& ch : channels_) ok = ch->WaitForConnected(deadline) && ok;
   return ok;
+}
+
+absl::Status Connection::WaitUntilServing(std::chrono::milliseconds timeout) {
+  using Clock = std::chrono::system_clock;
+  const auto deadline = Clock::now() + timeout;
+  // A poll never waits longer than this, so a server that accepts but stalls is polled
+  // again, and the wait ends close to `deadline`.
+  constexpr auto kPollTimeout = std::chrono::seconds(1);
+  constexpr auto kPollInterval = std::chrono::milliseconds(100);
+  for (size_t i = 0; i < stubs_.size(); ++i) {
+    while (true) {
+      grpc::ClientContext ctx;
+      ConfigureContext(&ctx, std::min(deadline, Clock::now() + kPollTimeout));
+      // Queue the poll until the channel connects instead of failing at once while the
+      // server is not listening yet.
+      ctx.set_wait_for_ready(true);
+      v1::ModelInfo info;
+      const grpc::Status s = stubs_[i]->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info);
+      if (s.ok()) break;
+      const grpc::StatusCode code = s.error_code();
+      if (code != grpc::StatusCode::UNAVAILABLE && code != grpc::StatusCode::FAILED_PRECONDITION &&
+          code != grpc::StatusCode::DEADLINE_EXCEEDED) {
+        return absl::Status(static_cast<absl::StatusCode>(code),
+                            absl::StrCat(options_.targets[i], ": ", s.error_message()));
+      }
+      const auto now = Clock::now();
+      if (now >= deadline) {
+        return absl::UnavailableError(absl::StrCat(
+            options_.targets[i], " not serving within ", timeout.count(), " ms (last answer ",
+            absl::StatusCodeToString(static_cast<absl::StatusCode>(code)), ": ", s.error_message(),
+            ")"));
+      }
+      std::this_thread::sleep_for(std::min<Clock::duration>(kPollInterval, deadline - now));
+    }
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace potamoi::client::rpc

@@ -84,6 +84,12 @@ class Connection {
   // Waits until every channel is connected or `timeout` passes; false when one is not.
   bool WaitForReady(std::chrono::milliseconds timeout);
 
+  // Waits until every target answers GetModelInfo: listening, model loaded and warmed up
+  // (the daemon answers FAILED_PRECONDITION before), credentials accepted. UNAVAILABLE,
+  // FAILED_PRECONDITION and a poll's own deadline are waited out; any other error (e.g.
+  // UNAUTHENTICATED) is returned at once. Unavailable when `timeout` passes first.
+  absl::Status WaitUntilServing(std::chrono::milliseconds timeout);
+
  private:
   explicit Connection(ConnectionOptions options) : options_(std::move(options)) {}
 

@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <sstream>
 #include <thread>
 
@@ -402,6 +403,40 @@ TEST_F(ClientE2E, UnavailableIsRetriedThenReported) {
   EXPECT_LT(s, 10);
 }
 
+// --wait-ready-ms: a client started before its server gets its answer once the model is
+// loaded, with no request lost to FAILED_PRECONDITION or UNAVAILABLE.
+TEST_F(ClientE2E, WaitReadyWaitsForAServerStartedLater) {
+  const int port = FreePort();
+  auto client = std::async(std::launch::async, [&] {
+    return Shell("timeout 100 " + Quote(client_.string()) + " --target 127.0.0.1:" +
+                 std::to_string(port) + " --retries 1 --wait-ready-ms 90000 ground --dataset " +
+                 Quote(dataset().string()) + " --sample " + FirstSample() + " --compact");
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  std::vector<std::string> cmd = server_cmd_;
+  cmd.push_back("--listen=127.0.0.1:" + std::to_string(port));
+  cmd.push_back("--metrics-listen=127.0.0.1:0");
+  Process late;
+  ASSERT_TRUE(late.Start(cmd, dir_ / "server_late.log"));
+  const Result r = client.get();
+  EXPECT_EQ(r.rc, 0) << r.err << "\n" << ReadFile(dir_ / "server_late.log");
+  ASSERT_NO_THROW(Json::parse(r.out)) << r.out;
+  EXPECT_EQ(Json::parse(r.out)["request_id"], FirstSample());
+  late.Stop();
+}
+
+TEST_F(ClientE2E, WaitReadyGivesUpOnADeadTarget) {
+  const int dead = FreePort();
+  const auto start = std::chrono::steady_clock::now();
+  const Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target 127.0.0.1:" +
+                         std::to_string(dead) + " --wait-ready-ms 1500 info");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("not serving within 1500 ms"), std::string::npos) << r.err;
+  EXPECT_GE(s, 1.4);
+  EXPECT_LT(s, 10);
+}
+
 TEST_F(ClientE2E, TlsAndBearerToken) {
   const fs::path cert = dir_ / "cert.pem", key = dir_ / "key.pem";
   Result r = Shell(
@@ -421,13 +456,14 @@ TEST_F(ClientE2E, TlsAndBearerToken) {
   const std::string base = "timeout 60 " + Quote(client_.string()) +
                            " --target localhost:" + std::to_string(port) + " --tls --ca " +
                            Quote(cert.string());
-  bool up = false;
-  for (int i = 0; i < 120 && !up && secure.Running(); ++i) {
-    r = Shell(base + " --token s3cret --retries 1 info --compact");
-    up = r.rc == 0;
-    if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  }
-  ASSERT_TRUE(up) << r.err << "\n" << ReadFile(dir_ / "server_tls.log");
+  // Without the token, waiting for readiness fails at once rather than at the timeout.
+  const auto start = std::chrono::steady_clock::now();
+  r = Shell(base + " --wait-ready-ms 50000 info");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 45);
+  r = Shell(base + " --token s3cret --wait-ready-ms 60000 info --compact");
+  ASSERT_EQ(r.rc, 0) << r.err << "\n" << ReadFile(dir_ / "server_tls.log");
   r = Shell(base + " --token s3cret ground --dataset " + Quote(dataset().string()) + " --sample " +
             FirstSample() + " --compact");
   EXPECT_EQ(r.rc, 0) << r.err;
