@@ -32,26 +32,20 @@ def bucket_name(lo, hi):
     return f"{lo:g}-{hi:g}" if hi != float("inf") else f">={lo:g}"
 
 
-def greedy_hits(iou):
-    """iou [D, G] with D in score order -> bool [G]: target matched one-to-one at IoU >= 0.5."""
-    hit = np.zeros(iou.shape[1], bool)
-    for d in range(iou.shape[0]):
-        free = np.where(~hit & (iou[d] >= IOU), iou[d], -1.0)
-        if free.size and free.max() >= IOU:
-            hit[int(free.argmax())] = True
-    return hit
-
-
 def size_recall(preds, root, split):
     """-> {bucket: {"targets", "share", "located", "top_k"}} (fractions)."""
     sizes, located, top_k = [], [], []
     for sid in D.read_split(root, split):
         gt = D.gt_boxes(D.read_annotation(root, sid))
         targets = sorted((preds.get(sid) or {}).get("targets", []), key=lambda t: -t["score"])
-        iou = M.box_iou_matrix([t["box"] for t in targets], gt)
+        boxes, scores = [t["box"] for t in targets], [t["score"] for t in targets]
+        iou = M.box_iou_matrix(boxes, gt)
         sizes.extend(np.sqrt(np.clip((gt[:, 2] - gt[:, 0]) * (gt[:, 3] - gt[:, 1]), 0, None)))
         located.extend(iou.max(axis=0) >= IOU if len(targets) else np.zeros(len(gt), bool))
-        top_k.extend(greedy_hits(iou[: len(gt)]))
+        # The k best boxes, matched one-to-one as AP50 matches them.
+        k = len(gt)
+        top = M.evaluate_sample(boxes[:k], scores[:k], gt, iou_thrs=(IOU,))
+        top_k.extend(top["gt_matched"][0] if top is not None else np.zeros(k, bool))
     sizes, located, top_k = map(np.asarray, (sizes, located, top_k))
 
     def summary(m):

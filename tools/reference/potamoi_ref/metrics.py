@@ -61,7 +61,8 @@ def box_iou_matrix(dt, gt):
 
 def evaluate_sample(dt_boxes, dt_scores, gt_boxes, iou_thrs=IOU_THRS, max_dets=MAX_DETS):
     """Greedy COCO matching of one sample. Returns None when it has neither GT nor
-    detections, else {'scores': [D] kept, 'matched': [T, D] bool, 'n_gt': G}."""
+    detections, else {'scores': [D] kept, 'matched': [T, D] bool (detection matched a GT),
+    'gt_matched': [T, G] bool (GT matched by a detection), 'n_gt': G}."""
     dt_boxes = np.asarray(dt_boxes, np.float64).reshape(-1, 4)
     dt_scores = np.asarray(dt_scores, np.float64).reshape(-1)
     gt_boxes = np.asarray(gt_boxes, np.float64).reshape(-1, 4)
@@ -72,8 +73,9 @@ def evaluate_sample(dt_boxes, dt_scores, gt_boxes, iou_thrs=IOU_THRS, max_dets=M
     ious = box_iou_matrix(dt_boxes, gt_boxes)
     t_n, d_n, g_n = len(iou_thrs), len(dt_boxes), len(gt_boxes)
     matched = np.zeros((t_n, d_n), bool)
+    gt_matched = np.zeros((t_n, g_n), bool)
     for ti, t in enumerate(iou_thrs):
-        gt_taken = np.zeros(g_n, bool)
+        gt_taken = gt_matched[ti]
         for di in range(d_n):
             best, m = min(t, 1 - 1e-10), -1
             for gi in range(g_n):
@@ -85,7 +87,7 @@ def evaluate_sample(dt_boxes, dt_scores, gt_boxes, iou_thrs=IOU_THRS, max_dets=M
             if m >= 0:
                 gt_taken[m] = True
                 matched[ti, di] = True
-    return {"scores": dt_scores, "matched": matched, "n_gt": g_n}
+    return {"scores": dt_scores, "matched": matched, "gt_matched": gt_matched, "n_gt": g_n}
 
 
 def accumulate(evals, iou_thrs=IOU_THRS, rec_thrs=REC_THRS):

@@ -53,11 +53,22 @@ class APTest(unittest.TestCase):
         g = [[0.0, 0.0, 10.0, 10.0], [2.0, 0.0, 12.0, 10.0]]
         e = M.evaluate_sample([[2.0, 0.0, 12.0, 10.0]], [0.5], g)
         self.assertTrue(e["matched"].all())
+        self.assertEqual(e["gt_matched"][0].tolist(), [False, True])  # at IoU 0.5
         ious = M.box_iou_matrix([[2.0, 0.0, 12.0, 10.0]], g)
         self.assertAlmostEqual(ious[0, 0], 80 / 120)
         # At t = 0.7 only GT2 qualifies; with a second detection on GT1 both match.
         r = M.rec_metrics([([[2.0, 0.0, 12.0, 10.0], [0.0, 0.0, 10.0, 10.0]], [0.9, 0.8], g)])
         self.assertAlmostEqual(r["ap50_95"], 1.0, places=9)
+
+    def test_gt_matched_is_one_to_one(self):
+        # Both detections overlap GT1 best; the second is left GT2 only where it still
+        # reaches the threshold (IoU 0.54: matched at t = 0.5, not at t = 0.7).
+        g = [[0.0, 0.0, 10.0, 10.0], [4.0, 0.0, 14.0, 10.0]]
+        d = [[0.0, 0.0, 10.0, 10.0], [1.0, 0.0, 11.0, 10.0]]
+        e = M.evaluate_sample(d, [0.9, 0.8], g, iou_thrs=(0.5, 0.7))
+        self.assertEqual(e["gt_matched"].tolist(), [[True, True], [True, False]])
+        self.assertEqual(e["matched"].tolist(), [[True, True], [True, False]])
+        self.assertEqual(M.evaluate_sample([], [], g)["gt_matched"].shape, (10, 2))
 
     def test_max_dets_and_ordering(self):
         # 101 detections: the lowest-scored (the only TP) is cut by maxDets 100.

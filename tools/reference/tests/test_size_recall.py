@@ -1,27 +1,16 @@
-"""size_recall: the size buckets, the score-free ceiling and the one-to-one top-k match."""
+"""size_recall: the size buckets, the score-free ceiling and the top-k match."""
 import os
 import sys
 import tempfile
 import unittest
-
-import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 
 from potamoi_ref import data as D  # noqa: E402
-from size_recall import greedy_hits, size_recall  # noqa: E402
+from size_recall import size_recall  # noqa: E402
 from test_data import write_tiny_dataset  # noqa: E402
-
-
-class GreedyHitsTest(unittest.TestCase):
-    def test_one_box_matches_one_target(self):
-        # Both boxes overlap target 0 best; the second falls back to target 1.
-        iou = np.array([[0.9, 0.6], [0.8, 0.55]])
-        self.assertEqual(greedy_hits(iou).tolist(), [True, True])
-        self.assertEqual(greedy_hits(np.array([[0.9, 0.2], [0.8, 0.3]])).tolist(), [True, False])
-        self.assertEqual(greedy_hits(np.zeros((0, 2))).tolist(), [False, False])
 
 
 class SizeRecallTest(unittest.TestCase):
