@@ -2,7 +2,8 @@
 
 - export_inference(model, path, ...): reparameterise and write one potamoi-1 safetensors file.
 - load_inference(path) -> (InferencePotamoi, metadata, tokenizer bytes).
-- save_checkpoint / load_checkpoint: training-form checkpoints ({"config", "model", ...}).
+- save_checkpoint / load_checkpoint: checkpoints ({"config", "model", ...}; training form,
+  or inference form where "form" is "inference").
 - load_hf_albert(text_encoder, state_dict): Hugging Face AlbertModel / AlbertForMaskedLM names.
 """
 
@@ -61,11 +62,12 @@ def save_checkpoint(model, path, **extra):
 
 
 def load_checkpoint(path, map_location="cpu"):
-    """Returns (training-form Potamoi, checkpoint dict). Accepts {"config","model"} dicts
-    written by save_checkpoint (or the training code)."""
+    """Returns (model, checkpoint dict). Accepts {"config","model"} dicts written by
+    save_checkpoint (or the training code): a training-form Potamoi, or an InferencePotamoi
+    where "form" is "inference" (a run that fine-tuned an export)."""
     ck = torch.load(path, map_location=map_location)
     cfg = validate_config(ck["config"])
-    m = Potamoi(cfg)
+    m = InferencePotamoi(cfg) if ck.get("form") == "inference" else Potamoi(cfg)
     m.load_state_dict(ck["model"])
     return m, ck
 

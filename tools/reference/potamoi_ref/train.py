@@ -7,10 +7,16 @@ joint loss with uncertainty weighting (losses.py), a checkpoint after every epoc
 from another run's checkpoint (`--init`, also at another input size), and a final
 validation evaluation with the best weights.
 
+`--init` also takes an exported potamoi-1 `.safetensors` file (the shipped model): its
+inference form has every BatchNorm and branch folded into plain convolutions, so the run
+trains that form, i.e. frozen-BN fine-tuning (as detectors fine-tune with frozen BN).
+Its checkpoints say `"form": "inference"`; everything that reads checkpoints follows.
+
 Checkpoints are the reference's training-form format (checkpoint.load_checkpoint reads them:
 {"config", "model"}) plus the training state: "loss" (uncertainty weights), "optimizer",
 "epoch" (epoch in progress), "epoch_iter" (batches of it done), "iteration", "rng",
-"tokenizer" (SentencePiece model bytes), "args", "best_fitness", "history".
+"tokenizer" (SentencePiece model bytes), "args", "best_fitness", "history", "form"
+("training", or "inference" for a run fine-tuning an export).
 """
 
 import argparse
@@ -55,7 +61,9 @@ def build_parser():
     p.add_argument("--init", metavar="CKPT",
                    help="fine-tune: start from this training checkpoint's weights, uncertainty "
                    "weights and tokenizer, with a fresh optimizer and schedule; --config may "
-                   "change the input size (e.g. a higher resolution), not the layer sizes")
+                   "change the input size (e.g. a higher resolution), not the layer sizes. "
+                   "An exported .safetensors file is fine-tuned in its folded (frozen-BN) "
+                   "form, its uncertainty weights set from the first batches' losses")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -188,6 +196,45 @@ def fitness(metrics):
     return 0.5 * (o["ap50_95"] or 0.0) + 0.5 * (o["miou"] or 0.0)
 
 
+def load_init_source(path):
+    """--init: {"model", "loss" (None for an export), "tokenizer", "config", "origin", "form"}
+    from a training checkpoint or an exported potamoi-1 .safetensors file."""
+    if path.endswith(".safetensors"):
+        from .checkpoint import load_inference
+        imodel, meta, tok = load_inference(path)
+        return {"model": imodel.state_dict(), "loss": None, "tokenizer": tok, "config": imodel.cfg,
+                "origin": f"version {meta.get('version', '?')}", "form": "inference"}
+    ck = torch.load(path, map_location="cpu")
+    ck.setdefault("form", "training")
+    ck["origin"] = f"iteration {ck.get('iteration', '?')}"
+    return ck
+
+
+def build_model(cfg, form):
+    from .infer import InferencePotamoi
+    from .model import Potamoi
+    if form == "inference":
+        return InferencePotamoi(cfg)
+    if form == "training":
+        return Potamoi(cfg)
+    raise ValueError(f"unknown model form '{form}'")
+
+
+def settle_uncertainty_weights(model, loss_fn, dataset, batches, input_hw, strides):
+    """Sets each task's log-variance s_k to log L_k, the minimiser of its term
+    1/2 e^-s L + 1/2 s, from the mean losses of `batches`: an export carries no uncertainty
+    weights, and starting at s = 0 would weight REC e^1.6 ~ 5x more than the run did."""
+    totals = torch.zeros(2)
+    with torch.no_grad():
+        for idx in batches:
+            batch = D.collate([dataset[i] for i in idx])
+            out = model(*model_inputs(batch, "cpu"))
+            _, parts = loss_fn(out["rec"], [out["seg"]] + list(out.get("seg_aux", [])), batch, input_hw, strides)
+            totals += torch.tensor([parts["rec"], parts["res"]])
+        loss_fn.weighting.log_vars.copy_(torch.log(totals / len(batches)))
+    return loss_fn.weighting.log_vars.tolist()
+
+
 def save_training_checkpoint(path, model, loss_fn, optimizer, tok, args, **state):
     from .checkpoint import save_checkpoint
     tmp = path + ".tmp"
@@ -204,7 +251,6 @@ def _fmt_time(s):
 def train(args, log=print):
     from .evaluate import evaluate_model
     from .losses import PotamoiLoss
-    from .model import Potamoi
 
     torch.set_num_threads(max(1, args.threads))
     os.makedirs(args.out, exist_ok=True)
@@ -227,7 +273,7 @@ def train(args, log=print):
         if args.tokenizer or args.text_init:
             raise ValueError("--init brings its checkpoint's tokenizer and text encoder; "
                              "drop --tokenizer/--text-init")
-        init = torch.load(args.init, map_location="cpu")
+        init = load_init_source(args.init)
         if not init.get("tokenizer"):
             raise ValueError(f"--init: {args.init} carries no tokenizer")
         with open(os.path.join(args.out, TOKENIZER_FILE), "wb") as f:
@@ -245,7 +291,8 @@ def train(args, log=print):
         os.path.join(args.data, "splits", f"{args.val_split}.txt")) else []
     val_ds = D.WaterVGDataset(args.data, args.val_split, cfg, tok, ids=val_ids) if val_ids else None
 
-    model = Potamoi(cfg)
+    form = ck.get("form", "training") if ck else (init["form"] if init else "training")
+    model = build_model(cfg, form)
     if args.text_init and not ck:
         from .checkpoint import load_hf_albert
         loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
@@ -256,10 +303,10 @@ def train(args, log=print):
             model.load_state_dict(fit_spatial_positions(init["model"], model.state_dict()))
         except RuntimeError as e:
             raise ValueError(f"--init: {args.init} does not fit config {cfg['name']}: {e}") from None
-        loss_fn.load_state_dict(init["loss"])
-        log(f"initialised from {args.init} (iteration {init.get('iteration', '?')}, "
-            f"input {'x'.join(map(str, init['config']['input_size']))})")
-        del init
+        if init["loss"] is not None:
+            loss_fn.load_state_dict(init["loss"])
+        log(f"initialised from {args.init} ({init['origin']}, "
+            f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
     opt = torch.optim.SGD(param_groups(model, [loss_fn], args.weight_decay), lr=args.lr,
                           momentum=args.momentum, nesterov=True)
     start_epoch, start_iter, it, best, history = 0, 0, 0, -1.0, []
@@ -287,6 +334,12 @@ def train(args, log=print):
     log(f"config {cfg['name']} input {input_hw[0]}x{input_hw[1]} vision_only={cfg['vision_only']}; "
         f"train {len(train_ds)} samples, {nb} iterations/epoch, {args.epochs} epochs"
         + (f", stopping after {args.max_iters} iterations" if args.max_iters else ""))
+    if init is not None and init["loss"] is None:
+        first = epoch_batches(len(train_ds), args.batch, args.seed, 0)[:4]
+        s_init = settle_uncertainty_weights(model.eval(), loss_fn, train_ds, first, input_hw, strides)
+        log(f"uncertainty weights from {len(first)} batches' losses: s_rec {s_init[0]:+.3f} "
+            f"s_res {s_init[1]:+.3f}")
+    del init
 
     stopped = False
     t_start, it_start = time.time(), it
@@ -336,7 +389,7 @@ def train(args, log=print):
         done_epoch = ei >= len(batches)
         if history_item is not None:
             history.append(dict(history_item, mean_loss=run_loss / max(run_n, 1)))
-        state = {"epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
+        state = {"form": form, "epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
                  "iteration": it, "best_fitness": best, "history": history,
                  "version": f"{cfg['name']}-{os.path.basename(os.path.normpath(args.out))}-it{it}"}
         val_now = val_ds is not None and done_epoch and args.val_every > 0 and (epoch + 1) % args.val_every == 0

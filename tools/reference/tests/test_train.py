@@ -168,6 +168,52 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "init-vo"), "--max-iters", "1",
                              "--vision-only", "--init", os.path.join(base, "last.pt")), log=quiet)
 
+    def test_init_from_an_export_fine_tunes_its_folded_form(self):
+        from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
+        from potamoi_ref.infer import InferencePotamoi
+        base = os.path.join(self.tmp.name, "export-src")
+        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        trained, ck = load_checkpoint(os.path.join(base, "last.pt"))
+        exported = os.path.join(self.tmp.name, "src.safetensors")
+        export_inference(trained, exported, ck["tokenizer"], "src")
+        folded, _, _ = load_inference(exported)
+        out = os.path.join(self.tmp.name, "from-export")
+        lines = []
+        # At lr 0 the folded weights pass through unchanged (nothing is re-estimated: no BN).
+        T.train(args_for(self.data, out, "--max-iters", "2", "--val-every", "0", "--no-final-eval",
+                         "--lr", "0", "--lr-min", "0", "--init", exported), log=lines.append)
+        run = torch.load(os.path.join(out, "last.pt"))
+        self.assertEqual(run["form"], "inference")
+        self.assertEqual(run["tokenizer"], ck["tokenizer"])
+        for k, v in folded.state_dict().items():
+            torch.testing.assert_close(run["model"][k], v, rtol=0, atol=0, msg=k)
+        # The export has no uncertainty weights: they start at log of the first batches' losses.
+        s = run["loss"]["weighting.log_vars"]
+        self.assertTrue(torch.isfinite(s).all())
+        self.assertGreater(float(s.abs().min()), 1e-3)
+        self.assertTrue(any("uncertainty weights from" in line for line in lines))
+        # Every reader of checkpoints follows the form; re-exporting gives the same tensors.
+        model, _ = load_checkpoint(os.path.join(out, "last.pt"))
+        self.assertIsInstance(model, InferencePotamoi)
+        again = os.path.join(self.tmp.name, "again.safetensors")
+        export_inference(model, again, run["tokenizer"], "again")
+        re_folded, _, _ = load_inference(again)
+        for k, v in folded.state_dict().items():
+            torch.testing.assert_close(re_folded.state_dict()[k], v, rtol=0, atol=0, msg=k)
+        # Training moves it (lr > 0), and the run resumes in the same form.
+        moved = os.path.join(self.tmp.name, "from-export-lr")
+        s1 = T.train(args_for(self.data, moved, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                              "--init", exported), log=quiet)
+        self.assertTrue(math.isfinite(s1["final_loss"]))
+        s2 = T.train(args_for(self.data, moved, "--max-iters", "2", "--val-every", "0", "--no-final-eval",
+                              "--resume"), log=quiet)
+        self.assertEqual(s2["iterations"], 2)
+        self.assertEqual(torch.load(os.path.join(moved, "last.pt"))["form"], "inference")
+        with self.assertRaisesRegex(ValueError, "does not fit"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "export-vo"), "--max-iters", "1",
+                             "--vision-only", "--init", exported), log=quiet)
+
     def test_vision_only_and_errors(self):
         out = os.path.join(self.tmp.name, "vo")
         s = T.train(args_for(self.data, out, "--max-iters", "1", "--vision-only", "--val-every", "0",
