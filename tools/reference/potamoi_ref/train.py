@@ -222,8 +222,9 @@ def build_model(cfg, form):
 
 def settle_uncertainty_weights(model, loss_fn, dataset, batches, input_hw, strides):
     """Sets each task's log-variance s_k to log L_k, the minimiser of its term
-    1/2 e^-s L + 1/2 s, from the mean losses of `batches`: an export carries no uncertainty
-    weights, and starting at s = 0 would weight REC e^1.6 ~ 5x more than the run did."""
+    1/2 e^-s L + 1/2 s, from the mean losses of `batches`, where training would drive it: an
+    export carries no uncertainty weights, and s = 0 would weight REC ~5x more than a
+    trained run (s_rec ~1.65)."""
     totals = torch.zeros(2)
     with torch.no_grad():
         for idx in batches:
