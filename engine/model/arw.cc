@@ -8,10 +8,11 @@
 
 namespace potamoi::engine {
 
-absl::StatusOr<Arw> Arw::Build(const WeightFile& w, int stage, int channels) {
+absl::StatusOr<Arw> Arw::Build(const WeightFile& w, int stage, int channels, bool scaled_softmax) {
   Arw m;
   m.stage_ = stage;
   m.channels_ = channels;
+  m.channel_gain_ = scaled_softmax ? channels : 1;
   const std::string p = absl::StrCat("arw.", stage, ".");
   POTAMOI_ASSIGN_OR_RETURN(m.proj_,
                            LoadConv(w, p + "proj", channels, channels, 1, 1, 1, Activation::kGelu));
@@ -39,7 +40,8 @@ void Arw::ForwardAdd(const ForwardContext& ctx, const Tensor& radar, const Tenso
     }
     double total = 0;
     for (int64_t ch = 0; ch < c; ++ch) total += (wb[ch] = std::exp(wb[ch] - mx));
-    for (int64_t ch = 0; ch < c; ++ch) wb[ch] = static_cast<float>(wb[ch] / total);
+    const double scale = channel_gain_ / total;
+    for (int64_t ch = 0; ch < c; ++ch) wb[ch] = static_cast<float>(wb[ch] * scale);
   }
   MulChannel(ctx.op, h, w_ca, h);  // h is now F_R^CW
   const Tensor w_sa = ctx.Alloc({n, 1, radar.h(), radar.w()});

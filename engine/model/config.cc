@@ -53,6 +53,14 @@ class ObjectReader {
     }
     return Float(key, out);
   }
+  absl::Status OptionalString(absl::string_view key, std::string* out,
+                              std::initializer_list<absl::string_view> allowed) {
+    if (!j_.contains(std::string(key))) {
+      known_.insert(std::string(key));
+      return absl::OkStatus();
+    }
+    return String(key, out, allowed);
+  }
   absl::Status Bool(absl::string_view key, bool* out) {
     POTAMOI_ASSIGN_OR_RETURN(const json* v, Field(key));
     if (!v->is_boolean()) return TypeError(key, "bool", *v);
@@ -308,6 +316,8 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.IntList("stem_dims", &c.radar.stem_dims));
     POTAMOI_RETURN_IF_ERROR(o.IntList("dims", &c.radar.dims));
     POTAMOI_RETURN_IF_ERROR(o.IntList("strides", &c.radar.strides));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalString("arw_channel_weights", &c.radar.arw_channel_weights,
+                                             {"softmax", "scaled_softmax"}));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   {

@@ -30,6 +30,9 @@ struct RadarEncoderConfig {
   std::vector<int> stem_dims;  // 2
   std::vector<int> dims;       // 4 (= image dims)
   std::vector<int> strides;    // [1, 2, 2, 2]
+  // ARW's channel weights: "softmax" (the paper's, each ~1/C) or "scaled_softmax" (C x
+  // softmax, mean 1: the paper's form shrinks the radar features ~1e-4, docs/model-format.md).
+  std::string arw_channel_weights = "softmax";
 };
 
 struct TextEncoderConfig {

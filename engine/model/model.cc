@@ -21,7 +21,8 @@ absl::StatusOr<std::unique_ptr<Network>> Network::Build(const ModelConfig& cfg,
     net->radar = std::move(r);
     for (int j = 0; j < 3; ++j) {
       POTAMOI_ASSIGN_OR_RETURN(net->arw[j],
-                               Arw::Build(w, kFusedStages[j], cfg.image.dims[kFusedStages[j]]));
+                               Arw::Build(w, kFusedStages[j], cfg.image.dims[kFusedStages[j]],
+                                          cfg.radar.arw_channel_weights == "scaled_softmax"));
     }
   }
   POTAMOI_ASSIGN_OR_RETURN(net->text, Albert::Build(cfg, w));

@@ -41,6 +41,8 @@ def variant_config(name):
         cfg["mhsca"]["mode"] = "mhca"
     elif name == "tiny_vision":
         cfg["vision_only"] = True
+    elif name == "tiny_arw_scaled":
+        cfg["radar_encoder"]["arw_channel_weights"] = "scaled_softmax"
     elif name == "tiny_wide":
         # Non-square input, deeper stages, attention in two stages, RepCPE twice, 2-conv
         # RepBlocks, other SPPM bins, odd mlp ratio, more classes.
@@ -109,7 +111,7 @@ def write_variant(out, name, seed):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--variants", default="tiny,tiny_mhca,tiny_vision,tiny_wide,nano")
+    ap.add_argument("--variants", default="tiny,tiny_mhca,tiny_vision,tiny_arw_scaled,tiny_wide,nano")
     ap.add_argument("--seed", type=int, default=3)
     a = ap.parse_args()
     torch.set_num_threads(1)

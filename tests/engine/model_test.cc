@@ -153,6 +153,22 @@ TEST(ModelConfig, MaskThresholdIsOptionalAndChecked) {
               HasSubstr("'res_head.mask_threshold': expected float"));
 }
 
+TEST(ModelConfig, ArwChannelWeightsAreOptionalAndChecked) {
+  auto base = nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
+  auto cfg = ParseModelConfig(base);
+  ASSERT_TRUE(cfg.ok()) << cfg.status();
+  EXPECT_EQ(cfg->radar.arw_channel_weights, "softmax");  // absent: the paper's
+  auto j = base;
+  j["radar_encoder"]["arw_channel_weights"] = "scaled_softmax";
+  cfg = ParseModelConfig(j);
+  ASSERT_TRUE(cfg.ok()) << cfg.status();
+  EXPECT_EQ(cfg->radar.arw_channel_weights, "scaled_softmax");
+  j["radar_encoder"]["arw_channel_weights"] = "sigmoid";
+  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+              HasSubstr("'radar_encoder.arw_channel_weights': expected one of [softmax, "
+                        "scaled_softmax], got 'sigmoid'"));
+}
+
 TEST_F(ModelTest, LoadsAndDescribesTheModel) {
   auto m = Model::Load(ModelPath());
   ASSERT_TRUE(m.ok()) << m.status();

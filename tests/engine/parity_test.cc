@@ -3,8 +3,9 @@
 // Fixtures are generated at test time (never committed) into $POTAMOI_FIXTURE_DIR:
 //   reference/  tools/reference/fixtures.py (the `tiny` config, the reference's own
 //               fixture set; inputs from real images, radar and prompts)
-//   engine/     tests/engine/engine_fixtures.py (tiny, tiny_mhca, tiny_vision, tiny_wide,
-//               nano; random inputs, with prompts of length max_tokens, 7 and 2)
+//   engine/     tests/engine/engine_fixtures.py (tiny, tiny_mhca, tiny_vision,
+//               tiny_arw_scaled, tiny_wide, nano; random inputs, with prompts of length max_tokens,
+//               7 and 2)
 // Criterion: max |engine - reference| <= 1e-4 * max |reference| per tensor (text-token
 // tensors compared on real tokens only, since padding rows are meaningless).
 #include <algorithm>
@@ -230,8 +231,8 @@ TEST_P(EngineFixtures, MatchesReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, EngineFixtures,
-                         ::testing::Values("tiny", "tiny_mhca", "tiny_vision", "tiny_wide",
-                                           "nano"));
+                         ::testing::Values("tiny", "tiny_mhca", "tiny_vision", "tiny_arw_scaled",
+                                           "tiny_wide", "nano"));
 
 // Each sample alone gives the same heads as inside the batch.
 TEST(Parity, BatchOfOneMatchesBatch) {

@@ -87,11 +87,22 @@ SCHEMA = {
 
 # Keys a config may leave out (older files, and the argmax default), with their types.
 OPTIONAL = {
+    "radar_encoder": {
+        # ARW's channel weights: the paper's softmax over C (each ~1/C), or that softmax
+        # times C (mean 1), which keeps the radar features' scale (docs/model-format.md).
+        "arw_channel_weights": ("softmax", "scaled_softmax"),
+    },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
     },
 }
 MASK_THRESHOLD_DEFAULT = 0.5
+ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
+
+
+def arw_scaled_softmax(cfg):
+    """True when ARW's channel weights are C x softmax (config radar_encoder.arw_channel_weights)."""
+    return cfg["radar_encoder"].get("arw_channel_weights", ARW_CHANNEL_WEIGHTS_DEFAULT) == "scaled_softmax"
 
 
 def mask_threshold(cfg):

@@ -11,7 +11,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from .albert import AlbertEncoder
-from .config import stage_hw
+from .config import arw_scaled_softmax, stage_hw
 from .layers import ConvAct
 
 FUSED_STAGES = (1, 2, 3)  # 0-based image stages fused with radar and text (paper stages 2-4)
@@ -145,16 +145,22 @@ class IRadarEncoder(nn.Module):
 
 class ARW(nn.Module):
     """Adaptive radar weighting (paper eq. 1-2 with spec §8.6). No BN: the same module serves
-    the training and the inference form."""
+    the training and the inference form. The paper's channel weights are a softmax over C,
+    ~1/C each, and the spatial weight is computed from the features they shrank, so the
+    output is ~1e-4 of the input and trained models ignore the radar (docs/model-card.md);
+    `scaled_softmax` multiplies the softmax by C (mean weight 1) to keep the scale."""
 
-    def __init__(self, c):
+    def __init__(self, c, scaled_softmax=False):
         super().__init__()
         self.proj = ConvAct(c, c, 1, act="gelu")
         self.spatial = ConvAct(c, 1, 1, act="gelu")
+        self.channel_gain = float(c) if scaled_softmax else 1.0
 
     def forward(self, r):
         h = self.proj(r)                                           # F^_R  [B, C, H, W]
         w_ca = torch.softmax(h.mean((2, 3), keepdim=True), dim=1)  # W_CA  [B, C, 1, 1]
+        if self.channel_gain != 1.0:
+            w_ca = w_ca * self.channel_gain
         cw = h * w_ca                                              # F_R^CW
         return cw * self.spatial(cw)                               # W_SA [B, 1, H, W]
 
@@ -387,7 +393,8 @@ class InferencePotamoi(nn.Module):
         self.vision_only = cfg["vision_only"]
         if not self.vision_only:
             self.rad = IRadarEncoder(cfg["radar_encoder"])
-            self.arw = nn.ModuleDict({str(i): ARW(ie["dims"][i]) for i in FUSED_STAGES})
+            self.arw = nn.ModuleDict({str(i): ARW(ie["dims"][i], arw_scaled_softmax(cfg))
+                                      for i in FUSED_STAGES})
         self.txt = AlbertEncoder(dict(te, type_vocab_size=0, pooler=False))
         self.mode = ms["mode"]
         fuse = {}

@@ -11,7 +11,7 @@ import torch.nn as nn
 
 from . import infer
 from .albert import AlbertEncoder
-from .config import stage_hw
+from .config import arw_scaled_softmax, stage_hw
 from .fastvit import FastViT
 from .fusion import MHCA, MHSCA
 from .heads import RecHead, ResHead
@@ -32,7 +32,8 @@ class Potamoi(nn.Module):
         self.vision_only = cfg["vision_only"]
         if not self.vision_only:
             self.rad = RadarEncoder(cfg["radar_encoder"])
-            self.arw = nn.ModuleDict({str(i): infer.ARW(ie["dims"][i]) for i in FUSED_STAGES})
+            self.arw = nn.ModuleDict({str(i): infer.ARW(ie["dims"][i], arw_scaled_softmax(cfg))
+                                      for i in FUSED_STAGES})
         self.txt = AlbertEncoder(te)
         self.txt_proj = nn.ModuleDict({str(i): nn.Linear(te["hidden_size"], ie["dims"][i]) for i in FUSED_STAGES})
         self.mode = ms["mode"]

@@ -42,6 +42,16 @@ class ConfigTest(unittest.TestCase):
         with self.assertRaisesRegex(ConfigError, "max_tokens"):
             validate_config(c)
 
+    def test_optional_arw_channel_weights(self):
+        from potamoi_ref.config import arw_scaled_softmax
+        c = load_config("tiny")
+        self.assertFalse(arw_scaled_softmax(c))  # absent: the paper's softmax
+        c["radar_encoder"]["arw_channel_weights"] = "scaled_softmax"
+        self.assertTrue(arw_scaled_softmax(validate_config(c)))
+        c["radar_encoder"]["arw_channel_weights"] = "sigmoid"
+        with self.assertRaisesRegex(ConfigError, "arw_channel_weights"):
+            validate_config(c)
+
     def test_optional_mask_threshold(self):
         from potamoi_ref.config import mask_threshold
         c = load_config("tiny")

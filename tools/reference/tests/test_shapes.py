@@ -61,3 +61,38 @@ class ShapeTest(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class ArwScaleTest(unittest.TestCase):
+    """The paper's ARW shrinks the radar features ~C-fold twice over; the scaled softmax
+    keeps them at the input's scale (why: docs/model-card.md, "The radar is not used")."""
+
+    def test_scaled_softmax_keeps_the_feature_scale(self):
+        from potamoi_ref.infer import ARW
+        torch.manual_seed(0)
+        c = 64
+        r = torch.randn(2, c, 10, 12)
+        paper, scaled = ARW(c), ARW(c, scaled_softmax=True)
+        scaled.load_state_dict(paper.state_dict())
+        with torch.no_grad():
+            h = paper.proj(r)
+            w_paper = torch.softmax(h.mean((2, 3), keepdim=True), dim=1)
+            cw = h * w_paper * c
+            expected = cw * scaled.spatial(cw)  # eq. 1-2 with W_CA = C x softmax
+            torch.testing.assert_close(scaled(r), expected)
+            rms = lambda x: float(x.pow(2).mean().sqrt())  # noqa: E731
+            # At PyTorch's default init: paper ~3e-4 of the input, scaled ~5e-2 (the GELU
+            # spatial gate of small values still halves and shrinks it).
+            self.assertLess(rms(paper(r)), 1e-3 * rms(r))
+            self.assertGreater(rms(scaled(r)), 1e-2 * rms(r))
+
+    def test_config_switches_every_fused_stage(self):
+        cfg = load_config("tiny")
+        cfg["radar_encoder"]["arw_channel_weights"] = "scaled_softmax"
+        m = Potamoi(cfg)
+        gains = [a.channel_gain for a in m.arw.values()]
+        self.assertEqual(gains, [float(cfg["image_encoder"]["dims"][i]) for i in (1, 2, 3)])
+        self.assertEqual([a.channel_gain for a in Potamoi(load_config("tiny")).arw.values()], [1.0] * 3)
+        # The inference form follows (reparameterize keeps the config).
+        from potamoi_ref.reparam import reparameterize
+        self.assertEqual([a.channel_gain for a in reparameterize(m).arw.values()], gains)
