@@ -61,13 +61,22 @@ def save_checkpoint(model, path, **extra):
     torch.save(dict(extra, config=model.cfg, model=model.state_dict()), path)
 
 
+def model_for_form(cfg, form):
+    """An empty model of a checkpoint's form: "training" (Potamoi) or "inference"."""
+    if form == "inference":
+        return InferencePotamoi(cfg)
+    if form == "training":
+        return Potamoi(cfg)
+    raise ValueError(f"unknown model form '{form}'")
+
+
 def load_checkpoint(path, map_location="cpu"):
     """Returns (model, checkpoint dict). Accepts {"config","model"} dicts written by
     save_checkpoint (or the training code): a training-form Potamoi, or an InferencePotamoi
     where "form" is "inference" (a run that fine-tuned an export)."""
     ck = torch.load(path, map_location=map_location)
     cfg = validate_config(ck["config"])
-    m = InferencePotamoi(cfg) if ck.get("form") == "inference" else Potamoi(cfg)
+    m = model_for_form(cfg, ck.get("form", "training"))
     m.load_state_dict(ck["model"])
     return m, ck
 

@@ -210,14 +210,9 @@ def load_init_source(path):
     return ck
 
 
-def build_model(cfg, form):
-    from .infer import InferencePotamoi
-    from .model import Potamoi
-    if form == "inference":
-        return InferencePotamoi(cfg)
-    if form == "training":
-        return Potamoi(cfg)
-    raise ValueError(f"unknown model form '{form}'")
+def joint_loss(loss_fn, out, batch, input_hw, strides):
+    """(loss, parts) of one forward's output; the RES loss also sees the auxiliary heads."""
+    return loss_fn(out["rec"], [out["seg"]] + list(out.get("seg_aux", [])), batch, input_hw, strides)
 
 
 def settle_uncertainty_weights(model, loss_fn, dataset, batches, input_hw, strides):
@@ -229,8 +224,7 @@ def settle_uncertainty_weights(model, loss_fn, dataset, batches, input_hw, strid
     with torch.no_grad():
         for idx in batches:
             batch = D.collate([dataset[i] for i in idx])
-            out = model(*model_inputs(batch, "cpu"))
-            _, parts = loss_fn(out["rec"], [out["seg"]] + list(out.get("seg_aux", [])), batch, input_hw, strides)
+            _, parts = joint_loss(loss_fn, model(*model_inputs(batch, "cpu")), batch, input_hw, strides)
             totals += torch.tensor([parts["rec"], parts["res"]])
         loss_fn.weighting.log_vars.copy_(torch.log(totals / len(batches)))
     return loss_fn.weighting.log_vars.tolist()
@@ -250,6 +244,7 @@ def _fmt_time(s):
 
 
 def train(args, log=print):
+    from .checkpoint import model_for_form
     from .evaluate import evaluate_model
     from .losses import PotamoiLoss
 
@@ -293,7 +288,7 @@ def train(args, log=print):
     val_ds = D.WaterVGDataset(args.data, args.val_split, cfg, tok, ids=val_ids) if val_ids else None
 
     form = ck.get("form", "training") if ck else (init["form"] if init else "training")
-    model = build_model(cfg, form)
+    model = model_for_form(cfg, form)
     if args.text_init and not ck:
         from .checkpoint import load_hf_albert
         loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
@@ -360,7 +355,7 @@ def train(args, log=print):
             for g in opt.param_groups:
                 g["lr"] = lr
             out = model(*model_inputs(batch, "cpu"))
-            loss, parts = loss_fn(out["rec"], [out["seg"]] + list(out.get("seg_aux", [])), batch, input_hw, strides)
+            loss, parts = joint_loss(loss_fn, out, batch, input_hw, strides)
             if not torch.isfinite(loss):
                 raise FloatingPointError(f"non-finite loss at iteration {it}: {parts}")
             opt.zero_grad(set_to_none=True)
