@@ -45,21 +45,13 @@ class ObjectReader {
     *out = v->get<float>();
     return absl::OkStatus();
   }
-  // Leaves *out as it is when the key is absent.
+  // The Optional* readers leave *out as it is when the key is absent.
   absl::Status OptionalFloat(absl::string_view key, float* out) {
-    if (!j_.contains(std::string(key))) {
-      known_.insert(std::string(key));
-      return absl::OkStatus();
-    }
-    return Float(key, out);
+    return Absent(key) ? absl::OkStatus() : Float(key, out);
   }
   absl::Status OptionalString(absl::string_view key, std::string* out,
                               std::initializer_list<absl::string_view> allowed) {
-    if (!j_.contains(std::string(key))) {
-      known_.insert(std::string(key));
-      return absl::OkStatus();
-    }
-    return String(key, out, allowed);
+    return Absent(key) ? absl::OkStatus() : String(key, out, allowed);
   }
   absl::Status Bool(absl::string_view key, bool* out) {
     POTAMOI_ASSIGN_OR_RETURN(const json* v, Field(key));
@@ -124,6 +116,11 @@ class ObjectReader {
   }
 
  private:
+  // Records the key as known; true when the object does not have it.
+  bool Absent(absl::string_view key) {
+    known_.insert(std::string(key));
+    return !j_.contains(std::string(key));
+  }
   std::string Path(absl::string_view key) const { return prefix_ + std::string(key); }
   absl::Status TypeError(absl::string_view key, absl::string_view type, const json& v) const {
     return absl::InvalidArgumentError(
