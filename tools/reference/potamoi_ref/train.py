@@ -63,7 +63,12 @@ def build_parser():
                    "weights and tokenizer, with a fresh optimizer and schedule; --config may "
                    "change the input size (e.g. a higher resolution), not the layer sizes. "
                    "An exported .safetensors file is fine-tuned in its folded (frozen-BN) "
-                   "form, its uncertainty weights set from the first batches' losses")
+                   "form, its uncertainty weights set from the first batches' losses. With "
+                   "--vision-only, a source with a radar branch gives all but that branch")
+    p.add_argument("--reinit", action="append", default=[], metavar="PREFIX",
+                   help="with --init: parameters whose names start with PREFIX (e.g. 'arw.') "
+                   "keep this run's fresh initialisation instead of the source's weights; "
+                   "repeatable")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -146,6 +151,29 @@ def fit_spatial_positions(state, target):
                 and v.shape[:2] == want.shape[:2] and v.shape != want.shape):
             out[k] = resize_pos(v, tuple(want.shape[-2:])).contiguous()
     return out
+
+
+RADAR_BRANCH_PREFIXES = ("rad.", "arw.")
+
+
+def init_state_for(source, fresh, vision_only, reinit=()):
+    """The state --init loads into a fresh model (its state dict `fresh`): the source's
+    tensors, less the radar branch when this run is vision-only (a VVG twin of an FVG run),
+    with `reinit` prefixes taken from `fresh` (a part restarted, e.g. ARW under another
+    channel weighting). Returns (state, names of source tensors left out)."""
+    state, left_out = {}, []
+    for k, v in source.items():
+        if vision_only and k.startswith(RADAR_BRANCH_PREFIXES) and k not in fresh:
+            left_out.append(k)
+        else:
+            state[k] = v
+    for prefix in reinit:
+        names = [k for k in fresh if k.startswith(prefix)]
+        if not names:
+            raise ValueError(f"--reinit {prefix}: no parameter of the model starts with it")
+        for k in names:
+            state[k] = fresh[k]
+    return state, left_out
 
 
 def param_groups(model, extra_modules=(), weight_decay=5e-4):
@@ -294,11 +322,19 @@ def train(args, log=print):
         loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
         log(f"text encoder initialised from {args.text_init} ({len(loaded)} tensors)")
     loss_fn = PotamoiLoss(cfg)
+    if args.reinit and not args.init:
+        raise ValueError("--reinit needs --init (and no --resume)")
     if init is not None:
+        fresh = model.state_dict()
+        state, left_out = init_state_for(init["model"], fresh, cfg["vision_only"], args.reinit)
         try:
-            model.load_state_dict(fit_spatial_positions(init["model"], model.state_dict()))
+            model.load_state_dict(fit_spatial_positions(state, fresh))
         except RuntimeError as e:
             raise ValueError(f"--init: {args.init} does not fit config {cfg['name']}: {e}") from None
+        if left_out:
+            log(f"--init: vision-only run, {len(left_out)} radar-branch tensors of the source left out")
+        if args.reinit:
+            log(f"--init: fresh initialisation kept for {', '.join(args.reinit)}")
         if init["loss"] is not None:
             loss_fn.load_state_dict(init["loss"])
         log(f"initialised from {args.init} ({init['origin']}, "

@@ -163,10 +163,47 @@ class SmokeTrainTest(unittest.TestCase):
         self.assertGreater(resized, 0)
         torch.testing.assert_close(ck["loss"]["weighting.log_vars"], src["loss"]["weighting.log_vars"])
         self.assertTrue(any("initialised from" in line for line in lines))
-        # A checkpoint of another architecture (here: with radar, into vision-only) is refused.
+        # Layers of other sizes are refused.
         with self.assertRaisesRegex(ValueError, "does not fit"):
-            T.train(args_for(self.data, os.path.join(self.tmp.name, "init-vo"), "--max-iters", "1",
-                             "--vision-only", "--init", os.path.join(base, "last.pt")), log=quiet)
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "init-wide"), "--max-iters", "1",
+                             "--config", "nano", "--init", os.path.join(base, "last.pt")), log=quiet)
+
+    def test_init_of_a_vision_only_twin_and_of_a_restarted_part(self):
+        base = os.path.join(self.tmp.name, "twin-src")
+        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        src = torch.load(os.path.join(base, "last.pt"))["model"]
+        frozen = ("--max-iters", "1", "--val-every", "0", "--no-final-eval", "--lr", "0", "--lr-min", "0")
+
+        def weights(k):  # BN statistics move at lr 0; weights do not
+            return src[k].is_floating_point() and "running" not in k
+
+        # A vision-only run from a camera + radar run: everything but the radar branch.
+        lines = []
+        T.train(args_for(self.data, os.path.join(self.tmp.name, "twin"), *frozen, "--vision-only",
+                         "--init", os.path.join(base, "last.pt")), log=lines.append)
+        twin = torch.load(os.path.join(self.tmp.name, "twin", "last.pt"))["model"]
+        radar = [k for k in src if k.startswith(T.RADAR_BRANCH_PREFIXES)]
+        self.assertTrue(radar)
+        self.assertEqual(set(twin), set(src) - set(radar))
+        for k in filter(weights, twin):
+            torch.testing.assert_close(twin[k], src[k], rtol=0, atol=0, msg=k)
+        self.assertTrue(any(f"{len(radar)} radar-branch tensors" in line for line in lines))
+        # --reinit arw.: ARW starts afresh, the rest from the source.
+        T.train(args_for(self.data, os.path.join(self.tmp.name, "re-arw"), *frozen, "--reinit", "arw.",
+                         "--seed", "11", "--init", os.path.join(base, "last.pt")), log=quiet)
+        re_arw = torch.load(os.path.join(self.tmp.name, "re-arw", "last.pt"))["model"]
+        for k in filter(weights, src):
+            if k.startswith("arw.") and k.endswith("weight"):
+                self.assertFalse(torch.equal(re_arw[k], src[k]), k)
+            elif not k.startswith("arw."):
+                torch.testing.assert_close(re_arw[k], src[k], rtol=0, atol=0, msg=k)
+        with self.assertRaisesRegex(ValueError, "no parameter"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "re-none"), *frozen, "--reinit", "nope.",
+                             "--init", os.path.join(base, "last.pt")), log=quiet)
+        with self.assertRaisesRegex(ValueError, "needs --init"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "re-alone"), *frozen, "--reinit", "arw."),
+                    log=quiet)
 
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
@@ -210,9 +247,13 @@ class SmokeTrainTest(unittest.TestCase):
                               "--resume"), log=quiet)
         self.assertEqual(s2["iterations"], 2)
         self.assertEqual(torch.load(os.path.join(moved, "last.pt"))["form"], "inference")
-        with self.assertRaisesRegex(ValueError, "does not fit"):
-            T.train(args_for(self.data, os.path.join(self.tmp.name, "export-vo"), "--max-iters", "1",
-                             "--vision-only", "--init", exported), log=quiet)
+        # Its vision-only twin: the folded form less the radar branch.
+        T.train(args_for(self.data, os.path.join(self.tmp.name, "export-vo"), "--max-iters", "1",
+                         "--vision-only", "--val-every", "0", "--no-final-eval", "--init", exported),
+                log=quiet)
+        vo = torch.load(os.path.join(self.tmp.name, "export-vo", "last.pt"))
+        self.assertEqual(vo["form"], "inference")
+        self.assertFalse(any(k.startswith(T.RADAR_BRANCH_PREFIXES) for k in vo["model"]))
 
     def test_vision_only_and_errors(self):
         out = os.path.join(self.tmp.name, "vo")
