@@ -13,6 +13,13 @@ header: the loaders read an empty point cloud, so the radar maps are all zero.
 `compare` reports, over the prompts of the first file, how often the top box stays put
 (within 0.5 px; prompts without a box in either file are counted apart), how much the scores of boxes that stay put change, and how many union
 masks change and by how many pixels.
+`magnitudes` runs the reference model (an export or a checkpoint) on the first N samples
+of a split and prints, at each fused stage, the RMS of what ARW adds to the image
+features beside the RMS of those features: a ratio near 1e-4 means the radar cannot
+matter, whatever the training did.
+
+  /usr/bin/python3 tools/reference/radar_ablation.py magnitudes --model M.safetensors \
+      --data DS [--split test] [--n 16]
 """
 
 import argparse
@@ -99,6 +106,35 @@ def format_comparison(r):
     return "\n".join(lines)
 
 
+def load_any_model(path):
+    """(model, tokenizer bytes) from an export (.safetensors) or a checkpoint (.pt)."""
+    if path.endswith(".safetensors"):
+        from potamoi_ref.checkpoint import load_inference
+        model, _, tok = load_inference(path)
+        return model, tok
+    from potamoi_ref.checkpoint import load_checkpoint
+    model, ck = load_checkpoint(path)
+    return model, ck.get("tokenizer")
+
+
+def arw_magnitudes(model, tokenizer_bytes, root, split, n):
+    """{stage: (RMS of ARW's output, RMS of the image features it is added to)} over the
+    first n samples of the split, one batch."""
+    import torch
+
+    from potamoi_ref.infer import FUSED_STAGES
+    from potamoi_ref.tokenizer import Tokenizer
+    from potamoi_ref.train import model_inputs
+    if model.cfg["vision_only"]:
+        raise ValueError("a vision-only model has no radar branch")
+    ds = D.WaterVGDataset(root, split, model.cfg, Tokenizer(tokenizer_bytes, model.cfg["max_tokens"]))
+    batch = D.collate([ds[i] for i in range(min(n, len(ds)))])
+    with torch.no_grad():
+        taps, _ = model.eval().forward_debug(*model_inputs(batch, "cpu"))
+    rms = (lambda x: float(x.pow(2).mean().sqrt()))
+    return {i: (rms(taps[f"rad.arw{i}"]), rms(taps[f"img.stage{i}"])) for i in FUSED_STAGES}
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -108,7 +144,17 @@ def main(argv=None):
     c = sub.add_parser("compare", help="two prediction files, prompt by prompt")
     c.add_argument("--predictions", action="append", required=True, help="with, then without radar")
     c.add_argument("--json")
+    g = sub.add_parser("magnitudes", help="RMS of ARW's output against the image features")
+    g.add_argument("--model", required=True, help="an export (.safetensors) or a checkpoint (.pt)")
+    g.add_argument("--data", required=True)
+    g.add_argument("--split", default="test")
+    g.add_argument("--n", type=int, default=16)
     a = p.parse_args(argv)
+    if a.cmd == "magnitudes":
+        model, tok = load_any_model(a.model)
+        for i, (arw, img) in arw_magnitudes(model, tok, a.data, a.split, a.n).items():
+            print(f"stage {i}: ARW output RMS {arw:.2e}, image features RMS {img:.2e}, ratio {arw / img:.1e}")
+        return 0
     if a.cmd == "strip":
         print(f"{strip_radar(a.data, a.out)} radar files written to {a.out}/radar")
         return 0

@@ -68,5 +68,35 @@ class CompareTest(unittest.TestCase):
             RA.compare(a, {"p0": b["p0"]})
 
 
+class MagnitudesTest(unittest.TestCase):
+    def test_the_paper_arw_passes_on_less_than_the_scaled_one(self):
+        import torch
+
+        from potamoi_ref.config import load_config, validate_config
+        from potamoi_ref.model import Potamoi
+        from potamoi_ref.tokenizer import train_sentencepiece
+        torch.manual_seed(0)
+        with tempfile.TemporaryDirectory() as tmp:
+            write_tiny_dataset(tmp)
+            prompts = [D.read_annotation(tmp, i)["prompt"] for i in D.read_split(tmp, "train")]
+            tok = train_sentencepiece(prompts * 10, 60)
+            ratios = {}
+            for weights in ("softmax", "scaled_softmax"):
+                cfg = load_config("tiny")
+                cfg["input_size"] = [64, 64]
+                cfg["radar_encoder"]["arw_channel_weights"] = weights
+                torch.manual_seed(0)
+                got = RA.arw_magnitudes(Potamoi(validate_config(cfg)), tok, tmp, "train", 2)
+                self.assertEqual(len(got), 3)
+                for arw, img in got.values():
+                    self.assertTrue(np.isfinite(arw) and arw > 0 and img > 0)
+                ratios[weights] = max(arw / img for arw, img in got.values())
+            self.assertLess(ratios["softmax"] * 10, ratios["scaled_softmax"])
+            cfg = load_config("tiny")
+            cfg["input_size"], cfg["vision_only"] = [64, 64], True
+            with self.assertRaisesRegex(ValueError, "vision-only"):
+                RA.arw_magnitudes(Potamoi(validate_config(cfg)), tok, tmp, "train", 2)
+
+
 if __name__ == "__main__":
     unittest.main()
