@@ -106,28 +106,16 @@ def format_comparison(r):
     return "\n".join(lines)
 
 
-def load_any_model(path):
-    """(model, tokenizer bytes) from an export (.safetensors) or a checkpoint (.pt)."""
-    if path.endswith(".safetensors"):
-        from potamoi_ref.checkpoint import load_inference
-        model, _, tok = load_inference(path)
-        return model, tok
-    from potamoi_ref.checkpoint import load_checkpoint
-    model, ck = load_checkpoint(path)
-    return model, ck.get("tokenizer")
-
-
-def arw_magnitudes(model, tokenizer_bytes, root, split, n):
+def arw_magnitudes(model, tokenizer, root, split, n):
     """{stage: (RMS of ARW's output, RMS of the image features it is added to)} over the
     first n samples of the split, one batch."""
     import torch
 
     from potamoi_ref.infer import FUSED_STAGES
-    from potamoi_ref.tokenizer import Tokenizer
     from potamoi_ref.train import model_inputs
     if model.cfg["vision_only"]:
         raise ValueError("a vision-only model has no radar branch")
-    ds = D.WaterVGDataset(root, split, model.cfg, Tokenizer(tokenizer_bytes, model.cfg["max_tokens"]))
+    ds = D.WaterVGDataset(root, split, model.cfg, tokenizer)
     batch = D.collate([ds[i] for i in range(min(n, len(ds)))])
     with torch.no_grad():
         taps, _ = model.eval().forward_debug(*model_inputs(batch, "cpu"))
@@ -151,7 +139,8 @@ def main(argv=None):
     g.add_argument("--n", type=int, default=16)
     a = p.parse_args(argv)
     if a.cmd == "magnitudes":
-        model, tok = load_any_model(a.model)
+        from potamoi_ref.evaluate import load_model_any
+        model, tok = load_model_any(a.model)
         for i, (arw, img) in arw_magnitudes(model, tok, a.data, a.split, a.n).items():
             print(f"stage {i}: ARW output RMS {arw:.2e}, image features RMS {img:.2e}, ratio {arw / img:.1e}")
         return 0

@@ -74,12 +74,12 @@ class MagnitudesTest(unittest.TestCase):
 
         from potamoi_ref.config import load_config, validate_config
         from potamoi_ref.model import Potamoi
-        from potamoi_ref.tokenizer import train_sentencepiece
+        from potamoi_ref.tokenizer import Tokenizer, train_sentencepiece
         torch.manual_seed(0)
         with tempfile.TemporaryDirectory() as tmp:
             write_tiny_dataset(tmp)
             prompts = [D.read_annotation(tmp, i)["prompt"] for i in D.read_split(tmp, "train")]
-            tok = train_sentencepiece(prompts * 10, 60)
+            tok = Tokenizer(train_sentencepiece(prompts * 10, 60), load_config("tiny")["max_tokens"])
             ratios = {}
             for weights in ("softmax", "scaled_softmax"):
                 cfg = load_config("tiny")
