@@ -13,6 +13,12 @@ namespace {
 
 using metrics::Method;
 
+// A client's deadline travels as a relative timeout (grpc-timeout), so the server's copy
+// starts when the headers arrive, a little after the client's. When the client's own timer
+// fires first, its cancel reaches us just before our deadline (0.3-0.5 ms early on a loaded
+// loopback): a cancel that close to the deadline is counted as that deadline.
+constexpr absl::Duration kDeadlineSkew = absl::Milliseconds(20);
+
 // Constant-time comparison, so the token cannot be guessed byte by byte from timings.
 bool SecureEquals(std::string_view a, std::string_view b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
@@ -48,7 +54,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
       control = control_;
     }
     if (control == nullptr) return;
-    const bool expired = service_->clock().Now() >= DeadlineOf(*context_);
+    const bool expired = service_->clock().Now() + kDeadlineSkew >= DeadlineOf(*context_);
     control->Cancel(expired ? absl::DeadlineExceededError("deadline exceeded")
                             : absl::CancelledError("cancelled by the client"));
   }

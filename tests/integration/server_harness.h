@@ -176,8 +176,18 @@ struct AsyncGround {
   grpc::Status status;
   absl::Notification done;
   std::atomic<int> answers{0};
+  bool started = false;
+
+  // A test that stops early (a failed ASSERT) must not free the context of a call still
+  // in flight.
+  ~AsyncGround() {
+    if (!started || done.HasBeenNotified()) return;
+    context.TryCancel();
+    done.WaitForNotification();
+  }
 
   void Start(v1::Grounding::Stub& stub) {
+    started = true;
     stub.async()->Ground(&context, &request, &response, [this](grpc::Status s) {
       status = std::move(s);
       answers.fetch_add(1);
