@@ -16,6 +16,9 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
       ->check(CLI::IsMember({"none", "union", "per-target"}));
   app->add_option("--nms-iou", flags->nms_iou, "NMS IoU threshold; 0 = server default (0.7)")
       ->check(CLI::Range(0.0f, 1.0f));
+  app->add_option("--radar-region", flags->radar_region,
+                  "radar points a target's range comes from: box (default) or mask")
+      ->check(CLI::IsMember({"box", "mask"}));
 }
 
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
@@ -30,6 +33,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
   } else {
     o.set_mask_output(v1::MASK_OUTPUT_UNION);
   }
+  o.set_radar_region(flags.radar_region == "mask" ? v1::RADAR_REGION_MASK : v1::RADAR_REGION_BOX);
   return o;
 }
 

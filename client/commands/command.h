@@ -46,6 +46,7 @@ struct GroundOptionFlags {
   float score_threshold = 0;  // 0 = server default
   unsigned max_targets = 0;
   std::string mask_output = "union";  // none | union | per-target
+  std::string radar_region = "box";   // box | mask
   float nms_iou = 0;
 };
 void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags);

@@ -93,6 +93,7 @@ class EngineImpl {
   post::BoxDecoder boxes_;
   post::MaskDecoder masks_;
   std::vector<post::Detection> detections_;
+  std::vector<post::RadarReturn> radar_returns_;
   double last_text_ms_ = 0, last_post_ms_ = 0;
   bool has_run_ = false;
 };
@@ -255,8 +256,9 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
   }
   boxes_.Decode(levels, model_->reg_max(), g,
                 {o.score_threshold, o.nms_iou_threshold, o.max_targets}, &detections_);
-  const bool need_mask =
-      o.mask_mode != MaskMode::kNone || (!detections_.empty() && !s.projected_points.empty());
+  const bool has_radar = !detections_.empty() && !s.projected_points.empty();
+  const bool radar_by_mask = o.radar_region == RadarRegion::kMask;
+  const bool need_mask = o.mask_mode != MaskMode::kNone || (has_radar && radar_by_mask);
   if (need_mask) {
     const Tensor seg = out.seg.Sample(b);
     masks_.DecodeUnion(seg.data(), static_cast<int>(seg.c()), g, model_->cfg().res.mask_threshold);
@@ -267,8 +269,11 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     GroundedTarget& t = r->targets[i];
     t.box = detections_[i].box;
     t.score = detections_[i].score;
-    if (need_mask && !s.projected_points.empty()) {
-      const post::TargetRadar radar = masks_.TargetRadarStats(t.box, s.projected_points);
+    if (has_radar) {
+      const post::TargetRadar radar =
+          radar_by_mask ? masks_.TargetRadarStats(t.box, s.projected_points)
+                        : post::BoxRadarStats(t.box, s.projected_points, s.original_width,
+                                              s.original_height, &radar_returns_);
       t.radar_point_count = radar.count;
       t.range_m = radar.range_m;
       t.radial_velocity_mps = radar.velocity_mps;

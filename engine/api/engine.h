@@ -56,11 +56,19 @@ struct GroundInput {
 
 enum class MaskMode { kNone, kUnion, kPerTarget };
 
+// Which radar points a target's range and speed come from (docs/api.md). kBox: every
+// point inside its box; kMask: those in the predicted mask within the box, the box's when
+// the mask holds none. With the shipped model's masks the box is the more accurate
+// (docs/engine.md, post-processing); kMask keeps a nearer, unreferred object that
+// overlaps the box out, when the mask head is trusted.
+enum class RadarRegion { kBox, kMask };
+
 struct RunOptions {
   float score_threshold = 0.25f;
   float nms_iou_threshold = 0.7f;
   int max_targets = 100;
   MaskMode mask_mode = MaskMode::kUnion;
+  RadarRegion radar_region = RadarRegion::kBox;
 };
 
 struct LoadOptions {
@@ -95,11 +103,11 @@ struct PreparedSample {
 struct GroundedTarget {
   std::array<float, 4> box{};  // x1, y1, x2, y2 in original pixels
   float score = 0;
-  // Medians over the nearest cluster of radar points in the mask within the box
+  // Medians over the nearest cluster of the radar points in the run's RadarRegion
   // (engine/post/radar_cluster.h); radar_point_count is that cluster's size.
   float range_m = 0, radial_velocity_mps = 0;
   int radar_point_count = 0;
-  bool radar_from_box = false;  // the mask held no point: the box's points were used
+  bool radar_from_box = false;  // the box's points were used (kBox, or kMask's fallback)
   data::RleMask mask;           // only with MaskMode::kPerTarget
 };
 

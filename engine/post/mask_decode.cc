@@ -137,29 +137,49 @@ data::RleMask MaskDecoder::TargetRle(const std::array<float, 4>& box) const {
   return Encode(p[0], p[2], p[1], p[3]);
 }
 
-TargetRadar MaskDecoder::TargetRadarStats(const std::array<float, 4>& box,
-                                          std::span<const PreparedSample::ProjectedPoint> points) {
-  TargetRadar r;
-  if (width() == 0 || height() == 0) return r;
-  const auto p = BoxPixels(box, width(), height());
-  returns_.clear();
-  for (const bool in_mask_only : {true, false}) {
-    for (const auto& pt : points) {
-      const int x = static_cast<int>(std::floor(pt.u)), y = static_cast<int>(std::floor(pt.v));
-      if (x < p[0] || x >= p[2] || y < p[1] || y >= p[3]) continue;
-      if (in_mask_only && !At(x, y)) continue;
-      returns_.push_back({pt.range, pt.velocity});
-    }
-    if (!returns_.empty()) {
-      r.from_box = !in_mask_only;
-      break;
-    }
+namespace {
+
+// The points whose pixel (floor(u), floor(v)) lies in the box pixels p and passes keep.
+template <typename Keep>
+void CollectReturns(const std::array<int, 4>& p,
+                    std::span<const PreparedSample::ProjectedPoint> points, Keep keep,
+                    std::vector<RadarReturn>* out) {
+  out->clear();
+  for (const auto& pt : points) {
+    const int x = static_cast<int>(std::floor(pt.u)), y = static_cast<int>(std::floor(pt.v));
+    if (x < p[0] || x >= p[2] || y < p[1] || y >= p[3] || !keep(x, y)) continue;
+    out->push_back({pt.range, pt.velocity});
   }
-  const RadarCluster c = NearestRadarCluster(&returns_);
+}
+
+TargetRadar FromCluster(std::vector<RadarReturn>* returns, bool from_box) {
+  const RadarCluster c = NearestRadarCluster(returns);
+  TargetRadar r;
   r.count = c.count;
   r.range_m = c.range_m;
   r.velocity_mps = c.velocity_mps;
+  r.from_box = from_box && c.count > 0;
   return r;
+}
+
+}  // namespace
+
+TargetRadar BoxRadarStats(const std::array<float, 4>& box,
+                          std::span<const PreparedSample::ProjectedPoint> points, int width,
+                          int height, std::vector<RadarReturn>* scratch) {
+  CollectReturns(
+      MaskDecoder::BoxPixels(box, width, height), points, [](int, int) { return true; }, scratch);
+  return FromCluster(scratch, /*from_box=*/true);
+}
+
+TargetRadar MaskDecoder::TargetRadarStats(const std::array<float, 4>& box,
+                                          std::span<const PreparedSample::ProjectedPoint> points) {
+  if (width() == 0 || height() == 0) return {};
+  CollectReturns(
+      BoxPixels(box, width(), height()), points, [this](int x, int y) { return At(x, y); },
+      &returns_);
+  if (!returns_.empty()) return FromCluster(&returns_, /*from_box=*/false);
+  return BoxRadarStats(box, points, width(), height(), &returns_);
 }
 
 }  // namespace potamoi::engine::post

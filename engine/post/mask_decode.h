@@ -5,7 +5,8 @@
 //   masks.DecodeUnion(seg, /*num_classes=*/2, geometry);
 //   data::RleMask u = masks.UnionRle();
 //   data::RleMask t = masks.TargetRle(box);      // union ∩ box
-//   TargetRadar r = masks.TargetRadarStats(box, projected_points);
+//   TargetRadar r = masks.TargetRadarStats(box, projected_points);  // mask within box
+//   TargetRadar b = BoxRadarStats(box, projected_points, w0, h0, &scratch);  // box only
 //
 // The union mask mirrors tools/reference/potamoi_ref/decode.py decode_mask: with two
 // classes, foreground where l1 - l0 > log(t / (1 - t)) for the model's mask threshold t
@@ -21,8 +22,9 @@
 // restricted to the target's box, the box covering the pixels whose centres lie inside
 // it: columns [floor(x1 + 0.5), floor(x2 + 0.5)), rows likewise. The per-target radar
 // statistics take the kept radar points (original pixels, not rounded) whose pixel
-// (floor(u), floor(v)) is in that mask, and report the nearest cluster of them in range
-// (radar_cluster.h): its size and median range and radial velocity.
+// (floor(u), floor(v)) is in that mask (TargetRadarStats) or in the box's pixels
+// (BoxRadarStats), and report the nearest cluster of them in range (radar_cluster.h):
+// its size and median range and radial velocity.
 // RLE is COCO's (column-major runs, zeros first) exactly as data::EncodeMask writes it.
 // Not thread-safe; one Engine at a time.
 #pragma once
@@ -42,11 +44,16 @@ namespace potamoi::engine::post {
 struct TargetRadar {
   int count = 0;  // returns the statistics are over (the chosen cluster's)
   float range_m = 0, velocity_mps = 0;
-  // No point fell inside the mask within the box (an empty or missed mask), so the
-  // cluster is chosen among every point inside the box instead: coarser (water and shore
-  // returns count too) but better than nothing for a box the mask head missed.
+  // The cluster was chosen among every point inside the box: BoxRadarStats, or
+  // TargetRadarStats when no point fell inside the mask within the box (a missed mask).
   bool from_box = false;
 };
+
+// The nearest cluster of the points inside the box, at an original size of width x height
+// (the box's pixels as MaskDecoder::BoxPixels); scratch is reused between calls.
+TargetRadar BoxRadarStats(const std::array<float, 4>& box,
+                          std::span<const PreparedSample::ProjectedPoint> points, int width,
+                          int height, std::vector<RadarReturn>* scratch);
 
 class MaskDecoder {
  public:

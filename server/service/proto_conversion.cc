@@ -175,6 +175,20 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
       r.mask_mode = engine::MaskMode::kUnion;
       break;
   }
+  switch (o.radar_region()) {
+    case v1::RADAR_REGION_UNSPECIFIED:
+    case v1::RADAR_REGION_BOX:
+      r.radar_region = engine::RadarRegion::kBox;
+      break;
+    case v1::RADAR_REGION_MASK:
+      r.radar_region = engine::RadarRegion::kMask;
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrFormat("options.radar_region: unknown value %d (expected RADAR_REGION_BOX or "
+                          "RADAR_REGION_MASK)",
+                          static_cast<int>(o.radar_region())));
+  }
   return r;
 }
 

@@ -65,6 +65,42 @@ TEST_F(ApiBadInput, GoodInputRuns) {
   ASSERT_TRUE(out.ok()) << out.status();
 }
 
+// kBox reports every target with a point in its box from the box; kMask only those whose
+// mask holds none; both decode the mask they need even when no mask is returned.
+TEST_F(ApiBadInput, RadarRegionChoosesThePoints) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_FALSE(s->projected_points.empty());
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
+  auto by_box = engine_->Run({&*s, 1}, o);
+  o.radar_region = RadarRegion::kMask;
+  auto by_mask = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(by_box.ok() && by_mask.ok());
+  const auto& box_targets = (*by_box)[0].targets;
+  ASSERT_EQ(box_targets.size(), (*by_mask)[0].targets.size());
+  int with_points = 0;
+  for (size_t i = 0; i < box_targets.size(); ++i) {
+    const GroundedTarget& b = box_targets[i];
+    const GroundedTarget& m = (*by_mask)[0].targets[i];
+    EXPECT_EQ(b.box, m.box);
+    bool point_in_box = false;
+    for (const auto& p : s->projected_points) {
+      point_in_box |= std::floor(p.u) >= std::floor(b.box[0] + 0.5f) &&
+                      std::floor(p.u) < std::floor(b.box[2] + 0.5f) &&
+                      std::floor(p.v) >= std::floor(b.box[1] + 0.5f) &&
+                      std::floor(p.v) < std::floor(b.box[3] + 0.5f);
+    }
+    EXPECT_EQ(b.radar_point_count > 0, point_in_box) << "target " << i;
+    EXPECT_EQ(b.radar_from_box, point_in_box) << "target " << i;
+    EXPECT_EQ(m.radar_point_count > 0, point_in_box) << "target " << i;
+    if (m.radar_from_box) {
+      EXPECT_EQ(m.range_m, b.range_m) << "target " << i;
+    }
+    with_points += point_in_box;
+  }
+  EXPECT_GT(with_points, 0) << "no box holds a point: the test checks nothing";
+}
+
 TEST_F(ApiBadInput, Prompts) {
   GroundInput in = Good();
   in.prompt = "";

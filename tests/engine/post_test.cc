@@ -221,6 +221,40 @@ TEST(MaskDecoder, TargetRadarUsesTheNearestClusterInsideTheMask) {
   EXPECT_EQ(r.count, 0);
   EXPECT_FALSE(r.from_box);
   EXPECT_EQ(r.range_m, 0);
+
+  // The box alone: the point at (1.5, 2.5) outside the mask joins the pair at 20 m.
+  std::vector<RadarReturn> scratch;
+  r = BoxRadarStats({0, 0, 8, 8}, pts, 8, 8, &scratch);
+  EXPECT_EQ(r.count, 3);
+  EXPECT_FLOAT_EQ(r.range_m, 20);
+  EXPECT_FLOAT_EQ(r.velocity_mps, 5);  // median of -3, 5, 99
+  EXPECT_TRUE(r.from_box);
+  r = BoxRadarStats({0, 6, 2, 8}, pts, 8, 8, &scratch);
+  EXPECT_EQ(r.count, 0);
+  EXPECT_FALSE(r.from_box);
+}
+
+// The far column of the demo: the predicted mask covers two returns from behind the
+// target and none of its own. The mask region reports the background; the box, the target.
+TEST(MaskDecoder, BoxRegionKeepsATargetItsMaskMissed) {
+  pre::PreprocessConfig c;
+  c.input_h = c.input_w = 8;
+  const pre::ResizeGeometry g = pre::ComputeGeometry(c, 8, 8);
+  std::vector<float> seg(2 * 64, 0);
+  for (int x = 0; x < 8; ++x) seg[64 + 0 * 8 + x] = 1;  // the mask: row 0 only
+  MaskDecoder masks;
+  masks.DecodeUnion(seg.data(), 2, g);
+  const std::vector<PreparedSample::ProjectedPoint> pts = {
+      {1.5f, 0.5f, 98, 0},
+      {2.5f, 0.5f, 99, 0},  // behind, in the mask
+      {3.5f, 4.5f, 64, -1},
+      {4.5f, 5.5f, 64.5f, -1},
+      {5.5f, 3.5f, 65, -1}};  // the target
+  EXPECT_FLOAT_EQ(masks.TargetRadarStats({0, 0, 8, 8}, pts).range_m, 98.5f);
+  std::vector<RadarReturn> scratch;
+  const TargetRadar r = BoxRadarStats({0, 0, 8, 8}, pts, 8, 8, &scratch);
+  EXPECT_EQ(r.count, 3);
+  EXPECT_FLOAT_EQ(r.range_m, 64.5f);
 }
 
 TEST(BoxDecoder, NmsSuppressesOverlapsStably) {

@@ -87,6 +87,9 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        "calibration: required"},
       {"bad threshold", [](auto& r) { r.mutable_options()->set_score_threshold(1.5); },
        "options.score_threshold"},
+      {"unknown radar region",
+       [](auto& r) { r.mutable_options()->set_radar_region(static_cast<v1::RadarRegion>(7)); },
+       "options.radar_region: unknown value 7"},
   };
   for (const Case& c : cases) {
     v1::GroundRequest req = RawRequest();
