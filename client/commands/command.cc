@@ -16,6 +16,9 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
       ->check(CLI::IsMember({"none", "union", "per-target"}));
   app->add_option("--nms-iou", flags->nms_iou, "NMS IoU threshold; 0 = server default (0.7)")
       ->check(CLI::Range(0.0f, 1.0f));
+  app->add_option("--mask-threshold", flags->mask_threshold,
+                  "mask foreground probability in (0, 1); 0 = the model's")
+      ->check(CLI::Range(0.0f, 0.999999f));
   app->add_option("--radar-region", flags->radar_region,
                   "radar points a target's range comes from: box (default) or mask")
       ->check(CLI::IsMember({"box", "mask"}));
@@ -26,6 +29,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
   o.set_score_threshold(flags.score_threshold);
   o.set_max_targets(flags.max_targets);
   o.set_nms_iou_threshold(flags.nms_iou);
+  o.set_mask_threshold(flags.mask_threshold);
   if (flags.mask_output == "none") {
     o.set_mask_output(v1::MASK_OUTPUT_NONE);
   } else if (flags.mask_output == "per-target") {

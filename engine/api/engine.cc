@@ -50,6 +50,13 @@ absl::Status CheckOptions(const RunOptions& o) {
       o.mask_mode != MaskMode::kPerTarget) {
     return absl::InvalidArgumentError("mask_mode: unknown value");
   }
+  if (o.radar_region != RadarRegion::kBox && o.radar_region != RadarRegion::kMask) {
+    return absl::InvalidArgumentError("radar_region: unknown value");
+  }
+  if (!std::isfinite(o.mask_threshold) || o.mask_threshold < 0 || o.mask_threshold >= 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "mask_threshold: expected 0 (the model's) or a value in (0, 1), got ", o.mask_threshold));
+  }
   return absl::OkStatus();
 }
 
@@ -261,7 +268,9 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
   const bool need_mask = o.mask_mode != MaskMode::kNone || (has_radar && radar_by_mask);
   if (need_mask) {
     const Tensor seg = out.seg.Sample(b);
-    masks_.DecodeUnion(seg.data(), static_cast<int>(seg.c()), g, model_->cfg().res.mask_threshold);
+    const float threshold =
+        o.mask_threshold > 0 ? o.mask_threshold : model_->cfg().res.mask_threshold;
+    masks_.DecodeUnion(seg.data(), static_cast<int>(seg.c()), g, threshold);
   }
   if (o.mask_mode != MaskMode::kNone) r->mask = masks_.UnionRle();
   r->targets.resize(detections_.size());

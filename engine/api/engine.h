@@ -69,6 +69,9 @@ struct RunOptions {
   int max_targets = 100;
   MaskMode mask_mode = MaskMode::kUnion;
   RadarRegion radar_region = RadarRegion::kBox;
+  // Foreground probability in (0, 1) above which a pixel is in the mask; 0: the model's
+  // res_head.mask_threshold (calibrated on validation by tools/reference/calibrate_mask.py).
+  float mask_threshold = 0;
 };
 
 struct LoadOptions {
@@ -128,6 +131,7 @@ struct ModelInfo {
   std::string name, version, config_json;
   int input_width = 0, input_height = 0, max_tokens = 0;
   bool vision_only = false;
+  float mask_threshold = 0.5f;  // res_head.mask_threshold: RunOptions' default
   uint64_t parameters = 0, macs_per_sample = 0;
   std::vector<ModuleCost> modules;
 };

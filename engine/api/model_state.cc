@@ -51,6 +51,7 @@ ModelInfo BuildInfo(const Model& m) {
   info.input_height = m.input_height();
   info.max_tokens = m.max_tokens();
   info.vision_only = m.vision_only();
+  info.mask_threshold = m.cfg().res.mask_threshold;
   info.parameters = m.total_parameters();
   info.macs_per_sample = m.total_macs();
   for (const ModuleStats& s : m.module_stats())

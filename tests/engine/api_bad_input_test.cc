@@ -101,6 +101,23 @@ TEST_F(ApiBadInput, RadarRegionChoosesThePoints) {
   EXPECT_GT(with_points, 0) << "no box holds a point: the test checks nothing";
 }
 
+// A request's mask threshold overrides the model's: a higher one never adds pixels.
+TEST_F(ApiBadInput, MaskThresholdPerRequest) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok()) << s.status();
+  const auto area = [&](float threshold) {
+    auto out = engine_->Run({&*s, 1}, RunOptions{.mask_threshold = threshold});
+    EXPECT_TRUE(out.ok()) << out.status();
+    const std::vector<uint8_t> m = data::DecodeMask((*out)[0].mask);
+    return std::count(m.begin(), m.end(), 1);
+  };
+  const auto low = area(1e-6f), mid = area(0.5f), high = area(0.999999f);
+  EXPECT_GE(low, mid);
+  EXPECT_GE(mid, high);
+  EXPECT_GT(low, high) << "the thresholds made no difference: the test checks nothing";
+  EXPECT_EQ(area(0), area(GetModelInfo(*model_).mask_threshold));
+}
+
 TEST_F(ApiBadInput, Prompts) {
   GroundInput in = Good();
   in.prompt = "";
@@ -213,7 +230,10 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
   const PreparedSample& good = *s;
   for (RunOptions o :
        {RunOptions{.score_threshold = std::nanf("")}, RunOptions{.score_threshold = 2},
-        RunOptions{.nms_iou_threshold = -1}, RunOptions{.max_targets = -1}}) {
+        RunOptions{.nms_iou_threshold = -1}, RunOptions{.max_targets = -1},
+        RunOptions{.mask_threshold = 1}, RunOptions{.mask_threshold = -0.1f},
+        RunOptions{.mask_threshold = std::nanf("")},
+        RunOptions{.radar_region = static_cast<RadarRegion>(9)}}) {
     EXPECT_EQ(engine_->Run({&good, 1}, o).status().code(), kInvalid);
   }
   std::vector<RunOptions> two(2);

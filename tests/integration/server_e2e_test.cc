@@ -87,6 +87,8 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        "calibration: required"},
       {"bad threshold", [](auto& r) { r.mutable_options()->set_score_threshold(1.5); },
        "options.score_threshold"},
+      {"bad mask threshold", [](auto& r) { r.mutable_options()->set_mask_threshold(1); },
+       "options.mask_threshold"},
       {"unknown radar region",
        [](auto& r) { r.mutable_options()->set_radar_region(static_cast<v1::RadarRegion>(7)); },
        "options.radar_region: unknown value 7"},
