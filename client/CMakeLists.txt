@@ -12,6 +12,7 @@ potamoi_cc_library(NAME client_output
 
 potamoi_cc_library(NAME client_eval
   SRCS eval/coco_eval.cc eval/mask_iou.cc eval/predictions.cc eval/evaluator.cc
+       eval/radar_accuracy.cc
   DEPS potamoi::data potamoi::client_output nlohmann_json::nlohmann_json absl::strings)
 
 if(NOT TARGET potamoi::proto)

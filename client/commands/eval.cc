@@ -25,8 +25,9 @@ namespace {
 class EvalCommand : public Command {
  public:
   CLI::App* Register(CLI::App& app) override {
-    CLI::App* cmd =
-        app.add_subcommand("eval", "score a dataset split (AP50, AP50-95, AR50-95, mIoU)");
+    CLI::App* cmd = app.add_subcommand(
+        "eval",
+        "score a dataset split (AP50, AP50-95, AR50-95, mIoU, radar range and speed error)");
     cmd->add_option("--dataset", dataset_, "WaterVG-format dataset directory")->required();
     cmd->add_option("--split", split_, "split to evaluate")
         ->check(CLI::IsMember({"train", "val", "test"}))

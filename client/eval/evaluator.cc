@@ -160,6 +160,7 @@ absl::StatusOr<EvalReport> Evaluate(const std::vector<data::Annotation>& annotat
       scored, [](const Scored& s) { return s.query_type; }, params);
   report.by_waterway = GroupBy<data::Waterway>(
       scored, [](const Scored& s) { return s.waterway; }, params);
+  report.radar = ScoreRadar(annotations, predictions);
   return report;
 }
 
@@ -168,6 +169,7 @@ std::string FormatReportText(const EvalReport& report) {
   out += "\n" + GroupTable("sentence pattern", report.by_sentence_pattern);
   out += "\n" + GroupTable("query type", report.by_query_type);
   out += "\n" + GroupTable("waterway", report.by_waterway);
+  if (report.radar.targets > 0) out += "\n" + FormatRadarAccuracy(report.radar);
   if (report.missing_predictions > 0 || report.extra_predictions > 0) {
     out += absl::StrCat("\n", report.missing_predictions, " sample(s) without a prediction, ",
                         report.extra_predictions, " prediction(s) without a sample\n");
@@ -185,6 +187,7 @@ nlohmann::ordered_json ReportToJson(const EvalReport& report) {
   j["sentence_pattern"] = std::move(sp);
   j["query_type"] = std::move(qt);
   j["waterway"] = std::move(ww);
+  j["radar"] = RadarAccuracyToJson(report.radar);
   j["missing_predictions"] = report.missing_predictions;
   j["extra_predictions"] = report.extra_predictions;
   return j;

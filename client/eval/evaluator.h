@@ -1,7 +1,8 @@
 // Scores predictions against WaterVG annotations: REC (COCO box AP50, AP50-95, AR50-95
 // via coco_eval.h) and RES (dataset-level mIoU via mask_iou.h), for the whole set and per
-// sentence pattern, query type and waterway. The figures and JSON keys are those of the
-// Python reference (tools/reference/potamoi_ref/metrics.py), which tests/client checks
+// sentence pattern, query type and waterway; and the per-target radar answers of the
+// whole set against the annotated objects (radar_accuracy.h). The figures and JSON keys are those
+// of the Python reference (tools/reference/potamoi_ref/metrics.py), which tests/client checks
 // against on the same predictions file.
 //
 // Usage:
@@ -24,6 +25,7 @@
 #include "client/eval/coco_eval.h"
 #include "client/eval/mask_iou.h"
 #include "client/eval/predictions.h"
+#include "client/eval/radar_accuracy.h"
 #include "data/sample.h"
 #include "nlohmann/json.hpp"
 
@@ -42,6 +44,7 @@ struct EvalReport {
   std::vector<GroupMetrics> by_sentence_pattern;  // enum order, only values present
   std::vector<GroupMetrics> by_query_type;        // likewise
   std::vector<GroupMetrics> by_waterway;          // likewise
+  RadarAccuracy radar;                            // whole set, score >= 0.25
   int missing_predictions = 0;                    // annotations without a prediction
   int extra_predictions = 0;                      // predictions without an annotation
 };
@@ -56,10 +59,10 @@ absl::StatusOr<EvalReport> Evaluate(const std::vector<data::Annotation>& annotat
 // percent with two decimals ("n/a" when undefined).
 std::string FormatReportText(const EvalReport& report);
 // {"overall": {...}, "sentence_pattern": {"question": {...}}, "query_type": {...},
-//  "waterway": {...}, "missing_predictions": n, "extra_predictions": n}; metrics as
-// fractions in [0, 1], null when undefined. Each group: samples, ground_truth, detections,
-// ap50, ap50_95, ap75, ar50_95, ap_per_iou, recall_per_iou, miou, iou_background,
-// iou_foreground, confusion ([[tn, fp], [fn, tp]], rows = ground truth).
+//  "waterway": {...}, "radar": {...}, "missing_predictions": n, "extra_predictions": n};
+// metrics as fractions in [0, 1], null when undefined. Each group: samples, ground_truth,
+// detections, ap50, ap50_95, ap75, ar50_95, ap_per_iou, recall_per_iou, miou,
+// iou_background, iou_foreground, confusion ([[tn, fp], [fn, tp]], rows = ground truth).
 nlohmann::ordered_json ReportToJson(const EvalReport& report);
 
 }  // namespace potamoi::client::eval

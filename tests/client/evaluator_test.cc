@@ -98,6 +98,73 @@ TEST(Evaluate, PerfectAndMissingPredictionsPerGroup) {
   EXPECT_NE(text.find("75.25"), std::string::npos) << text;  // 76/101 in percent
 }
 
+// Targets with scene objects are scored on the best box (score >= 0.25, IoU >= 0.5) that
+// carried radar; a box below the score, one that does not overlap, or one without radar
+// points counts as found (or not) but gives no range.
+TEST(Evaluate, RadarAnswersAgainstTheSceneObjects) {
+  using SP = data::SentencePattern;
+  using QT = data::QueryType;
+  std::vector<data::Annotation> anns = {
+      Sample("a", SP::kQuestion, QT::kNumber, {{0, 0, 10, 10}, {20, 5, 30, 15}}),
+      Sample("b", SP::kQuestion, QT::kCategory, {{5, 5, 15, 15}, {30, 0, 40, 10}}),
+      Sample("c", SP::kQuestion, QT::kCategory, {{1, 1, 9, 9}})};
+  const auto add_objects = [](data::Annotation* a, std::vector<std::array<float, 2>> truth) {
+    for (size_t i = 0; i < truth.size(); ++i) {
+      a->targets[i].instance = static_cast<int>(i);
+      data::SceneObject o;
+      o.instance = static_cast<int>(i);
+      o.distance_m = truth[i][0];
+      o.radial_velocity_mps = truth[i][1];
+      a->objects.push_back(o);
+    }
+  };
+  add_objects(&anns[0], {{{50, -2}}, {{10, 0}}});
+  add_objects(&anns[1], {{{30, 1}}, {{80, 0}}});
+  // "c" has no objects (real WaterVG): not counted.
+  std::vector<Prediction> preds(2);
+  preds[0].id = "a";
+  preds[0].targets = {{{{0, 0, 10, 10}, 0.9}, 53, -1.5, 4},   // |err| 3 m, 0.5 m/s
+                      {{{0, 0, 10, 10}, 0.95}, 55, -2, 0},    // better score, no radar
+                      {{{20, 5, 30, 15}, 0.2}, 10, 0, 3},     // below 0.25: not found
+                      {{{0.5, 0, 10, 10}, 0.5}, 99, 99, 9}};  // matches, lower score
+  preds[1].id = "b";
+  preds[1].targets = {{{{5, 5, 15, 15}, 0.8}, 30.5, 2, 2},  // 0.5 m, 1 m/s
+                      {{{30, 0, 34, 10}, 0.9}, 80, 0, 5}};  // IoU 0.4: not found
+  absl::StatusOr<EvalReport> r = Evaluate(anns, preds);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const RadarAccuracy& radar = r->radar;
+  EXPECT_EQ(radar.targets, 4);
+  EXPECT_EQ(radar.found, 2);
+  // The 0.95 box (no radar) is a's best match for target 0: found without a range.
+  EXPECT_EQ(radar.with_range, 1);
+  EXPECT_NEAR(radar.range_median_abs_error_m, 0.5, kTol);
+  EXPECT_NEAR(radar.range_within_10pct, 1, kTol);
+  EXPECT_NEAR(radar.velocity_median_abs_error_mps, 1, kTol);
+  EXPECT_NEAR(radar.velocity_within_0_5mps, 0, kTol);
+
+  // Without the radar-less box, a's target 0 takes the 0.9 box: errors 3 and 0.5 m.
+  preds[0].targets.erase(preds[0].targets.begin() + 1);
+  r = Evaluate(anns, preds);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->radar.with_range, 2);
+  EXPECT_NEAR(r->radar.range_median_abs_error_m, 1.75, kTol);
+  EXPECT_NEAR(r->radar.range_mean_abs_error_m, 1.75, kTol);
+  EXPECT_NEAR(r->radar.range_within_2m, 0.5, kTol);
+  EXPECT_NEAR(r->radar.range_within_10pct, 1, kTol);  // 3 <= 5 (10 % of 50 m)
+  EXPECT_NEAR(r->radar.velocity_within_0_5mps, 0.5, kTol);
+  const nlohmann::ordered_json j = ReportToJson(*r);
+  EXPECT_EQ(j["radar"]["with_range"], 2);
+  EXPECT_NEAR(j["radar"]["range_median_abs_error_m"].get<double>(), 1.75, kTol);
+  EXPECT_NE(FormatReportText(*r).find("| radar"), std::string::npos);
+
+  // Nothing with a range: the error statistics are undefined, not 0.
+  r = Evaluate(anns, {});
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->radar.targets, 4);
+  EXPECT_EQ(r->radar.found, 0);
+  EXPECT_TRUE(ReportToJson(*r)["radar"]["range_median_abs_error_m"].is_null());
+}
+
 TEST(Evaluate, WrongMaskSizeNamesTheSample) {
   std::vector<data::Annotation> anns = {
       Sample("s1", data::SentencePattern::kQuestion, data::QueryType::kNumber, {{0, 0, 2, 2}})};
