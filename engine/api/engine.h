@@ -59,8 +59,8 @@ enum class MaskMode { kNone, kUnion, kPerTarget };
 // Which radar points a target's range and speed come from (docs/api.md). kBox: every
 // point inside its box; kMask: those in the predicted mask within the box, the box's when
 // the mask holds none. With the shipped model's masks the box is the more accurate
-// (docs/engine.md, post-processing); kMask keeps a nearer, unreferred object that
-// overlaps the box out, when the mask head is trusted.
+// (docs/engine.md, post-processing); kMask leaves out a nearer, unreferred object that
+// overlaps the box, if the mask head can be trusted.
 enum class RadarRegion { kBox, kMask };
 
 struct RunOptions {

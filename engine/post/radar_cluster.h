@@ -1,5 +1,6 @@
 // The range and radial velocity of one grounded target from the radar returns in its
-// region (its box, or its mask within the box): the nearest cluster in range that holds at least two returns.
+// region (its box, or its mask within the box): the nearest cluster in range that holds
+// at least two returns.
 //
 //   std::vector<RadarReturn> returns = ...;   // reordered in place
 //   RadarCluster c = NearestRadarCluster(&returns);
