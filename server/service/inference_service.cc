@@ -14,9 +14,11 @@ namespace {
 using metrics::Method;
 
 // A client's deadline travels as a relative timeout (grpc-timeout), so the server's copy
-// starts when the headers arrive, a little after the client's. When the client's own timer
-// fires first, its cancel reaches us just before our deadline (0.3-0.5 ms early on a loaded
-// loopback): a cancel that close to the deadline is counted as that deadline.
+// starts when the headers arrive, a little after the client's, and is rounded up to the
+// encoding's unit (10 ms for 1-10 s, 100 ms for 10-100 s: under 1 % of the timeout). When
+// the client's own timer fires first, its cancel reaches us just before our deadline
+// (0.3-0.5 ms early for a 150 ms deadline on a loaded loopback, 24 ms for 3 s): a cancel
+// within 20 ms + 1 % of the call's budget of the deadline is counted as that deadline.
 constexpr absl::Duration kDeadlineSkew = absl::Milliseconds(20);
 
 // Constant-time comparison, so the token cannot be guessed byte by byte from timings.
@@ -54,7 +56,10 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
       control = control_;
     }
     if (control == nullptr) return;
-    const bool expired = service_->clock().Now() + kDeadlineSkew >= DeadlineOf(*context_);
+    const absl::Time deadline = DeadlineOf(*context_);
+    const bool expired =
+        deadline != absl::InfiniteFuture() &&
+        service_->clock().Now() + kDeadlineSkew + (deadline - arrival_) / 100 >= deadline;
     control->Cancel(expired ? absl::DeadlineExceededError("deadline exceeded")
                             : absl::CancelledError("cancelled by the client"));
   }

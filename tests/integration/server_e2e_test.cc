@@ -214,6 +214,43 @@ TEST(ServerE2E, DeadlineHonouredWhileQueued) {
   EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_batch_size_count"), 1) << "the expired one never ran";
 }
 
+// A client's cancel that reaches the server just before the call's deadline is the
+// client's deadline timer firing first: counted as DEADLINE_EXCEEDED, not CANCELLED.
+// With 3 s, grpc-timeout's rounding puts the server's deadline ~8 ms after the client's.
+TEST(ServerE2E, CancelJustBeforeTheDeadlineCountsAsDeadline) {
+  InProcessServer s;
+  s.backend().Hold();
+  AsyncGround blocker, early, late;
+  blocker.request = RawRequest();
+  blocker.Start(s.stub());
+  s.backend().AwaitBatchesStarted(1);
+  early.request = RawRequest();
+  early.context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(3));
+  early.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 2; }));
+  early.context.TryCancel();  // about 3 s before its deadline
+  ASSERT_TRUE(early.Wait());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 1; }));
+  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}"),
+            1);
+
+  late.request = RawRequest();
+  late.context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(3));
+  late.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 2; }));
+  s.clock().Skip(absl::Milliseconds(2985));  // the server now sees about 25 ms left
+  late.context.TryCancel();
+  ASSERT_TRUE(late.Wait());
+  ASSERT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(),
+                       "potamoi_requests_total{code=\"DEADLINE_EXCEEDED\",method=\"Ground\"}") == 1;
+  }));
+  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}"),
+            1);
+  s.backend().Release();
+  ASSERT_TRUE(blocker.Wait());
+}
+
 TEST(ServerE2E, ShedsRequestThatCannotMeetItsDeadline) {
   HarnessOptions o;
   o.backend.batch_ms = 1500;

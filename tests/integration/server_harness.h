@@ -64,6 +64,18 @@ inline v1::Frame RawFrame(uint64_t sequence, int w = 16, int h = 12) {
   return f;
 }
 
+// Real time plus an offset a test may move forward: the server then sees a request's
+// deadline as nearer than the client does (the batcher's threaded mode needs a clock
+// that tracks real time, so a FakeClock would not do).
+class OffsetClock final : public server::batcher::Clock {
+ public:
+  absl::Time Now() const override { return absl::Now() + absl::Nanoseconds(offset_ns_.load()); }
+  void Skip(absl::Duration d) { offset_ns_ += absl::ToInt64Nanoseconds(d); }
+
+ private:
+  std::atomic<int64_t> offset_ns_{0};
+};
+
 struct HarnessOptions {
   FakeBackendOptions backend;
   ServerConfig config;
@@ -148,6 +160,8 @@ class InProcessServer {
   server::GroundingService& service() { return *service_; }
   grpc::Server* grpc_server() { return server_.get(); }
 
+  OffsetClock& clock() { return clock_; }
+
   std::string Scrape() {
     auto r = HttpGet(metrics_port(), "/metrics");
     EXPECT_TRUE(r.ok()) << r.status();
@@ -156,7 +170,7 @@ class InProcessServer {
 
  private:
   HarnessOptions options_;
-  server::batcher::SystemClock clock_;
+  OffsetClock clock_;
   std::shared_ptr<server::metrics::Metrics> metrics_;
   std::unique_ptr<server::metrics::Exposer> exposer_;
   std::unique_ptr<server::power::PowerMonitor> power_;
