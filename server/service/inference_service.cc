@@ -17,8 +17,9 @@ using metrics::Method;
 // starts when the headers arrive, a little after the client's, and is rounded up to the
 // encoding's unit (10 ms for 1-10 s, 100 ms for 10-100 s: under 1 % of the timeout). When
 // the client's own timer fires first, its cancel reaches us just before our deadline
-// (0.3-0.5 ms early for a 150 ms deadline on a loaded loopback, 24 ms for 3 s): a cancel
-// within 20 ms + 1 % of the call's budget of the deadline is counted as that deadline.
+// (0.3-0.5 ms early for a 150 ms deadline on a loaded loopback; a 3 s deadline arrived
+// 7.8 ms longer): a cancel within 20 ms + 1 % of the call's budget of the deadline is
+// counted as that deadline.
 constexpr absl::Duration kDeadlineSkew = absl::Milliseconds(20);
 
 // Constant-time comparison, so the token cannot be guessed byte by byte from timings.
