@@ -12,7 +12,11 @@ Groups:
   radar_dependent  distance or motion
   camera_only      neither (category, colour, size, image region, left/rightmost, count)
 Metrics as metrics.score_predictions (AP on the group's pooled detections, mIoU on its own
-confusion matrix), in percent.
+confusion matrix), in percent, and size_recall.py's per-target tests: located (some box at
+IoU >= 0.5, any score), top_k (one of the prompt's k best boxes), and selected = top_k /
+located, the share of the targets a model can box that it also ranks among the prompt's
+answers: grounding apart from detection, where a radar that helps to tell which object the
+prompt means would show even when finding small objects limits AP.
 """
 
 import os
@@ -23,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
+from size_recall import target_hits  # noqa: E402
 
 GROUPS = ("distance", "motion", "radar_dependent", "camera_only")
 
@@ -57,13 +62,20 @@ def main(argv=None):
         for g in GROUPS:
             r, _ = M.score_predictions(preds, a.data, a.split, ids=groups[g])
             res[name][g] = {k: r["overall"][k] for k in ("samples", "ground_truth", "ap50", "ap50_95", "ar50_95", "miou")}
+            _, located, top_k = target_hits(preds, a.data, a.split, ids=groups[g])
+            n_located = int(located.sum())
+            res[name][g].update(located=float(located.mean()) if len(located) else None,
+                                top_k=float(top_k.mean()) if len(top_k) else None,
+                                selected=float(top_k.sum() / n_located) if n_located else None)
     pct = lambda v: "n/a" if v is None else f"{100 * v:.2f}"  # noqa: E731
-    print(f"{'group':18s} {'model':10s} {'samples':>7s} {'targets':>7s} {'AP50':>7s} {'AP50-95':>7s} {'AR50-95':>7s} {'mIoU':>7s}")
+    print(f"{'group':18s} {'model':10s} {'samples':>7s} {'targets':>7s} {'AP50':>7s} {'AP50-95':>7s} {'AR50-95':>7s} "
+          f"{'mIoU':>7s} {'located':>7s} {'top_k':>7s} {'selected':>8s}")
     for g in GROUPS:
         for name in names:
             o = res[name][g]
             print(f"{g:18s} {name:10s} {o['samples']:7d} {o['ground_truth']:7d} {pct(o['ap50']):>7s} "
-                  f"{pct(o['ap50_95']):>7s} {pct(o['ar50_95']):>7s} {pct(o['miou']):>7s}")
+                  f"{pct(o['ap50_95']):>7s} {pct(o['ar50_95']):>7s} {pct(o['miou']):>7s} "
+                  f"{pct(o['located']):>7s} {pct(o['top_k']):>7s} {pct(o['selected']):>8s}")
     write_json_if_asked(a, res)
     return 0
 

@@ -32,10 +32,11 @@ def bucket_name(lo, hi):
     return f"{lo:g}-{hi:g}" if hi != float("inf") else f">={lo:g}"
 
 
-def size_recall(preds, root, split):
-    """-> {bucket: {"targets", "share", "located", "top_k"}} (fractions)."""
+def target_hits(preds, root, split, ids=None):
+    """-> (sizes, located, top_k): one entry per referred target of the split (or of its
+    samples `ids`), in the split file's order: sqrt(area) in frame px and the two tests."""
     sizes, located, top_k = [], [], []
-    for sid in D.read_split(root, split):
+    for sid in (ids if ids is not None else D.read_split(root, split)):
         gt = D.gt_boxes(D.read_annotation(root, sid))
         targets = sorted((preds.get(sid) or {}).get("targets", []), key=lambda t: -t["score"])
         boxes, scores = [t["box"] for t in targets], [t["score"] for t in targets]
@@ -46,7 +47,12 @@ def size_recall(preds, root, split):
         k = len(gt)
         top = M.evaluate_sample(boxes[:k], scores[:k], gt, iou_thrs=(IOU,))
         top_k.extend(top["gt_matched"][0] if top is not None else np.zeros(k, bool))
-    sizes, located, top_k = map(np.asarray, (sizes, located, top_k))
+    return tuple(np.asarray(v) for v in (sizes, located, top_k))
+
+
+def size_recall(preds, root, split):
+    """-> {bucket: {"targets", "share", "located", "top_k"}} (fractions)."""
+    sizes, located, top_k = target_hits(preds, root, split)
 
     def summary(m):
         n = int(m.sum())
