@@ -23,11 +23,25 @@ double Median(std::vector<double> v) {
   return (*std::max_element(v.begin(), v.begin() + mid) + upper) / 2;
 }
 
-double Fraction(const std::vector<double>& errors, auto within) {
+// One found target's radar answer against its scene object.
+struct RadarError {
+  double range_m;       // |reported - true| range
+  double distance_m;    // the true range
+  double velocity_mps;  // |reported - true| radial velocity
+};
+
+// The share of `errors` for which `within` holds; NaN when there are none.
+double Fraction(const std::vector<RadarError>& errors, auto within) {
   if (errors.empty()) return kNaN;
-  size_t n = 0;
-  for (size_t i = 0; i < errors.size(); ++i) n += within(i);
+  const auto n = std::count_if(errors.begin(), errors.end(), within);
   return static_cast<double>(n) / errors.size();
+}
+
+std::vector<double> Column(const std::vector<RadarError>& errors, double RadarError::*field) {
+  std::vector<double> out;
+  out.reserve(errors.size());
+  for (const RadarError& e : errors) out.push_back(e.*field);
+  return out;
 }
 
 const PredictedTarget* BestMatch(const Prediction& p, const Box& truth, double min_score) {
@@ -55,7 +69,7 @@ RadarAccuracy ScoreRadar(const std::vector<data::Annotation>& annotations,
   std::map<std::string, const Prediction*, std::less<>> by_id;
   for (const Prediction& p : predictions) by_id.emplace(p.id, &p);
   RadarAccuracy r;
-  std::vector<double> range_errors, distances, velocity_errors;
+  std::vector<RadarError> errors;
   for (const data::Annotation& a : annotations) {
     std::map<int, const data::SceneObject*> objects;
     for (const data::SceneObject& o : a.objects) objects.emplace(o.instance, &o);
@@ -71,22 +85,22 @@ RadarAccuracy ScoreRadar(const std::vector<data::Annotation>& annotations,
       ++r.found;
       if (match->radar_point_count <= 0) continue;
       ++r.with_range;
-      range_errors.push_back(std::abs(match->range_m - object->second->distance_m));
-      distances.push_back(object->second->distance_m);
-      velocity_errors.push_back(
-          std::abs(match->radial_velocity_mps - object->second->radial_velocity_mps));
+      const data::SceneObject& truth = *object->second;
+      errors.push_back({std::abs(match->range_m - truth.distance_m), truth.distance_m,
+                        std::abs(match->radial_velocity_mps - truth.radial_velocity_mps)});
     }
   }
+  const std::vector<double> range_errors = Column(errors, &RadarError::range_m);
   r.range_median_abs_error_m = Median(range_errors);
   double sum = 0;
   for (double e : range_errors) sum += e;
-  r.range_mean_abs_error_m = range_errors.empty() ? kNaN : sum / range_errors.size();
-  r.range_within_2m = Fraction(range_errors, [&](size_t i) { return range_errors[i] <= 2; });
+  r.range_mean_abs_error_m = errors.empty() ? kNaN : sum / errors.size();
+  r.range_within_2m = Fraction(errors, [](const RadarError& e) { return e.range_m <= 2; });
   r.range_within_10pct =
-      Fraction(range_errors, [&](size_t i) { return range_errors[i] <= 0.1 * distances[i]; });
-  r.velocity_median_abs_error_mps = Median(velocity_errors);
+      Fraction(errors, [](const RadarError& e) { return e.range_m <= 0.1 * e.distance_m; });
+  r.velocity_median_abs_error_mps = Median(Column(errors, &RadarError::velocity_mps));
   r.velocity_within_0_5mps =
-      Fraction(velocity_errors, [&](size_t i) { return velocity_errors[i] <= 0.5; });
+      Fraction(errors, [](const RadarError& e) { return e.velocity_mps <= 0.5; });
   return r;
 }
 
