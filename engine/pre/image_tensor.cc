@@ -1,5 +1,7 @@
 #include "engine/pre/image_tensor.h"
 
+#include <algorithm>
+
 #include "opencv2/imgproc.hpp"
 
 namespace potamoi::engine::pre {
@@ -16,11 +18,22 @@ ImageNormalizer::ImageNormalizer(const PreprocessConfig& config) : config_(confi
   }
 }
 
+int ShrinkFactor(int orig_w, int orig_h, int content_w, int content_h) {
+  const int k = std::min(orig_w / content_w, orig_h / content_h);
+  return k >= 2 ? k : 1;
+}
+
 void ImageNormalizer::Run(const cv::Mat& rgb, const ResizeGeometry& g, cv::Mat* resized,
                           float* out) const {
   const cv::Mat* src = &rgb;
   if (g.content_w != rgb.cols || g.content_h != rgb.rows) {
-    cv::resize(rgb, *resized, cv::Size(g.content_w, g.content_h), 0, 0, cv::INTER_LINEAR);
+    cv::Mat shrunk;
+    const int k = ShrinkFactor(rgb.cols, rgb.rows, g.content_w, g.content_h);
+    if (k > 1) {
+      cv::resize(rgb, shrunk, cv::Size(rgb.cols / k, rgb.rows / k), 0, 0, cv::INTER_AREA);
+      src = &shrunk;
+    }
+    cv::resize(*src, *resized, cv::Size(g.content_w, g.content_h), 0, 0, cv::INTER_LINEAR);
     src = resized;
   }
   const int64_t plane = int64_t{g.input_w} * g.input_h;

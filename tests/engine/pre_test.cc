@@ -70,6 +70,33 @@ TEST_F(PreFixture, ImageTensorIsBitIdentical) {
   }
 }
 
+// A frame over twice the input both ways takes the box-averaging shrink first; the tensor
+// stays bit-identical to the reference's.
+TEST_F(PreFixture, LargeImageIsShrunkLikeTheReference) {
+  const PreprocessConfig config = ConfigNamed("tiny");
+  const ImageNormalizer norm(config);
+  const auto ref = fx_->inputs.Values<float>("input.image_large");
+  const std::string png = ReadFile(fx_->path("image_large.png"));
+  cv::Mat rgb, scratch;
+  ASSERT_TRUE(DecodeImage({PixelFormat::kEncoded, Bytes(png)}, 1 << 24, &rgb).ok());
+  const ResizeGeometry g = ComputeGeometry(config, rgb.cols, rgb.rows);
+  ASSERT_EQ(ShrinkFactor(rgb.cols, rgb.rows, g.content_w, g.content_h), 2);
+  std::vector<float> out(3 * int64_t{config.input_h} * config.input_w);
+  ASSERT_EQ(ref.size(), out.size());
+  norm.Run(rgb, g, &scratch, out.data());
+  int64_t diff = 0;
+  for (size_t i = 0; i < out.size(); ++i) diff += out[i] != ref[i];
+  EXPECT_EQ(diff, 0);
+}
+
+TEST(Resize, ShrinkFactorIsTheLargestWholeFactorKeepingTheContentSize) {
+  EXPECT_EQ(ShrinkFactor(640, 360, 448, 256), 1);    // the training frames: no shrink
+  EXPECT_EQ(ShrinkFactor(1280, 720, 448, 256), 2);   // then bilinear from 640 x 360
+  EXPECT_EQ(ShrinkFactor(1920, 1080, 448, 256), 4);  // 480 x 270
+  EXPECT_EQ(ShrinkFactor(1920, 300, 448, 256), 1);   // the smaller ratio decides
+  EXPECT_EQ(ShrinkFactor(100, 50, 448, 256), 1);     // upscaling
+}
+
 TEST_F(PreFixture, RvpMapIsBitIdentical) {
   const PreprocessConfig config = ConfigNamed("tiny");
   const RvpBuilder builder(config);

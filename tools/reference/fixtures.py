@@ -35,6 +35,8 @@ PROMPTS = ["the red buoy on the left",
 GOLDEN_TEXTS = PROMPTS + ["", "  The  ``Big''  SHIP   ", "a kayak 10, 20, 30 meters away", "naïve café buoy",
                           "[MASK] boat", " ".join(["the red buoy"] * 30)]
 IMAGE_SIZES = [(108, 192), (120, 160)]  # (H0, W0): 16:9 and 4:3, so the stretch is anisotropic
+# Over twice the tiny config's 128 x 128 input both ways: box-averaged by 2 before the resize.
+LARGE_IMAGE_SIZE = (300, 520)
 
 
 def synthetic_image(h, w, seed):
@@ -123,6 +125,9 @@ def main(argv=None):
         raw[f"radar{b}.t_camera_radar"] = torch.from_numpy(t)
         raw[f"radar{b}.projection"] = torch.from_numpy(p)
         raw[f"image{b}.rgb"] = torch.from_numpy(rgb)
+    large = synthetic_image(*LARGE_IMAGE_SIZE, a.seed * 10 + 9)
+    cv2.imwrite(os.path.join(a.out, "image_large.png"), cv2.cvtColor(large, cv2.COLOR_RGB2BGR))
+    raw["input.image_large"] = torch.from_numpy(preprocess_image(large, cfg)[0])
     ids, mask, truncated = tok.encode_batch(PROMPTS)
     inputs = dict(raw)
     inputs.update({"input.image": torch.from_numpy(np.stack(images)), "input.rvp": torch.from_numpy(np.stack(rvps)),
@@ -163,6 +168,7 @@ def main(argv=None):
             "model.safetensors": "inference-form weights + tokenizer.model (docs/model-format.md)",
             "tokenizer.model": "SentencePiece model (same bytes as in model.safetensors)",
             "image{b}.png": "RGB test images of original size orig_hw (b = batch index)",
+            "image_large.png": "an RGB image over twice the input size (input.image_large: its tensor)",
             "calib{b}.txt": "WaterScenes-format calibration for image b",
             "inputs.safetensors": "raw inputs and model input tensors",
             "outputs.safetensors": "module-boundary tensors (batch-first) and decoded results",

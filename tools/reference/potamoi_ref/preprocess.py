@@ -35,13 +35,32 @@ class Geometry:
         return (x - self.left) / self.sx, (y - self.top) / self.sy
 
 
+def shrink_factor(h0, w0, nh, nw):
+    """Whole factor k by which a frame is box-averaged (INTER_AREA) before the bilinear
+    resize to the content size nh x nw: the largest that keeps it at least that size, when
+    it is 2 or more. INTER_LINEAR alone reads only the 2 x 2 source pixels around each
+    output pixel, so a frame several times the input size is sampled, not averaged, and
+    aliases; the model was trained on 640 x 360 frames, which take no shrink at 256 x 448."""
+    k = min(w0 // nw, h0 // nh)
+    return k if k >= 2 else 1
+
+
+def resize_content(rgb, nh, nw):
+    """rgb uint8 [H0, W0, 3] -> uint8 [nh, nw, 3]: shrink_factor's box average, then bilinear."""
+    h0, w0 = rgb.shape[:2]
+    k = shrink_factor(h0, w0, nh, nw)
+    if k > 1:
+        rgb = cv2.resize(rgb, (w0 // k, h0 // k), interpolation=cv2.INTER_AREA)
+    return cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_LINEAR)
+
+
 def resize_image(rgb, input_hw, mode):
     """rgb uint8 [H0, W0, 3] -> uint8 [H, W, 3] and its Geometry."""
     g = Geometry(rgb.shape[:2], input_hw, mode)
     if mode == "stretch":
-        return cv2.resize(rgb, (g.w, g.h), interpolation=cv2.INTER_LINEAR), g
+        return resize_content(rgb, g.h, g.w), g
     out = np.full((g.h, g.w, 3), LETTERBOX_PAD, dtype=np.uint8)
-    out[g.top:g.top + g.nh, g.left:g.left + g.nw] = cv2.resize(rgb, (g.nw, g.nh), interpolation=cv2.INTER_LINEAR)
+    out[g.top:g.top + g.nh, g.left:g.left + g.nw] = resize_content(rgb, g.nh, g.nw)
     return out, g
 
 

@@ -5,7 +5,8 @@ import torch
 
 from potamoi_ref.config import load_config
 from potamoi_ref.decode import decode_boxes, decode_mask, make_anchors, nms
-from potamoi_ref.preprocess import Geometry, build_rvp, parse_calib, preprocess_image, resize_image
+from potamoi_ref.preprocess import (Geometry, build_rvp, parse_calib, preprocess_image, resize_image,
+                                    shrink_factor)
 from tests.util import cfg_with
 
 IDENT_T = np.eye(4)
@@ -33,6 +34,16 @@ class PreprocessTest(unittest.TestCase):
         u, v = g.to_orig(*g.to_input(37.0, 12.5))
         self.assertAlmostEqual(u, 37.0)
         self.assertAlmostEqual(v, 12.5)
+
+    def test_large_frames_are_averaged_not_sampled(self):
+        self.assertEqual(shrink_factor(360, 640, 256, 448), 1)
+        self.assertEqual(shrink_factor(1080, 1920, 256, 448), 4)
+        # Stripes of period 4 at 4x the input: bilinear alone reads source columns 4x+1 and
+        # 4x+2, both bright (255 everywhere); the box average over 4 makes them grey.
+        bright = np.isin(np.arange(512) % 4, (1, 2))
+        rgb = np.broadcast_to((bright * 255).astype(np.uint8)[None, :, None], (512, 512, 3)).copy()
+        img, _ = resize_image(rgb, (128, 128), "stretch")
+        self.assertTrue(np.all(np.abs(img.astype(int) - 128) <= 1), (img.min(), img.max()))
 
     def test_rvp_projection_collisions_and_filtering(self):
         cfg = load_config("tiny")
