@@ -22,6 +22,8 @@ prompt means would show even when finding small objects limits AP.
 import os
 import sys
 
+import numpy as np
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import data as D  # noqa: E402
@@ -58,11 +60,13 @@ def main(argv=None):
     res = {}
     for name, path in zip(names, a.predictions):
         preds = M.read_predictions(path)
+        hit_ids, _, hit_located, hit_top_k = target_hits(preds, a.data, a.split)
         res[name] = {}
         for g in GROUPS:
             r, _ = M.score_predictions(preds, a.data, a.split, ids=groups[g])
             res[name][g] = {k: r["overall"][k] for k in ("samples", "ground_truth", "ap50", "ap50_95", "ar50_95", "miou")}
-            _, located, top_k = target_hits(preds, a.data, a.split, ids=groups[g])
+            in_group = np.isin(hit_ids, groups[g])
+            located, top_k = hit_located[in_group], hit_top_k[in_group]
             n_located = int(located.sum())
             res[name][g].update(located=float(located.mean()) if len(located) else None,
                                 top_k=float(top_k.mean()) if len(top_k) else None,

@@ -39,13 +39,15 @@ def passes(query, target, slack):
     if "min_distance_m" in query and rng < query["min_distance_m"] * (1 - slack):
         return False
     motion = query.get("motion")
-    if vel is not None and motion == "approaching" and vel > -STATIONARY_BELOW_MPS:
-        return False
-    if vel is not None and motion == "moving_away" and vel < STATIONARY_BELOW_MPS:
-        return False
-    if vel is not None and motion == "stationary" and abs(vel) >= STATIONARY_BELOW_MPS:
-        return False
-    return True
+    if vel is None or motion is None:
+        return True
+    if motion == "approaching":
+        return vel <= -STATIONARY_BELOW_MPS
+    if motion == "moving_away":
+        return vel >= STATIONARY_BELOW_MPS
+    if motion == "stationary":
+        return abs(vel) < STATIONARY_BELOW_MPS
+    return True  # crossing: not told apart by one radial velocity
 
 
 def apply_oracle(preds, root, ids, penalty, slack):

@@ -32,12 +32,13 @@ def bucket_name(lo, hi):
     return f"{lo:g}-{hi:g}" if hi != float("inf") else f">={lo:g}"
 
 
-def target_hits(preds, root, split, ids=None):
-    """-> (sizes, located, top_k): one entry per referred target of the split (or of its
-    samples `ids`), in the split file's order: sqrt(area) in frame px and the two tests."""
-    sizes, located, top_k = [], [], []
-    for sid in (ids if ids is not None else D.read_split(root, split)):
+def target_hits(preds, root, split):
+    """-> (sample_ids, sizes, located, top_k): one entry per referred target of the split,
+    in the split file's order: its sample's id, sqrt(area) in frame px and the two tests."""
+    sample_ids, sizes, located, top_k = [], [], [], []
+    for sid in D.read_split(root, split):
         gt = D.gt_boxes(D.read_annotation(root, sid))
+        sample_ids.extend([sid] * len(gt))
         targets = sorted((preds.get(sid) or {}).get("targets", []), key=lambda t: -t["score"])
         boxes, scores = [t["box"] for t in targets], [t["score"] for t in targets]
         iou = M.box_iou_matrix(boxes, gt)
@@ -47,12 +48,12 @@ def target_hits(preds, root, split, ids=None):
         k = len(gt)
         top = M.evaluate_sample(boxes[:k], scores[:k], gt, iou_thrs=(IOU,))
         top_k.extend(top["gt_matched"][0] if top is not None else np.zeros(k, bool))
-    return tuple(np.asarray(v) for v in (sizes, located, top_k))
+    return tuple(np.asarray(v) for v in (sample_ids, sizes, located, top_k))
 
 
 def size_recall(preds, root, split):
     """-> {bucket: {"targets", "share", "located", "top_k"}} (fractions)."""
-    sizes, located, top_k = target_hits(preds, root, split)
+    _, sizes, located, top_k = target_hits(preds, root, split)
 
     def summary(m):
         n = int(m.sum())
