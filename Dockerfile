@@ -1,5 +1,3 @@
-# syntax=docker/dockerfile:1
-#
 # potamoi images, all on Debian 12 (bookworm), the distribution scripts/setup targets.
 #
 #   docker build -t potamoi-server .                  # default (last) stage: the daemon
