@@ -14,7 +14,8 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
                   "at most this many targets; 0 = server default");
   app->add_option("--mask-output", flags->mask_output, "masks to return")
       ->check(CLI::IsMember({"none", "union", "per-target"}));
-  app->add_option("--nms-iou", flags->nms_iou, "NMS IoU threshold; 0 = server default (0.7)")
+  app->add_option("--nms-iou", flags->nms_iou,
+                  "NMS IoU threshold; 0 = the model's (info: nms_iou_threshold)")
       ->check(CLI::Range(0.0f, 1.0f));
   app->add_option("--mask-threshold", flags->mask_threshold,
                   "mask foreground probability in (0, 1); 0 = the model's")

@@ -40,7 +40,8 @@ absl::Status CheckOptions(const RunOptions& o) {
   }
   if (!std::isfinite(o.nms_iou_threshold) || o.nms_iou_threshold < 0 || o.nms_iou_threshold > 1) {
     return absl::InvalidArgumentError(
-        absl::StrCat("nms_iou_threshold: expected [0, 1], got ", o.nms_iou_threshold));
+        absl::StrCat("nms_iou_threshold: expected 0 (the model's) or a value in (0, 1], got ",
+                     o.nms_iou_threshold));
   }
   if (o.max_targets < 0) {
     return absl::InvalidArgumentError(
@@ -261,8 +262,10 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     levels[l] = {t.data(), static_cast<int>(t.c()), static_cast<int>(t.h()),
                  static_cast<int>(t.w())};
   }
-  boxes_.Decode(levels, model_->reg_max(), g,
-                {o.score_threshold, o.nms_iou_threshold, o.max_targets}, &detections_);
+  const float nms_iou =
+      o.nms_iou_threshold > 0 ? o.nms_iou_threshold : model_->cfg().rec.nms_iou_threshold;
+  boxes_.Decode(levels, model_->reg_max(), g, {o.score_threshold, nms_iou, o.max_targets},
+                &detections_);
   const bool has_radar = !detections_.empty() && !s.projected_points.empty();
   const bool radar_by_mask = o.radar_region == RadarRegion::kMask;
   const bool need_mask = o.mask_mode != MaskMode::kNone || (has_radar && radar_by_mask);

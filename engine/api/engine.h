@@ -65,7 +65,9 @@ enum class RadarRegion { kBox, kMask };
 
 struct RunOptions {
   float score_threshold = 0.25f;
-  float nms_iou_threshold = 0.7f;
+  // 0: the model's rec_head.nms_iou_threshold (0.7 unless calibrated on validation by
+  // tools/reference/calibrate_nms.py); else a value in (0, 1].
+  float nms_iou_threshold = 0;
   int max_targets = 100;
   MaskMode mask_mode = MaskMode::kUnion;
   RadarRegion radar_region = RadarRegion::kBox;
@@ -131,7 +133,8 @@ struct ModelInfo {
   std::string name, version, config_json;
   int input_width = 0, input_height = 0, max_tokens = 0;
   bool vision_only = false;
-  float mask_threshold = 0.5f;  // res_head.mask_threshold: RunOptions' default
+  float mask_threshold = 0.5f;     // res_head.mask_threshold: RunOptions' default
+  float nms_iou_threshold = 0.7f;  // rec_head.nms_iou_threshold: RunOptions' default
   uint64_t parameters = 0, macs_per_sample = 0;
   std::vector<ModuleCost> modules;
 };

@@ -59,6 +59,10 @@ struct PanConfig {
 struct RecHeadConfig {
   int reg_max = 16, nc = 1, c2 = 0, c3 = 0;
   float box_bias_init = 1;
+  // NMS drops a box whose IoU with a better-scored one exceeds this; requests that name no
+  // threshold get it. YOLOv8's 0.7 unless the model carries one calibrated on its validation
+  // split (tools/reference/calibrate_nms.py).
+  float nms_iou_threshold = 0.7f;
 };
 
 struct ResHeadConfig {

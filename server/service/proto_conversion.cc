@@ -157,7 +157,7 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
   }
   if (o.nms_iou_threshold() < 0 || o.nms_iou_threshold() > 1 || std::isnan(o.nms_iou_threshold())) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "options.nms_iou_threshold: expected 0 (default) or a value in (0, 1], got %g",
+        "options.nms_iou_threshold: expected 0 (the model's) or a value in (0, 1], got %g",
         o.nms_iou_threshold()));
   }
   if (o.mask_threshold() < 0 || o.mask_threshold() >= 1 || std::isnan(o.mask_threshold())) {
@@ -167,7 +167,7 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
   }
   r.mask_threshold = o.mask_threshold();
   if (o.score_threshold() > 0) r.score_threshold = o.score_threshold();
-  if (o.nms_iou_threshold() > 0) r.nms_iou_threshold = o.nms_iou_threshold();
+  r.nms_iou_threshold = o.nms_iou_threshold();
   if (o.max_targets() > 0)
     r.max_targets = static_cast<int>(std::min<uint32_t>(o.max_targets(), 10000));
   switch (o.mask_output()) {
@@ -253,6 +253,7 @@ void FillModelInfo(const engine::ModelInfo& info, int max_batch_size, v1::ModelI
   out->set_max_tokens(static_cast<uint32_t>(info.max_tokens));
   out->set_vision_only(info.vision_only);
   out->set_mask_threshold(info.mask_threshold);
+  out->set_nms_iou_threshold(info.nms_iou_threshold);
   for (const engine::ModuleCost& m : info.modules) {
     v1::ModuleCost* cost = out->add_modules();
     cost->set_name(m.name);

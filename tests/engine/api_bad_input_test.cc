@@ -1,7 +1,9 @@
 // Bad input never crashes the engine: every case returns a status (or drops and counts
 // the bad radar points). Uses the reference fixture model (generated at test time).
+#include <array>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "engine/api/engine.h"
 #include "gtest/gtest.h"
@@ -118,6 +120,28 @@ TEST_F(ApiBadInput, MaskThresholdPerRequest) {
   EXPECT_EQ(area(0), area(GetModelInfo(*model_).mask_threshold));
 }
 
+// A request's NMS IoU threshold overrides the model's: a lower one never keeps more boxes,
+// and 0 is the model's own (ModelInfo.nms_iou_threshold).
+TEST_F(ApiBadInput, NmsIouThresholdPerRequest) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok()) << s.status();
+  const auto boxes = [&](float iou) {
+    auto out = engine_->Run({&*s, 1}, RunOptions{.score_threshold = 0.001f,
+                                                 .nms_iou_threshold = iou,
+                                                 .mask_mode = MaskMode::kNone});
+    EXPECT_TRUE(out.ok()) << out.status();
+    std::vector<std::array<float, 4>> b;
+    for (const auto& t : (*out)[0].targets) b.push_back(t.box);
+    return b;
+  };
+  const auto low = boxes(0.3f), mid = boxes(0.6f), high = boxes(1.0f);
+  EXPECT_LE(low.size(), mid.size());
+  EXPECT_LE(mid.size(), high.size());
+  EXPECT_LT(low.size(), high.size())
+      << "the thresholds made no difference: the test checks nothing";
+  EXPECT_EQ(boxes(0), boxes(GetModelInfo(*model_).nms_iou_threshold));
+}
+
 TEST_F(ApiBadInput, Prompts) {
   GroundInput in = Good();
   in.prompt = "";
@@ -230,7 +254,8 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
   const PreparedSample& good = *s;
   for (RunOptions o :
        {RunOptions{.score_threshold = std::nanf("")}, RunOptions{.score_threshold = 2},
-        RunOptions{.nms_iou_threshold = -1}, RunOptions{.max_targets = -1},
+        RunOptions{.nms_iou_threshold = -1}, RunOptions{.nms_iou_threshold = 1.5f},
+        RunOptions{.nms_iou_threshold = std::nanf("")}, RunOptions{.max_targets = -1},
         RunOptions{.mask_threshold = 1}, RunOptions{.mask_threshold = -0.1f},
         RunOptions{.mask_threshold = std::nanf("")},
         RunOptions{.radar_region = static_cast<RadarRegion>(9)}}) {

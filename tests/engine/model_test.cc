@@ -153,6 +153,29 @@ TEST(ModelConfig, MaskThresholdIsOptionalAndChecked) {
               HasSubstr("'res_head.mask_threshold': expected float"));
 }
 
+TEST(ModelConfig, NmsIouThresholdIsOptionalAndChecked) {
+  auto base = nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
+  auto cfg = ParseModelConfig(base);
+  ASSERT_TRUE(cfg.ok()) << cfg.status();
+  EXPECT_EQ(cfg->rec.nms_iou_threshold, 0.7f);  // absent: YOLOv8's
+  auto j = base;
+  for (const double good : {0.45, 1.0}) {
+    j["rec_head"]["nms_iou_threshold"] = good;
+    cfg = ParseModelConfig(j);
+    ASSERT_TRUE(cfg.ok()) << cfg.status();
+    EXPECT_FLOAT_EQ(cfg->rec.nms_iou_threshold, static_cast<float>(good));
+  }
+  for (const double bad : {0.0, -0.2, 1.5}) {
+    j["rec_head"]["nms_iou_threshold"] = bad;
+    EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+                HasSubstr("'rec_head.nms_iou_threshold' must be in (0, 1]"))
+        << bad;
+  }
+  j["rec_head"]["nms_iou_threshold"] = "0.5";
+  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+              HasSubstr("'rec_head.nms_iou_threshold': expected float"));
+}
+
 TEST(ModelConfig, ArwChannelWeightsAreOptionalAndChecked) {
   auto base = nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
   auto cfg = ParseModelConfig(base);

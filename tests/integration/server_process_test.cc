@@ -245,6 +245,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
     EXPECT_GT(info.macs_per_sample(), 0u);
     EXPECT_EQ(info.max_batch_size(), 4u);
+    EXPECT_GT(info.nms_iou_threshold(), 0.f);  // the model's, from its config
+    EXPECT_LE(info.nms_iou_threshold(), 1.f);
   }
   std::vector<std::unique_ptr<AsyncGround>> calls;
   for (int i = 0; i < 6; ++i) {

@@ -2,7 +2,11 @@
 """Export a Potamoi model to one potamoi-1 .safetensors file (see docs/model-format.md).
 
   /usr/bin/python3 tools/reference/export.py --config NAME|--checkpoint CKPT [--random-init --seed S] \
-      [--tokenizer SPM.model] --out model.safetensors [--fp16] [--version V]
+      [--tokenizer SPM.model] --out model.safetensors [--fp16] [--version V] \
+      [--mask-threshold T] [--nms-iou T]
+
+--checkpoint also takes an exported .safetensors file: its weights and tokenizer are written
+again with the config changes asked for (e.g. a recalibrated --nms-iou), tensors unchanged.
 
 --random-init: randomly initialised model with randomised BN statistics and layer scales
 (non-degenerate; for daemon tests). Without --tokenizer a small SentencePiece model is trained
@@ -17,7 +21,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import torch  # noqa: E402
 
-from potamoi_ref.checkpoint import export_inference, load_checkpoint  # noqa: E402
+from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference  # noqa: E402
 from potamoi_ref.config import load_config, validate_config  # noqa: E402
 from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
 from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes  # noqa: E402
@@ -43,10 +47,18 @@ def main(argv=None):
                     help="foreground-probability threshold of the mask, stored in the config "
                          "(res_head.mask_threshold; default: the checkpoint's, else 0.5 = argmax); "
                          "tools/reference/calibrate_mask.py picks one on a validation split")
+    ap.add_argument("--nms-iou", type=float,
+                    help="NMS IoU threshold requests get when they name none, stored in the config "
+                         "(rec_head.nms_iou_threshold; default: the checkpoint's, else 0.7); "
+                         "tools/reference/calibrate_nms.py picks one on a validation split")
     a = ap.parse_args(argv)
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
-    if a.checkpoint:
+    if a.checkpoint and a.checkpoint.endswith(".safetensors"):
+        model, meta, tok_bytes = load_inference(a.checkpoint)
+        ck = {"tokenizer": tok_bytes}
+        version = a.version or str(meta.get("version", os.path.basename(a.checkpoint)))
+    elif a.checkpoint:
         model, ck = load_checkpoint(a.checkpoint)
         version = a.version or str(ck.get("version", os.path.basename(a.checkpoint)))
     else:
@@ -57,6 +69,9 @@ def main(argv=None):
     cfg = model.cfg
     if a.mask_threshold is not None:
         cfg["res_head"]["mask_threshold"] = a.mask_threshold
+    if a.nms_iou is not None:
+        cfg["rec_head"]["nms_iou_threshold"] = a.nms_iou
+    if a.mask_threshold is not None or a.nms_iou is not None:
         try:
             validate_config(cfg)
         except ValueError as e:

@@ -59,3 +59,60 @@ def best_threshold(fg_hist, bg_hist, grid=GRID):
     table = [(t, *miou_at(fg_hist, bg_hist, t)) for t in grid]
     best = max(table, key=lambda r: r[1])
     return best[0], table
+
+
+# NMS IoU threshold calibration: the threshold of the highest box AP50 on a split, under the
+# mAP protocol's decoding (score > 0.001, at most 100 boxes). The model's boxes for one
+# referred target spread wider than a well-trained detector's, so at YOLOv8's 0.7 several
+# overlapping boxes survive per target and all but one count as false positives at IoU 0.5.
+NMS_GRID = tuple(round(0.05 * k, 2) for k in range(6, 19))  # 0.30 .. 0.90
+
+
+def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
+    """-> [(iou [N, N] of the sample's candidate boxes in descending score order, boxes
+    [N, 4] in original pixels in that order, scores [N], ground-truth boxes)] per sample:
+    everything NMS needs at any threshold, from one pass of the model."""
+    from . import data as D
+    from .decode import box_iou, candidate_boxes, to_original
+    reg_max = model.cfg["rec_head"]["reg_max"]
+    out_list, n = [], len(dataset)
+    model.eval()
+    with torch.no_grad():
+        for start in range(0, n, batch_size):
+            items = [dataset[i] for i in range(start, min(start + batch_size, n))]
+            b = D.collate(items)
+            out = model(b["image"], b["rvp"], b["input_ids"], b["attention_mask"])
+            for j, it in enumerate(items):
+                boxes, scores = candidate_boxes([r[j] for r in out["rec"]], it["geometry"], reg_max,
+                                                score_thr)
+                order = torch.sort(scores, descending=True, stable=True).indices
+                boxes, scores = boxes[order], scores[order]
+                orig_boxes, orig_scores = to_original(boxes, scores, it["geometry"])
+                gt = D.gt_boxes(D.read_annotation(dataset.root, it["id"]))
+                out_list.append((box_iou(boxes, boxes), orig_boxes, orig_scores, gt))
+            if log and (start // batch_size) % 20 == 0:
+                log(f"calibrate: {min(start + batch_size, n)}/{n}")
+    return out_list
+
+
+def box_metrics_at(candidates, iou_thr, max_det=100):
+    """{"ap50", "ap50_95", "ar50_95"} of the boxes greedy NMS keeps at iou_thr."""
+    from .decode import greedy_keep
+    from .metrics import accumulate, evaluate_sample, summarize
+    evals = []
+    for iou, boxes, scores, gt in candidates:
+        keep = greedy_keep(iou, iou_thr, max_det)
+        evals.append(evaluate_sample(boxes[keep].tolist(), scores[keep].tolist(), gt))
+    s = summarize(*accumulate(evals))
+    return {k: s[k] for k in ("ap50", "ap50_95", "ar50_95")}
+
+
+def best_nms_threshold(candidates, grid=NMS_GRID, max_det=100):
+    """-> (threshold, table): the grid threshold of the highest AP50 (the first on ties) and
+    [(threshold, ap50, ap50_95, ar50_95)] for every grid value."""
+    table = []
+    for t in grid:
+        m = box_metrics_at(candidates, t, max_det)
+        table.append((t, m["ap50"], m["ap50_95"], m["ar50_95"]))
+    best = max(table, key=lambda r: r[1])
+    return best[0], table

@@ -92,11 +92,15 @@ OPTIONAL = {
         # times C (mean 1), which keeps the radar features' scale (docs/model-format.md).
         "arw_channel_weights": ("softmax", "scaled_softmax"),
     },
+    "rec_head": {
+        "nms_iou_threshold": "float",  # NMS drops a box whose IoU with a better one exceeds it
+    },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
     },
 }
 MASK_THRESHOLD_DEFAULT = 0.5
+NMS_IOU_THRESHOLD_DEFAULT = 0.7  # YOLOv8's
 ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
 
 
@@ -108,6 +112,11 @@ def arw_scaled_softmax(cfg):
 def mask_threshold(cfg):
     """The model's foreground-probability threshold (0.5 = the argmax)."""
     return float(cfg["res_head"].get("mask_threshold", MASK_THRESHOLD_DEFAULT))
+
+
+def nms_iou_threshold(cfg):
+    """The model's NMS IoU threshold (requests that name none get it)."""
+    return float(cfg["rec_head"].get("nms_iou_threshold", NMS_IOU_THRESHOLD_DEFAULT))
 
 
 class ConfigError(ValueError):
@@ -178,6 +187,7 @@ def _check_consistency(c):
     need(len(ms["heads"]) == 3, "config key 'mhsca.heads': expected 3 entries")
     for i, hh in enumerate(ms["heads"]):
         need(ie["dims"][i + 1] % hh == 0, f"mhsca.heads[{i}] must divide image_encoder.dims[{i + 1}]")
+    need(0 < nms_iou_threshold(c) <= 1, "config key 'rec_head.nms_iou_threshold' must be in (0, 1]")
     rh = c["res_head"]
     t = mask_threshold(c)
     need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")

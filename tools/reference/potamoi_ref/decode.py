@@ -51,28 +51,49 @@ def box_iou(a, b):
     return inter / (area_a[:, None] + area_b[None] - inter).clamp(min=1e-12)
 
 
-def nms(boxes, scores, iou_thr):
-    """Greedy NMS; scores sorted descending (stable). Returns kept indices in that order."""
+def nms(boxes, scores, iou_thr, max_keep=None):
+    """Greedy NMS; scores sorted descending (stable). Returns kept indices in that order
+    (at most max_keep: the same as cutting the full result)."""
     order = torch.sort(scores, descending=True, stable=True).indices
-    boxes = boxes[order]
-    iou = box_iou(boxes, boxes)
-    keep, removed = [], torch.zeros(len(order), dtype=torch.bool)
-    for i in range(len(order)):
+    sorted_boxes = boxes[order]
+    keep = greedy_keep(box_iou(sorted_boxes, sorted_boxes), iou_thr, max_keep)
+    return order[torch.tensor(keep, dtype=torch.long)] if keep else order[:0]
+
+
+def greedy_keep(iou, iou_thr, max_keep=None):
+    """iou [N, N] of boxes in descending score order -> the positions greedy NMS keeps: a box
+    goes when its IoU with a kept, better box exceeds iou_thr."""
+    keep, removed = [], torch.zeros(len(iou), dtype=torch.bool)
+    for i in range(len(iou)):
         if removed[i]:
             continue
         keep.append(i)
+        if max_keep is not None and len(keep) >= max_keep:
+            break
         removed |= iou[i] > iou_thr
-    return order[torch.tensor(keep, dtype=torch.long)] if keep else order[:0]
+    return keep
+
+
+def candidate_boxes(rec, geometry, reg_max, score_thr=0.25):
+    """rec: 4 tensors [C, Hl, Wl] (one image) -> the boxes above the score threshold, before
+    NMS: (boxes [N, 4] xyxy in input pixels, scores [N]) as tensors."""
+    boxes, scores = decode_level_outputs(rec, reg_max, (geometry.h, geometry.w))
+    sel = scores > score_thr
+    return boxes[sel], scores[sel]
 
 
 def decode_boxes(rec, geometry, reg_max, score_thr=0.25, iou_thr=0.7, max_det=300):
     """rec: 4 tensors [C, Hl, Wl] (one image). Returns (boxes [K, 4] xyxy in original pixels,
     scores [K]) as float32 numpy arrays, sorted by score."""
-    boxes, scores = decode_level_outputs(rec, reg_max, (geometry.h, geometry.w))
-    sel = scores > score_thr
-    boxes, scores = boxes[sel], scores[sel]
-    keep = nms(boxes, scores, iou_thr)[:max_det]
-    boxes, scores = boxes[keep].double().numpy(), scores[keep].numpy()
+    boxes, scores = candidate_boxes(rec, geometry, reg_max, score_thr)
+    keep = nms(boxes, scores, iou_thr, max_keep=max_det)
+    return to_original(boxes[keep], scores[keep], geometry)
+
+
+def to_original(boxes, scores, geometry):
+    """Boxes [K, 4] in input pixels -> float32 numpy (boxes in original pixels, clipped;
+    scores)."""
+    boxes, scores = boxes.double().numpy(), scores.numpy()
     x1, y1 = geometry.to_orig(boxes[:, 0], boxes[:, 1])
     x2, y2 = geometry.to_orig(boxes[:, 2], boxes[:, 3])
     out = np.stack([np.clip(x1, 0, geometry.w0), np.clip(y1, 0, geometry.h0),

@@ -17,19 +17,22 @@ import torch
 from . import data as D
 from . import metrics as M
 
-# mAP-protocol decoding, as `potamoi-client eval`: score threshold 0.001, NMS IoU 0.7, at most
-# 100 boxes (COCO maxDets; the scorer would cut to 100 anyway).
+# mAP-protocol decoding, as `potamoi-client eval`: score threshold 0.001, the model's NMS IoU
+# threshold (rec_head.nms_iou_threshold, 0.7 when the config has none), at most 100 boxes
+# (COCO maxDets; the scorer would cut to 100 anyway).
 EVAL_SCORE_THR = 0.001
-EVAL_NMS_IOU = 0.7
 EVAL_MAX_DET = 100
 
 
 @torch.no_grad()
-def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=EVAL_NMS_IOU,
+def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=None,
             max_det=EVAL_MAX_DET, log=None):
-    """Returns prediction records (metrics.prediction_record) in dataset order."""
-    from .config import mask_threshold
+    """Returns prediction records (metrics.prediction_record) in dataset order. iou_thr None:
+    the model's NMS IoU threshold."""
+    from .config import mask_threshold, nms_iou_threshold
     from .decode import decode_boxes, decode_mask
+    if iou_thr is None:
+        iou_thr = nms_iou_threshold(model.cfg)
     was_training = model.training
     model.eval()
     reg_max = model.cfg["rec_head"]["reg_max"]
@@ -55,13 +58,14 @@ def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=EVAL
 
 def evaluate_model(model, dataset, batch_size=8, pred_path=None, log=None, **decode_kw):
     """Predicts and scores `dataset` (its ids only). Returns {"metrics", "records", "warnings"}."""
+    from .config import nms_iou_threshold
     records = predict(model, dataset, batch_size, log=log, **decode_kw)
     if pred_path:
         M.write_predictions(pred_path, records)
     res, warns = M.score_predictions({r["id"]: r for r in records}, dataset.root, dataset.split,
                                      ids=dataset.ids)
     res["decode"] = {"score_threshold": decode_kw.get("score_thr", EVAL_SCORE_THR),
-                     "nms_iou_threshold": decode_kw.get("iou_thr", EVAL_NMS_IOU),
+                     "nms_iou_threshold": decode_kw.get("iou_thr") or nms_iou_threshold(model.cfg),
                      "max_det": decode_kw.get("max_det", EVAL_MAX_DET)}
     return {"metrics": res, "records": records, "warnings": warns}
 
@@ -98,7 +102,7 @@ def build_parser():
     p.add_argument("--out", help="directory for predictions_<split>.jsonl and metrics_<split>.json")
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--conf", type=float, default=EVAL_SCORE_THR, help="score threshold before NMS")
-    p.add_argument("--iou", type=float, default=EVAL_NMS_IOU, help="NMS IoU threshold")
+    p.add_argument("--iou", type=float, help="NMS IoU threshold (default: the model's)")
     p.add_argument("--max-det", type=int, default=EVAL_MAX_DET)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--limit", type=int, default=0, help="evaluate only the first N samples of the split")

@@ -70,6 +70,18 @@ class ConfigTest(unittest.TestCase):
         with self.assertRaisesRegex(ConfigError, "unknown config key"):
             validate_config(c)
 
+    def test_optional_nms_iou_threshold(self):
+        from potamoi_ref.config import nms_iou_threshold
+        c = load_config("tiny")
+        self.assertEqual(nms_iou_threshold(c), 0.7)  # absent: YOLOv8's
+        for good in (0.45, 1.0):
+            c["rec_head"]["nms_iou_threshold"] = good
+            self.assertEqual(nms_iou_threshold(validate_config(c)), good)
+        for bad in (0, -0.1, 1.5, "0.5"):
+            c["rec_head"]["nms_iou_threshold"] = bad
+            with self.assertRaisesRegex(ConfigError, "nms_iou_threshold"):
+                validate_config(c)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

@@ -114,6 +114,21 @@ class ExportTest(unittest.TestCase):
                 export_cli.main(["--checkpoint", ck, "--tokenizer", tok_path, "--out",
                                  os.path.join(d, "bad.safetensors"), "--mask-threshold", "1.5"])
             self.assertFalse(os.path.exists(os.path.join(d, "bad.safetensors")))
+            # An exported file re-exported with a decoding change: same tensors, new config.
+            out_n = os.path.join(d, "nms.safetensors")
+            export_cli.main(["--checkpoint", out_t, "--out", out_n, "--nms-iou", "0.45"])
+            t_tensors, t_meta = load_safetensors(out_t)
+            n_tensors, n_meta = load_safetensors(out_n)
+            self.assertEqual(n_meta["version"], t_meta["version"])
+            n_cfg = json.loads(n_meta["config"])
+            self.assertEqual(n_cfg["rec_head"]["nms_iou_threshold"], 0.45)
+            self.assertEqual(n_cfg["res_head"]["mask_threshold"], 0.3)
+            self.assertEqual(sorted(n_tensors), sorted(t_tensors))
+            for k, v in t_tensors.items():
+                self.assertTrue(torch.equal(n_tensors[k], v), k)
+            with self.assertRaises(SystemExit):
+                export_cli.main(["--checkpoint", out_t, "--out", os.path.join(d, "bad2.safetensors"),
+                                 "--nms-iou", "0"])
             out2 = os.path.join(d, "rand.safetensors")
             export_cli.main(["--config", "tiny", "--random-init", "--seed", "0", "--out", out2, "--fp16"])
             _, meta2, tok2 = load_inference(out2)

@@ -118,6 +118,16 @@ class DecodeTest(unittest.TestCase):
         keep = nms(b, torch.tensor([0.5, 0.9, 0.7]), 0.5)
         self.assertEqual(keep.tolist(), [1, 2])
 
+    def test_nms_max_keep_is_the_cut_full_result(self):
+        g = torch.Generator().manual_seed(3)
+        xy = torch.rand(60, 2, generator=g) * 50
+        b = torch.cat([xy, xy + 5 + torch.rand(60, 2, generator=g) * 20], 1)
+        s = torch.rand(60, generator=g)
+        for thr in (0.3, 0.5, 0.7):
+            full = nms(b, s, thr)
+            self.assertEqual(nms(b, s, thr, max_keep=5).tolist(), full[:5].tolist())
+            self.assertEqual(nms(b, s, thr, max_keep=1000).tolist(), full.tolist())
+
     def test_mask_nearest_resize(self):
         seg = torch.zeros(2, 128, 128)
         seg[1, :, 64:] = 1.0
@@ -155,6 +165,27 @@ class CalibrateTest(unittest.TestCase):
         self.assertEqual(len(table), len(calibrate.GRID))
         self.assertIn(t, (0.15, 0.2, 0.25, 0.3, 0.35, 0.4))  # every cut in (0.11, 0.40] ties
         self.assertEqual(t, 0.15)  # the first of the tied best
+
+    def test_best_nms_threshold_from_candidates(self):
+        from potamoi_ref import calibrate
+        from potamoi_ref.decode import box_iou
+
+        def sample(boxes, scores, gt):  # candidates in descending score order, as nms_candidates
+            b = torch.tensor(boxes, dtype=torch.float32)
+            return (box_iou(b, b), b.numpy(), np.asarray(scores, np.float32),
+                    np.asarray(gt, np.float64))
+        # Sample 1: two boxes on one target, IoU 0.7 with each other; the better one matches
+        # and the other is a false positive ranked above sample 2's only, weaker, match.
+        one = sample([[0, 0, 10, 7], [0, 0, 10, 10]], [0.95, 0.9], [[0, 0, 10, 10]])
+        two = sample([[20, 20, 30, 30]], [0.5], [[20, 20, 30, 30]])
+        t, table = calibrate.best_nms_threshold([one, two])
+        self.assertEqual([r[0] for r in table], list(calibrate.NMS_GRID))
+        for thr, ap50, _, _ in table:  # the duplicate goes when 0.7 > thr (strictly)
+            if thr < 0.7:
+                self.assertAlmostEqual(ap50, 1.0, msg=thr)
+            else:
+                self.assertLess(ap50, 0.9, msg=thr)
+        self.assertEqual(t, 0.3)  # the first of the tied best
 
 
 if __name__ == "__main__":
