@@ -7,44 +7,21 @@ the input-size masks (potamoi_ref/calibrate.py), and prints the table. Export wi
   /usr/bin/python3 tools/reference/export.py --checkpoint RUN/best.pt --mask-threshold T ...
 """
 
-import argparse
 import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import torch  # noqa: E402
-
-from potamoi_ref import cache as C  # noqa: E402
 from potamoi_ref import calibrate  # noqa: E402
-from potamoi_ref import data as D  # noqa: E402
-from potamoi_ref.evaluate import load_model_any  # noqa: E402
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--checkpoint", required=True, help="training checkpoint (.pt) or .safetensors")
-    p.add_argument("--data", required=True)
-    p.add_argument("--split", default="val")
-    p.add_argument("--cache", help="preprocessed-input cache (potamoi_ref/cache.py)")
-    p.add_argument("--batch", type=int, default=8)
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--limit", type=int, default=0, help="only the first N samples")
-    p.add_argument("--json", help="write {threshold, table} here")
-    a = p.parse_args(argv)
-    torch.set_num_threads(max(1, a.threads))
-    if a.cache:
-        C.install(a.cache, log=lambda s: print(s, file=sys.stderr, flush=True))
-    try:
-        model, tok = load_model_any(a.checkpoint)
-        ids = D.read_split(a.data, a.split)
-        ds = D.WaterVGDataset(a.data, a.split, model.cfg, tok, ids=ids[:a.limit] if a.limit else ids)
-    except (D.DatasetError, ValueError, FileNotFoundError) as e:
-        print(f"calibrate_mask: error: {e}", file=sys.stderr)
+    opened = calibrate.parse_and_open("calibrate_mask", __doc__, argv)
+    if opened is None:
         return 1
-    fg, bg = calibrate.probability_histograms(model, ds, a.batch,
-                                              log=lambda s: print(s, file=sys.stderr, flush=True))
+    a, model, ds = opened
+    fg, bg = calibrate.probability_histograms(model, ds, a.batch, log=calibrate.progress)
     t, table = calibrate.best_threshold(fg, bg)
     best = next(row for row in table if row[0] == t)
     print(f"{a.split}: {len(ds)} samples; threshold  mIoU  IoU_fg  IoU_bg")

@@ -10,45 +10,23 @@ MODEL is a training checkpoint (.pt) or an exported .safetensors file. One model
 grid threshold then re-runs only the greedy NMS on the cached candidate boxes.
 """
 
-import argparse
 import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import torch  # noqa: E402
-
-from potamoi_ref import cache as C  # noqa: E402
 from potamoi_ref import calibrate  # noqa: E402
-from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref.config import nms_iou_threshold  # noqa: E402
-from potamoi_ref.evaluate import EVAL_MAX_DET, EVAL_SCORE_THR, load_model_any  # noqa: E402
+from potamoi_ref.evaluate import EVAL_MAX_DET, EVAL_SCORE_THR  # noqa: E402
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--checkpoint", required=True, help="training checkpoint (.pt) or .safetensors")
-    p.add_argument("--data", required=True)
-    p.add_argument("--split", default="val")
-    p.add_argument("--cache", help="preprocessed-input cache (potamoi_ref/cache.py)")
-    p.add_argument("--batch", type=int, default=8)
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--limit", type=int, default=0, help="only the first N samples")
-    p.add_argument("--json", help="write {threshold, table} here")
-    a = p.parse_args(argv)
-    torch.set_num_threads(max(1, a.threads))
-    if a.cache:
-        C.install(a.cache, log=lambda s: print(s, file=sys.stderr, flush=True))
-    try:
-        model, tok = load_model_any(a.checkpoint)
-        ids = D.read_split(a.data, a.split)
-        ds = D.WaterVGDataset(a.data, a.split, model.cfg, tok, ids=ids[:a.limit] if a.limit else ids)
-    except (D.DatasetError, ValueError, FileNotFoundError) as e:
-        print(f"calibrate_nms: error: {e}", file=sys.stderr)
+    opened = calibrate.parse_and_open("calibrate_nms", __doc__, argv)
+    if opened is None:
         return 1
-    candidates = calibrate.nms_candidates(model, ds, a.batch, EVAL_SCORE_THR,
-                                          log=lambda s: print(s, file=sys.stderr, flush=True))
+    a, model, ds = opened
+    candidates = calibrate.nms_candidates(model, ds, a.batch, EVAL_SCORE_THR, log=calibrate.progress)
     t, table = calibrate.best_nms_threshold(candidates, max_det=EVAL_MAX_DET)
     current = nms_iou_threshold(model.cfg)
     print(f"{a.split}: {len(ds)} samples; NMS IoU  AP50  AP50-95  AR50-95")

@@ -1,5 +1,9 @@
-"""Mask threshold calibration: the foreground-probability threshold that maximises the
-dataset-level mIoU (metrics.py's definition) on a split, measured on the input-size masks.
+"""Calibration of a model's decoding settings on a split (the validation split, never the
+test split): the mask threshold (calibrate_mask.py) and the NMS IoU threshold
+(calibrate_nms.py), both stored in the exported config.
+
+Mask threshold: the foreground-probability threshold that maximises the dataset-level mIoU
+(metrics.py's definition) on a split, measured on the input-size masks.
 
 A model's softmax can be skewed so that the argmax (threshold 0.5) is a poor decision:
 the shipped nano's seg classifier has no bias and sees ReLU features, so a pixel whose
@@ -9,12 +13,47 @@ engine and decode.decode_mask read it.
 """
 
 import math
+import sys
 
 import torch
 
 from .metrics import miou_from_confusion
 
 GRID = tuple(round(0.05 * k, 2) for k in range(1, 20))  # 0.05 .. 0.95
+
+
+def parse_and_open(tool, doc, argv=None):
+    """The command line both calibration tools share: a model and the split to calibrate it
+    on. -> (args, model, dataset), or None after printing the error."""
+    import argparse
+    from . import cache as C
+    from . import data as D
+    from .evaluate import load_model_any
+    p = argparse.ArgumentParser(description=doc.split("\n")[0])
+    p.add_argument("--checkpoint", required=True, help="training checkpoint (.pt) or .safetensors")
+    p.add_argument("--data", required=True)
+    p.add_argument("--split", default="val")
+    p.add_argument("--cache", help="preprocessed-input cache (potamoi_ref/cache.py)")
+    p.add_argument("--batch", type=int, default=8)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--limit", type=int, default=0, help="only the first N samples")
+    p.add_argument("--json", help="write {threshold, table} here")
+    a = p.parse_args(argv)
+    torch.set_num_threads(max(1, a.threads))
+    try:
+        if a.cache:
+            C.install(a.cache, log=progress)
+        model, tok = load_model_any(a.checkpoint)
+        ids = D.read_split(a.data, a.split)
+        ds = D.WaterVGDataset(a.data, a.split, model.cfg, tok, ids=ids[:a.limit] if a.limit else ids)
+    except (D.DatasetError, ValueError, FileNotFoundError) as e:
+        print(f"{tool}: error: {e}", file=sys.stderr)
+        return None
+    return a, model, ds
+
+
+def progress(message):
+    print(message, file=sys.stderr, flush=True)
 
 
 def probability_histograms(model, dataset, batch_size=8, bins=2000, log=None):
