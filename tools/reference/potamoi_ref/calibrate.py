@@ -108,11 +108,11 @@ NMS_GRID = tuple(round(0.05 * k, 2) for k in range(6, 19))  # 0.30 .. 0.90
 
 
 def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
-    """-> [(iou [N, N] of the sample's candidate boxes in descending score order, boxes
-    [N, 4] in original pixels in that order, scores [N], ground-truth boxes)] per sample:
-    everything NMS needs at any threshold, from one pass of the model."""
+    """-> [(the sample's candidate boxes [N, 4] in input pixels in descending score order (NMS
+    runs there), the same boxes in original pixels, scores [N], ground-truth boxes)] per
+    sample: everything NMS needs at any threshold, from one pass of the model."""
     from . import data as D
-    from .decode import box_iou, candidate_boxes, to_original
+    from .decode import candidate_boxes, to_original
     reg_max = model.cfg["rec_head"]["reg_max"]
     out_list, n = [], len(dataset)
     model.eval()
@@ -128,7 +128,7 @@ def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
                 boxes, scores = boxes[order], scores[order]
                 orig_boxes, orig_scores = to_original(boxes, scores, it["geometry"])
                 gt = D.gt_boxes(D.read_annotation(dataset.root, it["id"]))
-                out_list.append((box_iou(boxes, boxes), orig_boxes, orig_scores, gt))
+                out_list.append((boxes, orig_boxes, orig_scores, gt))
             if log and (start // batch_size) % 20 == 0:
                 log(f"calibrate: {min(start + batch_size, n)}/{n}")
     return out_list
@@ -139,8 +139,8 @@ def box_metrics_at(candidates, iou_thr, max_det=100):
     from .decode import greedy_keep
     from .metrics import accumulate, evaluate_sample, summarize
     evals = []
-    for iou, boxes, scores, gt in candidates:
-        keep = greedy_keep(iou, iou_thr, max_det)
+    for input_boxes, boxes, scores, gt in candidates:
+        keep = greedy_keep(input_boxes, iou_thr, max_det)
         evals.append(evaluate_sample(boxes[keep].tolist(), scores[keep].tolist(), gt))
     s = summarize(*accumulate(evals))
     return {k: s[k] for k in ("ap50", "ap50_95", "ar50_95")}

@@ -55,22 +55,22 @@ def nms(boxes, scores, iou_thr, max_keep=None):
     """Greedy NMS; scores sorted descending (stable). Returns kept indices in that order
     (at most max_keep: the same as cutting the full result)."""
     order = torch.sort(scores, descending=True, stable=True).indices
-    sorted_boxes = boxes[order]
-    keep = greedy_keep(box_iou(sorted_boxes, sorted_boxes), iou_thr, max_keep)
+    keep = greedy_keep(boxes[order], iou_thr, max_keep)
     return order[torch.tensor(keep, dtype=torch.long)] if keep else order[:0]
 
 
-def greedy_keep(iou, iou_thr, max_keep=None):
-    """iou [N, N] of boxes in descending score order -> the positions greedy NMS keeps: a box
-    goes when its IoU with a kept, better box exceeds iou_thr."""
-    keep, removed = [], torch.zeros(len(iou), dtype=torch.bool)
-    for i in range(len(iou)):
+def greedy_keep(sorted_boxes, iou_thr, max_keep=None):
+    """Boxes [N, 4] in descending score order -> the positions greedy NMS keeps: a box goes
+    when its IoU with a kept, better box exceeds iou_thr. Only kept boxes' IoU rows are
+    computed, so the cost is O(kept * N), not an N x N matrix."""
+    keep, removed = [], torch.zeros(len(sorted_boxes), dtype=torch.bool)
+    for i in range(len(sorted_boxes)):
         if removed[i]:
             continue
         keep.append(i)
         if max_keep is not None and len(keep) >= max_keep:
             break
-        removed |= iou[i] > iou_thr
+        removed |= box_iou(sorted_boxes[i:i + 1], sorted_boxes)[0] > iou_thr
     return keep
 
 

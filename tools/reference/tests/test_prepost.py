@@ -168,12 +168,10 @@ class CalibrateTest(unittest.TestCase):
 
     def test_best_nms_threshold_from_candidates(self):
         from potamoi_ref import calibrate
-        from potamoi_ref.decode import box_iou
 
         def sample(boxes, scores, gt):  # candidates in descending score order, as nms_candidates
             b = torch.tensor(boxes, dtype=torch.float32)
-            return (box_iou(b, b), b.numpy(), np.asarray(scores, np.float32),
-                    np.asarray(gt, np.float64))
+            return (b, b.numpy(), np.asarray(scores, np.float32), np.asarray(gt, np.float64))
         # Sample 1: two boxes on one target, IoU 0.7 with each other; the better one matches
         # and the other is a false positive ranked above sample 2's only, weaker, match.
         one = sample([[0, 0, 10, 7], [0, 0, 10, 10]], [0.95, 0.9], [[0, 0, 10, 10]])
