@@ -8,10 +8,12 @@ namespace potamoi::client {
 
 void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--score-threshold", flags->score_threshold,
-                  "minimum box score in (0, 1); 0 = server default (0.25)")
-      ->check(CLI::Range(0.0f, 1.0f));
+                  "minimum box score in (0, 1); 0 = the model's (info: score_threshold)")
+      ->check(CLI::Range(0.0f, 1.0f))
+      ->capture_default_str();
   app->add_option("--max-targets", flags->max_targets,
-                  "at most this many targets; 0 = server default");
+                  "at most this many targets; 0 = server default")
+      ->capture_default_str();
   app->add_option("--mask-output", flags->mask_output, "masks to return")
       ->check(CLI::IsMember({"none", "union", "per-target"}));
   app->add_option("--nms-iou", flags->nms_iou,

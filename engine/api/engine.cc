@@ -35,8 +35,8 @@ size_t CodePoints(std::string_view s) {
 
 absl::Status CheckOptions(const RunOptions& o) {
   if (!std::isfinite(o.score_threshold) || o.score_threshold < 0 || o.score_threshold > 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("score_threshold: expected [0, 1], got ", o.score_threshold));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "score_threshold: expected 0 (the model's) or a value in (0, 1], got ", o.score_threshold));
   }
   if (!std::isfinite(o.nms_iou_threshold) || o.nms_iou_threshold < 0 || o.nms_iou_threshold > 1) {
     return absl::InvalidArgumentError(
@@ -264,8 +264,9 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
   }
   const float nms_iou =
       o.nms_iou_threshold > 0 ? o.nms_iou_threshold : model_->cfg().rec.nms_iou_threshold;
-  boxes_.Decode(levels, model_->reg_max(), g, {o.score_threshold, nms_iou, o.max_targets},
-                &detections_);
+  const float min_score =
+      o.score_threshold > 0 ? o.score_threshold : model_->cfg().rec.score_threshold;
+  boxes_.Decode(levels, model_->reg_max(), g, {min_score, nms_iou, o.max_targets}, &detections_);
   const bool has_radar = !detections_.empty() && !s.projected_points.empty();
   const bool radar_by_mask = o.radar_region == RadarRegion::kMask;
   const bool need_mask = o.mask_mode != MaskMode::kNone || (has_radar && radar_by_mask);

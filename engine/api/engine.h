@@ -64,7 +64,9 @@ enum class MaskMode { kNone, kUnion, kPerTarget };
 enum class RadarRegion { kBox, kMask };
 
 struct RunOptions {
-  float score_threshold = 0.25f;
+  // 0: the model's rec_head.score_threshold (0.25 unless calibrated on validation by
+  // tools/reference/calibrate_score.py); else a value in (0, 1]: boxes scoring above it.
+  float score_threshold = 0;
   // 0: the model's rec_head.nms_iou_threshold (0.7 unless calibrated on validation by
   // tools/reference/calibrate_nms.py); else a value in (0, 1].
   float nms_iou_threshold = 0;
@@ -135,6 +137,7 @@ struct ModelInfo {
   bool vision_only = false;
   float mask_threshold = 0.5f;     // res_head.mask_threshold: RunOptions' default
   float nms_iou_threshold = 0.7f;  // rec_head.nms_iou_threshold: RunOptions' default
+  float score_threshold = 0.25f;   // rec_head.score_threshold: RunOptions' default
   uint64_t parameters = 0, macs_per_sample = 0;
   std::vector<ModuleCost> modules;
 };

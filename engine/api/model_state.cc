@@ -53,6 +53,7 @@ ModelInfo BuildInfo(const Model& m) {
   info.vision_only = m.vision_only();
   info.mask_threshold = m.cfg().res.mask_threshold;
   info.nms_iou_threshold = m.cfg().rec.nms_iou_threshold;
+  info.score_threshold = m.cfg().rec.score_threshold;
   info.parameters = m.total_parameters();
   info.macs_per_sample = m.total_macs();
   for (const ModuleStats& s : m.module_stats())

@@ -264,6 +264,8 @@ absl::Status CheckConsistency(const ModelConfig& c) {
                                "rec_head sizes must be positive"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.nms_iou_threshold > 0 && c.rec.nms_iou_threshold <= 1,
                                "config key 'rec_head.nms_iou_threshold' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(Need(c.rec.score_threshold > 0 && c.rec.score_threshold < 1,
+                               "config key 'rec_head.score_threshold' must be in (0, 1)"));
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
@@ -342,6 +344,7 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.Int("c3", &c.rec.c3));
     POTAMOI_RETURN_IF_ERROR(o.Float("box_bias_init", &c.rec.box_bias_init));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nms_iou_threshold", &c.rec.nms_iou_threshold));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("score_threshold", &c.rec.score_threshold));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   {

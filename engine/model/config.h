@@ -63,6 +63,10 @@ struct RecHeadConfig {
   // threshold get it. YOLOv8's 0.7 unless the model carries one calibrated on its validation
   // split (tools/reference/calibrate_nms.py).
   float nms_iou_threshold = 0.7f;
+  // Requests that name no score threshold keep the boxes scoring above it: YOLOv8's
+  // deployment 0.25 unless the model carries the one that maximises F1 at IoU 0.5 on its
+  // validation split (tools/reference/calibrate_score.py).
+  float score_threshold = 0.25f;
 };
 
 struct ResHeadConfig {

@@ -152,7 +152,7 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
   engine::RunOptions r;
   if (o.score_threshold() < 0 || o.score_threshold() >= 1 || std::isnan(o.score_threshold())) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "options.score_threshold: expected 0 (default) or a value in (0, 1), got %g",
+        "options.score_threshold: expected 0 (the model's) or a value in (0, 1), got %g",
         o.score_threshold()));
   }
   if (o.nms_iou_threshold() < 0 || o.nms_iou_threshold() > 1 || std::isnan(o.nms_iou_threshold())) {
@@ -166,7 +166,7 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
         o.mask_threshold()));
   }
   r.mask_threshold = o.mask_threshold();
-  if (o.score_threshold() > 0) r.score_threshold = o.score_threshold();
+  r.score_threshold = o.score_threshold();
   r.nms_iou_threshold = o.nms_iou_threshold();
   if (o.max_targets() > 0)
     r.max_targets = static_cast<int>(std::min<uint32_t>(o.max_targets(), 10000));
@@ -254,6 +254,7 @@ void FillModelInfo(const engine::ModelInfo& info, int max_batch_size, v1::ModelI
   out->set_vision_only(info.vision_only);
   out->set_mask_threshold(info.mask_threshold);
   out->set_nms_iou_threshold(info.nms_iou_threshold);
+  out->set_score_threshold(info.score_threshold);
   for (const engine::ModuleCost& m : info.modules) {
     v1::ModuleCost* cost = out->add_modules();
     cost->set_name(m.name);

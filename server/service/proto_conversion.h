@@ -41,8 +41,8 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
 // radar_to_camera values. InvalidArgument naming `field` (e.g. "calibration") otherwise.
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field);
 
-// Defaults for zero fields (0.25 score, the model's NMS IoU and mask thresholds, 100
-// targets, union mask).
+// Defaults for zero fields (the model's score, NMS IoU and mask thresholds, 100 targets,
+// union mask).
 // InvalidArgument for thresholds outside [0, 1].
 absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& options);
 

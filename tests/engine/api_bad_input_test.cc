@@ -9,12 +9,14 @@
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "tests/engine/api_test_util.h"
+#include "tests/engine/model_rewrite.h"
 
 namespace potamoi::engine {
 namespace {
 
 using ::potamoi::engine::testing::Fixtures;
 using ::potamoi::engine::testing::ReadFile;
+using ::potamoi::engine::testing::TempDir;
 
 constexpr auto kInvalid = absl::StatusCode::kInvalidArgument;
 
@@ -142,6 +144,49 @@ TEST_F(ApiBadInput, NmsIouThresholdPerRequest) {
   EXPECT_EQ(boxes(0), boxes(GetModelInfo(*model_).nms_iou_threshold));
 }
 
+// A request's score threshold overrides the model's: a higher one never keeps more boxes,
+// and 0 is the model's own (ModelInfo.score_threshold).
+TEST_F(ApiBadInput, ScoreThresholdPerRequest) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok()) << s.status();
+  const auto scores = [&](float min_score) {
+    auto out = engine_->Run({&*s, 1},
+                            RunOptions{.score_threshold = min_score, .mask_mode = MaskMode::kNone});
+    EXPECT_TRUE(out.ok()) << out.status();
+    std::vector<float> v;
+    for (const auto& t : (*out)[0].targets) v.push_back(t.score);
+    return v;
+  };
+  const std::vector<float> all = scores(1e-6f);
+  ASSERT_GE(all.size(), 2u) << "the fixture model keeps too few boxes to test with";
+  const float between = (all.front() + all.back()) / 2;  // scores come best first
+  const std::vector<float> some = scores(between);
+  EXPECT_LT(some.size(), all.size());
+  for (const float v : some) EXPECT_GT(v, between);
+  EXPECT_EQ(scores(0), scores(GetModelInfo(*model_).score_threshold));
+
+  // A model file that carries rec_head.score_threshold (as calibrate_score.py's export
+  // writes it) answers requests that name none with it.
+  TempDir dir("score_threshold");
+  const std::string path = dir.path() + "/model.safetensors";
+  ASSERT_TRUE(testing::RewriteModel(fx_->path("model.safetensors"), path,
+                                    [&](WeightWriter& w, const WeightFile& src) {
+                                      auto j = nlohmann::json::parse(src.metadata().at("config"));
+                                      j["rec_head"]["score_threshold"] = between;
+                                      w.SetMetadata("config", j.dump());
+                                    })
+                  .ok());
+  auto calibrated = LoadModel(path, {});
+  ASSERT_TRUE(calibrated.ok()) << calibrated.status();
+  EXPECT_FLOAT_EQ(GetModelInfo(**calibrated).score_threshold, between);
+  Engine engine(*calibrated, EngineOptions{.n_threads = 1, .max_batch_size = 1});
+  auto prepared = engine.Prepare(Good());
+  ASSERT_TRUE(prepared.ok()) << prepared.status();
+  auto out = engine.Run({&*prepared, 1}, RunOptions{.mask_mode = MaskMode::kNone});
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_EQ((*out)[0].targets.size(), some.size());
+}
+
 TEST_F(ApiBadInput, Prompts) {
   GroundInput in = Good();
   in.prompt = "";
@@ -254,10 +299,10 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
   const PreparedSample& good = *s;
   for (RunOptions o :
        {RunOptions{.score_threshold = std::nanf("")}, RunOptions{.score_threshold = 2},
-        RunOptions{.nms_iou_threshold = -1}, RunOptions{.nms_iou_threshold = 1.5f},
-        RunOptions{.nms_iou_threshold = std::nanf("")}, RunOptions{.max_targets = -1},
-        RunOptions{.mask_threshold = 1}, RunOptions{.mask_threshold = -0.1f},
-        RunOptions{.mask_threshold = std::nanf("")},
+        RunOptions{.score_threshold = -0.5f}, RunOptions{.nms_iou_threshold = -1},
+        RunOptions{.nms_iou_threshold = 1.5f}, RunOptions{.nms_iou_threshold = std::nanf("")},
+        RunOptions{.max_targets = -1}, RunOptions{.mask_threshold = 1},
+        RunOptions{.mask_threshold = -0.1f}, RunOptions{.mask_threshold = std::nanf("")},
         RunOptions{.radar_region = static_cast<RadarRegion>(9)}}) {
     EXPECT_EQ(engine_->Run({&good, 1}, o).status().code(), kInvalid);
   }

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "engine/model/config.h"
@@ -16,6 +18,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
+#include "tests/engine/model_rewrite.h"
 #include "tests/engine/safetensors_test_util.h"
 
 namespace potamoi::engine {
@@ -66,28 +69,10 @@ class ModelTest : public ::testing::Test {
                       const std::function<void(WeightWriter&, const WeightFile&)>& edit,
                       bool to_f16 = false, bool copy_all = true,
                       const std::function<bool(const std::string&)>& keep = nullptr) {
-    auto src = WeightFile::Open(ModelPath());
-    EXPECT_TRUE(src.ok());
-    WeightWriter w;
-    for (const auto& [k, v] : (*src)->metadata()) w.SetMetadata(k, v);
-    if (copy_all) {
-      for (const auto& [name, e] : (*src)->entries()) {
-        if (keep && !keep(name)) continue;
-        if (e.dtype == weights::DType::kU8) {
-          auto b = (*src)->Bytes(name);
-          w.AddU8(name, *b);
-        } else if (to_f16) {
-          std::vector<uint16_t> h(e.f32.size());
-          for (size_t i = 0; i < h.size(); ++i) h[i] = FloatToHalf(e.f32[i]);
-          w.AddF16(name, e.dims, h);
-        } else {
-          w.AddF32(name, e.dims, e.f32);
-        }
-      }
-    }
-    edit(w, **src);
     const std::string path = Root() + "/" + tag + ".safetensors";
-    EXPECT_TRUE(w.WriteFile(path).ok());
+    EXPECT_TRUE(testing::RewriteModel(ModelPath(), path, edit,
+                                      {.to_f16 = to_f16, .copy_tensors = copy_all, .keep = keep})
+                    .ok());
     return path;
   }
 
@@ -132,48 +117,65 @@ TEST(ModelConfig, RejectsUnknownMissingAndIllTypedKeys) {
             absl::StatusCode::kInvalidArgument);
 }
 
-TEST(ModelConfig, MaskThresholdIsOptionalAndChecked) {
-  auto base = nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
-  auto cfg = ParseModelConfig(base);
-  ASSERT_TRUE(cfg.ok()) << cfg.status();
-  EXPECT_EQ(cfg->res.mask_threshold, 0.5f);  // absent: the argmax
-  auto j = base;
-  j["res_head"]["mask_threshold"] = 0.3;
-  cfg = ParseModelConfig(j);
-  ASSERT_TRUE(cfg.ok()) << cfg.status();
-  EXPECT_FLOAT_EQ(cfg->res.mask_threshold, 0.3f);
-  for (const double bad : {0.0, 1.0, -0.2, 1.5}) {
-    j["res_head"]["mask_threshold"] = bad;
-    EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
-                HasSubstr("'res_head.mask_threshold' must be in (0, 1)"))
-        << bad;
-  }
-  j["res_head"]["mask_threshold"] = "0.3";
-  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
-              HasSubstr("'res_head.mask_threshold': expected float"));
-}
+// The optional threshold keys a calibration writes into a model's config: absent, each
+// takes its documented default; present, it must be a number in its range.
+struct OptionalThresholdKey {
+  std::string section, key;
+  float (*read)(const ModelConfig&);
+  float absent;
+  std::vector<double> good, bad;
+  std::string range;
+};
 
-TEST(ModelConfig, NmsIouThresholdIsOptionalAndChecked) {
-  auto base = nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
-  auto cfg = ParseModelConfig(base);
-  ASSERT_TRUE(cfg.ok()) << cfg.status();
-  EXPECT_EQ(cfg->rec.nms_iou_threshold, 0.7f);  // absent: YOLOv8's
-  auto j = base;
-  for (const double good : {0.45, 1.0}) {
-    j["rec_head"]["nms_iou_threshold"] = good;
-    cfg = ParseModelConfig(j);
+TEST(ModelConfig, ThresholdKeysAreOptionalAndChecked) {
+  const std::vector<OptionalThresholdKey> keys = {
+      {"res_head",
+       "mask_threshold",
+       [](const ModelConfig& c) { return c.res.mask_threshold; },
+       0.5f,  // the argmax
+       {0.3},
+       {0.0, 1.0, -0.2, 1.5},
+       "(0, 1)"},
+      {"rec_head",
+       "nms_iou_threshold",
+       [](const ModelConfig& c) { return c.rec.nms_iou_threshold; },
+       0.7f,  // YOLOv8's
+       {0.45, 1.0},
+       {0.0, -0.2, 1.5},
+       "(0, 1]"},
+      {"rec_head",
+       "score_threshold",
+       [](const ModelConfig& c) { return c.rec.score_threshold; },
+       0.25f,  // YOLOv8's
+       {0.1, 0.001},
+       {0.0, 1.0, -0.1},
+       "(0, 1)"},
+  };
+  const auto base =
+      nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
+  for (const OptionalThresholdKey& k : keys) {
+    SCOPED_TRACE(k.section + "." + k.key);
+    auto cfg = ParseModelConfig(base);
     ASSERT_TRUE(cfg.ok()) << cfg.status();
-    EXPECT_FLOAT_EQ(cfg->rec.nms_iou_threshold, static_cast<float>(good));
-  }
-  for (const double bad : {0.0, -0.2, 1.5}) {
-    j["rec_head"]["nms_iou_threshold"] = bad;
+    EXPECT_EQ(k.read(*cfg), k.absent);
+    auto j = base;
+    for (const double good : k.good) {
+      j[k.section][k.key] = good;
+      cfg = ParseModelConfig(j);
+      ASSERT_TRUE(cfg.ok()) << cfg.status();
+      EXPECT_FLOAT_EQ(k.read(*cfg), static_cast<float>(good));
+    }
+    const std::string name = "'" + k.section + "." + k.key + "'";
+    for (const double bad : k.bad) {
+      j[k.section][k.key] = bad;
+      EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
+                  HasSubstr(name + " must be in " + k.range))
+          << bad;
+    }
+    j[k.section][k.key] = "0.3";
     EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
-                HasSubstr("'rec_head.nms_iou_threshold' must be in (0, 1]"))
-        << bad;
+                HasSubstr(name + ": expected float"));
   }
-  j["rec_head"]["nms_iou_threshold"] = "0.5";
-  EXPECT_THAT(std::string(ParseModelConfig(j).status().message()),
-              HasSubstr("'rec_head.nms_iou_threshold': expected float"));
 }
 
 TEST(ModelConfig, ArwChannelWeightsAreOptionalAndChecked) {

@@ -247,6 +247,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     EXPECT_EQ(info.max_batch_size(), 4u);
     EXPECT_GT(info.nms_iou_threshold(), 0.f);  // the model's, from its config
     EXPECT_LE(info.nms_iou_threshold(), 1.f);
+    EXPECT_GT(info.score_threshold(), 0.f);
+    EXPECT_LT(info.score_threshold(), 1.f);
   }
   std::vector<std::unique_ptr<AsyncGround>> calls;
   for (int i = 0; i < 6; ++i) {

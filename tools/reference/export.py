@@ -51,6 +51,10 @@ def main(argv=None):
                     help="NMS IoU threshold requests get when they name none, stored in the config "
                          "(rec_head.nms_iou_threshold; default: the checkpoint's, else 0.7); "
                          "tools/reference/calibrate_nms.py picks one on a validation split")
+    ap.add_argument("--score-threshold", type=float,
+                    help="score threshold requests get when they name none, stored in the config "
+                         "(rec_head.score_threshold; default: the checkpoint's, else 0.25); "
+                         "tools/reference/calibrate_score.py picks one on a validation split")
     a = ap.parse_args(argv)
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
@@ -71,7 +75,9 @@ def main(argv=None):
         cfg["res_head"]["mask_threshold"] = a.mask_threshold
     if a.nms_iou is not None:
         cfg["rec_head"]["nms_iou_threshold"] = a.nms_iou
-    if a.mask_threshold is not None or a.nms_iou is not None:
+    if a.score_threshold is not None:
+        cfg["rec_head"]["score_threshold"] = a.score_threshold
+    if any(v is not None for v in (a.mask_threshold, a.nms_iou, a.score_threshold)):
         try:
             validate_config(cfg)
         except ValueError as e:

@@ -1,6 +1,7 @@
 """Calibration of a model's decoding settings on a split (the validation split, never the
-test split): the mask threshold (calibrate_mask.py) and the NMS IoU threshold
-(calibrate_nms.py), both stored in the exported config.
+test split): the mask threshold (calibrate_mask.py), the NMS IoU threshold
+(calibrate_nms.py) and the serving score threshold (calibrate_score.py), all stored in the
+exported config.
 
 Mask threshold: the foreground-probability threshold that maximises the dataset-level mIoU
 (metrics.py's definition) on a split, measured on the input-size masks.
@@ -15,6 +16,7 @@ engine and decode.decode_mask read it.
 import math
 import sys
 
+import numpy as np
 import torch
 
 from .metrics import miou_from_confusion
@@ -154,4 +156,61 @@ def best_nms_threshold(candidates, grid=NMS_GRID, max_det=100):
         m = box_metrics_at(candidates, t, max_det)
         table.append((t, m["ap50"], m["ap50_95"], m["ar50_95"]))
     best = max(table, key=lambda r: r[1])
+    return best[0], table
+
+
+# Serving score threshold: what a request that names none gets. The mAP protocol keeps every
+# box above 0.001 and lets the ranking decide; a service answers with a set, so its default
+# is the operating point of the highest F1 at IoU 0.5 on a split (ultralytics reports the
+# same F1-confidence curve). A weakly trained model's scores sit far below YOLOv8's 0.25:
+# at 0.25 most prompts of the shipped nano would get no answer at all.
+SCORE_GRID = (tuple(round(0.01 * k, 2) for k in range(1, 31))      # 0.01 .. 0.30
+              + tuple(round(0.05 * k, 2) for k in range(7, 19)))  # 0.35 .. 0.90
+
+
+def served_matches(candidates, iou_thr, max_det=100):
+    """-> [(scores [D] descending, matched [D] bool at IoU 0.5, n_gt)] per sample, for the
+    boxes greedy NMS at iou_thr keeps. Greedy COCO matching takes boxes in score order and
+    a box's match depends only on better boxes, so the boxes above any score threshold are a
+    prefix with the same matches: one matching serves every threshold."""
+    from .decode import greedy_keep
+    from .metrics import evaluate_sample
+    out = []
+    for input_boxes, boxes, scores, gt in candidates:
+        keep = greedy_keep(input_boxes, iou_thr, max_det)
+        e = evaluate_sample(boxes[keep].tolist(), scores[keep].tolist(), gt, iou_thrs=(0.5,),
+                            max_dets=max_det)
+        if e is None:
+            out.append((np.zeros(0), np.zeros(0, bool), 0))
+        else:
+            out.append((e["scores"], e["matched"][0], e["n_gt"]))
+    return out
+
+
+def answers_at(matches, threshold):
+    """{"precision", "recall", "f1", "ap50", "no_answer"} when the boxes scoring above
+    `threshold` are the answers (no_answer: the share of samples left without a box)."""
+    from .metrics import accumulate, summarize
+    tp = fp = n_gt = empty = 0
+    evals = []
+    for scores, matched, g in matches:
+        above = scores > threshold
+        tp += int(matched[above].sum())
+        fp += int((~matched[above]).sum())
+        n_gt += g
+        empty += not above.any()
+        evals.append({"scores": scores[above], "matched": matched[None, above], "n_gt": g})
+    precision = tp / (tp + fp) if tp + fp else 0.0
+    recall = tp / n_gt if n_gt else 0.0
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    ap50 = summarize(*accumulate(evals, iou_thrs=(0.5,)), iou_thrs=(0.5,))["ap50"]
+    return {"precision": precision, "recall": recall, "f1": f1, "ap50": ap50,
+            "no_answer": empty / len(matches) if matches else 0.0}
+
+
+def best_score_threshold(matches, grid=SCORE_GRID):
+    """-> (threshold, table): the grid threshold of the highest F1 (the first on ties) and
+    [(threshold, answers_at(...))] for every grid value."""
+    table = [(t, answers_at(matches, t)) for t in grid]
+    best = max(table, key=lambda r: r[1]["f1"])
     return best[0], table

@@ -94,6 +94,7 @@ OPTIONAL = {
     },
     "rec_head": {
         "nms_iou_threshold": "float",  # NMS drops a box whose IoU with a better one exceeds it
+        "score_threshold": "float",    # boxes scoring above it answer a request that names none
     },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
@@ -101,6 +102,7 @@ OPTIONAL = {
 }
 MASK_THRESHOLD_DEFAULT = 0.5
 NMS_IOU_THRESHOLD_DEFAULT = 0.7  # YOLOv8's
+SCORE_THRESHOLD_DEFAULT = 0.25   # YOLOv8's deployment default
 ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
 
 
@@ -117,6 +119,11 @@ def mask_threshold(cfg):
 def nms_iou_threshold(cfg):
     """The model's NMS IoU threshold (requests that name none get it)."""
     return float(cfg["rec_head"].get("nms_iou_threshold", NMS_IOU_THRESHOLD_DEFAULT))
+
+
+def score_threshold(cfg):
+    """The model's serving score threshold (requests that name none get it)."""
+    return float(cfg["rec_head"].get("score_threshold", SCORE_THRESHOLD_DEFAULT))
 
 
 class ConfigError(ValueError):
@@ -188,6 +195,7 @@ def _check_consistency(c):
     for i, hh in enumerate(ms["heads"]):
         need(ie["dims"][i + 1] % hh == 0, f"mhsca.heads[{i}] must divide image_encoder.dims[{i + 1}]")
     need(0 < nms_iou_threshold(c) <= 1, "config key 'rec_head.nms_iou_threshold' must be in (0, 1]")
+    need(0 < score_threshold(c) < 1, "config key 'rec_head.score_threshold' must be in (0, 1)")
     rh = c["res_head"]
     t = mask_threshold(c)
     need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")

@@ -82,6 +82,18 @@ class ConfigTest(unittest.TestCase):
             with self.assertRaisesRegex(ConfigError, "nms_iou_threshold"):
                 validate_config(c)
 
+    def test_optional_score_threshold(self):
+        from potamoi_ref.config import score_threshold
+        c = load_config("tiny")
+        self.assertEqual(score_threshold(c), 0.25)  # absent: YOLOv8's deployment default
+        for good in (0.12, 0.001):
+            c["rec_head"]["score_threshold"] = good
+            self.assertEqual(score_threshold(validate_config(c)), good)
+        for bad in (0, 1.0, -0.1, "0.2"):
+            c["rec_head"]["score_threshold"] = bad
+            with self.assertRaisesRegex(ConfigError, "score_threshold"):
+                validate_config(c)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

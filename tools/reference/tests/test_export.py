@@ -122,6 +122,12 @@ class ExportTest(unittest.TestCase):
             self.assertEqual(n_meta["version"], t_meta["version"])
             n_cfg = json.loads(n_meta["config"])
             self.assertEqual(n_cfg["rec_head"]["nms_iou_threshold"], 0.45)
+            self.assertNotIn("score_threshold", n_cfg["rec_head"])
+            out_s = os.path.join(d, "score.safetensors")
+            export_cli.main(["--checkpoint", out_n, "--out", out_s, "--score-threshold", "0.12"])
+            s_cfg = json.loads(load_safetensors(out_s)[1]["config"])
+            self.assertEqual(s_cfg["rec_head"]["score_threshold"], 0.12)
+            self.assertEqual(s_cfg["rec_head"]["nms_iou_threshold"], 0.45)
             self.assertEqual(n_cfg["res_head"]["mask_threshold"], 0.3)
             self.assertEqual(sorted(n_tensors), sorted(t_tensors))
             for k, v in t_tensors.items():

@@ -185,6 +185,35 @@ class CalibrateTest(unittest.TestCase):
                 self.assertLess(ap50, 0.9, msg=thr)
         self.assertEqual(t, 0.3)  # the first of the tied best
 
+    def test_best_score_threshold_from_served_boxes(self):
+        from potamoi_ref import calibrate
+
+        def sample(boxes, scores, gt):
+            b = torch.tensor(boxes, dtype=torch.float32)
+            return (b, b.numpy(), np.asarray(scores, np.float32), np.asarray(gt, np.float64))
+        # Three one-target samples: a match at 0.625 with a stray box at 0.125 beside it, a
+        # match at 0.375, and a sample whose only box (0.0625) misses its target (scores
+        # exact in float32, so "score > threshold" is exact on the grid).
+        one = sample([[0, 0, 10, 10], [50, 50, 60, 60]], [0.625, 0.125], [[0, 0, 10, 10]])
+        two = sample([[20, 20, 30, 30]], [0.375], [[20, 20, 30, 30]])
+        three = sample([[70, 0, 80, 10]], [0.0625], [[0, 70, 10, 80]])
+        matches = calibrate.served_matches([one, two, three], iou_thr=0.7)
+        self.assertEqual([m[1].tolist() for m in matches], [[True, False], [True], [False]])
+        low = calibrate.answers_at(matches, 0.05)   # all four boxes
+        self.assertAlmostEqual(low["precision"], 0.5)
+        self.assertAlmostEqual(low["recall"], 2 / 3)
+        self.assertEqual(low["no_answer"], 0.0)
+        mid = calibrate.answers_at(matches, 0.25)   # the two matches only
+        self.assertAlmostEqual(mid["precision"], 1.0)
+        self.assertAlmostEqual(mid["f1"], 0.8)
+        self.assertAlmostEqual(mid["no_answer"], 1 / 3)
+        self.assertLessEqual(mid["ap50"], low["ap50"])  # a cut never raises AP
+        high = calibrate.answers_at(matches, 0.7)   # above every score: no answers
+        self.assertEqual((high["recall"], high["f1"], high["no_answer"]), (0.0, 0.0, 1.0))
+        t, table = calibrate.best_score_threshold(matches)
+        self.assertEqual([r[0] for r in table], list(calibrate.SCORE_GRID))
+        self.assertEqual(t, 0.13)  # F1 0.8 from 0.13 to 0.35: the first of the tied best
+
 
 if __name__ == "__main__":
     unittest.main()
