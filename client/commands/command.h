@@ -43,7 +43,7 @@ std::unique_ptr<Command> MakeInfoCommand();
 
 // GroundOptions flags shared by the subcommands that send requests.
 struct GroundOptionFlags {
-  float score_threshold = 0;  // 0 = server default
+  float score_threshold = 0;  // 0: the model's
   unsigned max_targets = 0;
   std::string mask_output = "union";  // none | union | per-target
   std::string radar_region = "box";   // box | mask

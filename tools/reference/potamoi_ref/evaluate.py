@@ -56,17 +56,19 @@ def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=None
     return records
 
 
-def evaluate_model(model, dataset, batch_size=8, pred_path=None, log=None, **decode_kw):
-    """Predicts and scores `dataset` (its ids only). Returns {"metrics", "records", "warnings"}."""
+def evaluate_model(model, dataset, batch_size=8, pred_path=None, log=None,
+                   score_thr=EVAL_SCORE_THR, iou_thr=None, max_det=EVAL_MAX_DET):
+    """Predicts and scores `dataset` (its ids only). iou_thr None: the model's NMS IoU
+    threshold. Returns {"metrics" (with the "decode" settings used), "records", "warnings"}."""
     from .config import nms_iou_threshold
-    records = predict(model, dataset, batch_size, log=log, **decode_kw)
+    if iou_thr is None:
+        iou_thr = nms_iou_threshold(model.cfg)
+    records = predict(model, dataset, batch_size, score_thr, iou_thr, max_det, log=log)
     if pred_path:
         M.write_predictions(pred_path, records)
     res, warns = M.score_predictions({r["id"]: r for r in records}, dataset.root, dataset.split,
                                      ids=dataset.ids)
-    res["decode"] = {"score_threshold": decode_kw.get("score_thr", EVAL_SCORE_THR),
-                     "nms_iou_threshold": decode_kw.get("iou_thr") or nms_iou_threshold(model.cfg),
-                     "max_det": decode_kw.get("max_det", EVAL_MAX_DET)}
+    res["decode"] = {"score_threshold": score_thr, "nms_iou_threshold": iou_thr, "max_det": max_det}
     return {"metrics": res, "records": records, "warnings": warns}
 
 
