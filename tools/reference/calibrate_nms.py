@@ -18,15 +18,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import calibrate  # noqa: E402
 from potamoi_ref.config import nms_iou_threshold  # noqa: E402
-from potamoi_ref.evaluate import EVAL_MAX_DET, EVAL_SCORE_THR  # noqa: E402
+from potamoi_ref.evaluate import EVAL_MAX_DET  # noqa: E402
 
 
 def main(argv=None):
-    opened = calibrate.parse_and_open("calibrate_nms", __doc__, argv)
+    opened = calibrate.open_with_candidates("calibrate_nms", __doc__, argv)
     if opened is None:
         return 1
-    a, model, ds = opened
-    candidates = calibrate.nms_candidates(model, ds, a.batch, EVAL_SCORE_THR, log=calibrate.progress)
+    a, model, ds, candidates = opened
     t, table = calibrate.best_nms_threshold(candidates, max_det=EVAL_MAX_DET)
     current = nms_iou_threshold(model.cfg)
     print(f"{a.split}: {len(ds)} samples; NMS IoU  AP50  AP50-95  AR50-95")

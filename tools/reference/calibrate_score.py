@@ -21,15 +21,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import calibrate  # noqa: E402
 from potamoi_ref.config import nms_iou_threshold, score_threshold  # noqa: E402
-from potamoi_ref.evaluate import EVAL_MAX_DET, EVAL_SCORE_THR  # noqa: E402
+from potamoi_ref.evaluate import EVAL_MAX_DET  # noqa: E402
 
 
 def main(argv=None):
-    opened = calibrate.parse_and_open("calibrate_score", __doc__, argv)
+    opened = calibrate.open_with_candidates("calibrate_score", __doc__, argv)
     if opened is None:
         return 1
-    a, model, ds = opened
-    candidates = calibrate.nms_candidates(model, ds, a.batch, EVAL_SCORE_THR, log=calibrate.progress)
+    a, model, ds, candidates = opened
     matches = calibrate.served_matches(candidates, nms_iou_threshold(model.cfg), EVAL_MAX_DET)
     t, table = calibrate.best_score_threshold(matches)
     current = score_threshold(model.cfg)

@@ -54,6 +54,18 @@ def parse_and_open(tool, doc, argv=None):
     return a, model, ds
 
 
+def open_with_candidates(tool, doc, argv=None):
+    """parse_and_open, then one model pass keeping every sample's candidate boxes above the
+    mAP protocol's score threshold (nms_candidates): what the NMS and score calibrations
+    start from. -> (args, model, dataset, candidates), or None after printing the error."""
+    from .evaluate import EVAL_SCORE_THR
+    opened = parse_and_open(tool, doc, argv)
+    if opened is None:
+        return None
+    a, model, ds = opened
+    return a, model, ds, nms_candidates(model, ds, a.batch, EVAL_SCORE_THR, log=progress)
+
+
 def progress(message):
     print(message, file=sys.stderr, flush=True)
 
