@@ -7,7 +7,6 @@ the input-size masks (potamoi_ref/calibrate.py), and prints the table. Export wi
   /usr/bin/python3 tools/reference/export.py --checkpoint RUN/best.pt --mask-threshold T ...
 """
 
-import json
 import os
 import sys
 
@@ -32,10 +31,8 @@ def main(argv=None):
     print(f"best threshold {t:.2f} (mIoU {100 * best[1]:.2f}; "
           f"argmax 0.5: {100 * argmax:.2f})")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"split": a.split, "samples": len(ds), "threshold": t,
-                       "table": [dict(zip(("threshold", "miou", "iou_fg", "iou_bg"), r)) for r in table]},
-                      f, indent=1)
+        calibrate.write_result(a.json, a.split, len(ds), t,
+                               [dict(zip(("threshold", "miou", "iou_fg", "iou_bg"), r)) for r in table])
     return 0
 
 

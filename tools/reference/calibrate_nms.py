@@ -10,7 +10,6 @@ MODEL is a training checkpoint (.pt) or an exported .safetensors file. One model
 grid threshold then re-runs only the greedy NMS on the cached candidate boxes.
 """
 
-import json
 import os
 import sys
 
@@ -35,10 +34,8 @@ def main(argv=None):
     print(f"best NMS IoU threshold {t:.2f} (AP50 {100 * max(r[1] for r in table):.2f}; "
           f"the model's now: {current:.2f})")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"split": a.split, "samples": len(ds), "threshold": t,
-                       "table": [dict(zip(("threshold", "ap50", "ap50_95", "ar50_95"), r)) for r in table]},
-                      f, indent=1)
+        calibrate.write_result(a.json, a.split, len(ds), t,
+                               [dict(zip(("threshold", "ap50", "ap50_95", "ar50_95"), r)) for r in table])
     return 0
 
 

@@ -13,7 +13,6 @@ Requests that name a score threshold are unaffected; evaluations (potamoi-client
 scripts/daemon-eval) keep the mAP protocol's 0.001.
 """
 
-import json
 import os
 import sys
 
@@ -45,10 +44,9 @@ def main(argv=None):
           f"{100 * best['precision']:.1f}, recall {100 * best['recall']:.1f}; the model's now: "
           f"{current:.2f})")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"split": a.split, "samples": len(ds), "threshold": t,
-                       "nms_iou_threshold": nms_iou_threshold(model.cfg),
-                       "table": [dict(threshold=thr, **m) for thr, m in table]}, f, indent=1)
+        calibrate.write_result(a.json, a.split, len(ds), t,
+                               [dict(threshold=thr, **m) for thr, m in table],
+                               nms_iou_threshold=nms_iou_threshold(model.cfg))
     return 0
 
 

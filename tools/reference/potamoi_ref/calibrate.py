@@ -66,6 +66,15 @@ def open_with_candidates(tool, doc, argv=None):
     return a, model, ds, nms_candidates(model, ds, a.batch, EVAL_SCORE_THR, log=progress)
 
 
+def write_result(path, split, samples, threshold, rows, **extra):
+    """The --json file every calibration tool writes: {split, samples, threshold (the
+    choice, which scripts/train-default reads), any extra keys, table: rows (dicts)}."""
+    import json
+    with open(path, "w") as f:
+        json.dump({"split": split, "samples": samples, "threshold": threshold, **extra,
+                   "table": rows}, f, indent=1)
+
+
 def progress(message):
     print(message, file=sys.stderr, flush=True)
 
