@@ -138,16 +138,20 @@ def ensure_tokenizer(out_dir, root, split, cfg, log=print):
     return tok
 
 
+SPATIAL_POSITION_SUFFIXES = ("pos_s", "pos_q")
+
+
 def fit_spatial_positions(state, target):
-    """MHSCA's spatial positional encodings (`*.pos_s`, [1, D, h, w]) are sized to the feature
-    maps of the training input; for another input size they are resized bilinearly, the same
+    """MHSCA's spatial positional encodings (`*.pos_s` in the training form, `*.pos_q` in the
+    folded form of an exported file; [1, D, h, w]) are sized to the feature maps of the
+    training input; for another input size they are resized bilinearly, the same
     resize the model applies when it meets another size at run time, so the initialised model
     starts as the source model would run at the new size."""
     from .infer import resize_pos
     out = dict(state)
     for k, v in state.items():
         want = target.get(k)
-        if (k.endswith("pos_s") and want is not None and v.dim() == 4 and want.dim() == 4
+        if (k.endswith(SPATIAL_POSITION_SUFFIXES) and want is not None and v.dim() == 4 and want.dim() == 4
                 and v.shape[:2] == want.shape[:2] and v.shape != want.shape):
             out[k] = resize_pos(v, tuple(want.shape[-2:])).contiguous()
     return out

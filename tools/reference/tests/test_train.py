@@ -230,6 +230,22 @@ class SmokeTrainTest(unittest.TestCase):
         self.assertTrue(torch.isfinite(s).all())
         self.assertGreater(float(s.abs().min()), 1e-3)
         self.assertTrue(any("uncertainty weights from" in line for line in lines))
+        # At another input size the folded form's spatial encodings (pos_q) are resized as the
+        # model resizes them at run time; every other tensor passes through.
+        from potamoi_ref.infer import resize_pos
+        larger = os.path.join(self.tmp.name, "from-export-128")
+        T.train(args_for(self.data, larger, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                         "--lr", "0", "--lr-min", "0", "--imgsz", "128", "--init", exported), log=quiet)
+        at_128 = torch.load(os.path.join(larger, "last.pt"))
+        self.assertEqual(at_128["config"]["input_size"], [128, 128])
+        resized = 0
+        for k, v in folded.state_dict().items():
+            if k.endswith("pos_q"):
+                self.assertEqual(at_128["model"][k].shape[-2:], tuple(2 * n for n in v.shape[-2:]), k)
+                v = resize_pos(v, tuple(at_128["model"][k].shape[-2:]))
+                resized += 1
+            torch.testing.assert_close(at_128["model"][k], v, rtol=0, atol=0, msg=k)
+        self.assertGreater(resized, 0)
         # Every reader of checkpoints follows the form; re-exporting gives the same tensors.
         model, _ = load_checkpoint(os.path.join(out, "last.pt"))
         self.assertIsInstance(model, InferencePotamoi)
