@@ -30,6 +30,21 @@ def args_for(data, out, *extra):
                                         "--seed", "3", *extra])
 
 
+def assert_passed_through_at_twice_the_size(test, source, run, position_suffix):
+    """An --init run at lr 0 and twice the source's input size: every tensor of `source` is in
+    `run` unchanged, except MHSCA's spatial encodings (names ending in position_suffix), which
+    follow the feature maps: twice the size, resized as the model resizes them at run time."""
+    from potamoi_ref.infer import resize_pos
+    resized = 0
+    for k, v in source.items():
+        if k.endswith(position_suffix):
+            test.assertEqual(run[k].shape[-2:], tuple(2 * n for n in v.shape[-2:]), k)
+            v = resize_pos(v, tuple(run[k].shape[-2:]))
+            resized += 1
+        torch.testing.assert_close(run[k], v, rtol=0, atol=0, msg=k)
+    test.assertGreater(resized, 0)
+
+
 class ScheduleTest(unittest.TestCase):
     def test_lr(self):
         self.assertAlmostEqual(T.lr_at(0, 100, 10, 1e-3, 1e-5), 1e-3 / 10)
@@ -150,17 +165,8 @@ class SmokeTrainTest(unittest.TestCase):
         self.assertEqual(ck["tokenizer"], src["tokenizer"])
         with open(os.path.join(out, "tokenizer.model"), "rb") as f:
             self.assertEqual(f.read(), src["tokenizer"])
-        from potamoi_ref.infer import resize_pos
-        resized = 0
-        for k, v in src["model"].items():
-            if not v.is_floating_point() or "running" in k:
-                continue
-            if k.endswith("pos_s"):  # MHSCA's spatial encodings follow the feature map size
-                self.assertEqual(ck["model"][k].shape[-2:], tuple(2 * n for n in v.shape[-2:]), k)
-                v = resize_pos(v, tuple(ck["model"][k].shape[-2:]))
-                resized += 1
-            torch.testing.assert_close(ck["model"][k], v, rtol=0, atol=0, msg=k)
-        self.assertGreater(resized, 0)
+        weights = {k: v for k, v in src["model"].items() if v.is_floating_point() and "running" not in k}
+        assert_passed_through_at_twice_the_size(self, weights, ck["model"], "pos_s")
         torch.testing.assert_close(ck["loss"]["weighting.log_vars"], src["loss"]["weighting.log_vars"])
         self.assertTrue(any("initialised from" in line for line in lines))
         # Layers of other sizes are refused.
@@ -232,20 +238,12 @@ class SmokeTrainTest(unittest.TestCase):
         self.assertTrue(any("uncertainty weights from" in line for line in lines))
         # At another input size the folded form's spatial encodings (pos_q) are resized as the
         # model resizes them at run time; every other tensor passes through.
-        from potamoi_ref.infer import resize_pos
         larger = os.path.join(self.tmp.name, "from-export-128")
         T.train(args_for(self.data, larger, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
                          "--lr", "0", "--lr-min", "0", "--imgsz", "128", "--init", exported), log=quiet)
         at_128 = torch.load(os.path.join(larger, "last.pt"))
         self.assertEqual(at_128["config"]["input_size"], [128, 128])
-        resized = 0
-        for k, v in folded.state_dict().items():
-            if k.endswith("pos_q"):
-                self.assertEqual(at_128["model"][k].shape[-2:], tuple(2 * n for n in v.shape[-2:]), k)
-                v = resize_pos(v, tuple(at_128["model"][k].shape[-2:]))
-                resized += 1
-            torch.testing.assert_close(at_128["model"][k], v, rtol=0, atol=0, msg=k)
-        self.assertGreater(resized, 0)
+        assert_passed_through_at_twice_the_size(self, folded.state_dict(), at_128["model"], "pos_q")
         # Every reader of checkpoints follows the form; re-exporting gives the same tensors.
         model, _ = load_checkpoint(os.path.join(out, "last.pt"))
         self.assertIsInstance(model, InferencePotamoi)
