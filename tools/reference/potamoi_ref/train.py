@@ -69,6 +69,9 @@ def build_parser():
                    help="with --init: parameters whose names start with PREFIX (e.g. 'arw.') "
                    "keep this run's fresh initialisation instead of the source's weights; "
                    "repeatable")
+    p.add_argument("--freeze", action="append", default=[], metavar="PREFIX",
+                   help="parameters whose names start with PREFIX (e.g. 'img.') are not trained "
+                   "and their modules stay in eval mode; repeatable")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -178,6 +181,20 @@ def init_state_for(source, fresh, vision_only, reinit=()):
         for k in names:
             state[k] = fresh[k]
     return state, left_out
+
+
+def freeze_(model, prefixes):
+    """Stops training the parameters under `prefixes` (requires_grad off, so autograd records
+    nothing for a frozen encoder that only frozen inputs feed). Returns the modules under
+    them, which `train` keeps in eval mode (BatchNorm statistics frozen too)."""
+    for prefix in prefixes:
+        names = [n for n, p in model.named_parameters() if n.startswith(prefix)]
+        if not names:
+            raise ValueError(f"--freeze {prefix}: no parameter of the model starts with it")
+    for name, p in model.named_parameters():
+        if name.startswith(tuple(prefixes)):
+            p.requires_grad_(False)
+    return [m for name, m in model.named_modules() if prefixes and (name + ".").startswith(tuple(prefixes))]
 
 
 def param_groups(model, extra_modules=(), weight_decay=5e-4):
@@ -343,6 +360,11 @@ def train(args, log=print):
             loss_fn.load_state_dict(init["loss"])
         log(f"initialised from {args.init} ({init['origin']}, "
             f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
+    frozen_modules = freeze_(model, args.freeze)
+    if args.freeze:
+        n_train = sum(p.numel() for p in model.parameters() if p.requires_grad)
+        n_all = sum(p.numel() for p in model.parameters())
+        log(f"--freeze {', '.join(args.freeze)}: training {n_train} of {n_all} parameters")
     opt = torch.optim.SGD(param_groups(model, [loss_fn], args.weight_decay), lr=args.lr,
                           momentum=args.momentum, nesterov=True)
     start_epoch, start_iter, it, best, history = 0, 0, 0, -1.0, []
@@ -382,6 +404,8 @@ def train(args, log=print):
     epoch = start_epoch
     for epoch in range(start_epoch, args.epochs):
         model.train()
+        for m in frozen_modules:
+            m.eval()
         loss_fn.train()
         batches = epoch_batches(len(train_ds), args.batch, args.seed, epoch)
         skip = start_iter if epoch == start_epoch else 0

@@ -211,6 +211,28 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "re-alone"), *frozen, "--reinit", "arw."),
                     log=quiet)
 
+    def test_freeze_keeps_the_named_parts_and_their_statistics(self):
+        base = os.path.join(self.tmp.name, "frz-src")
+        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        src = torch.load(os.path.join(base, "last.pt"))["model"]
+        lines = []
+        T.train(args_for(self.data, os.path.join(self.tmp.name, "frz"), "--max-iters", "2", "--val-every", "0",
+                         "--no-final-eval", "--freeze", "img.", "--freeze", "txt.",
+                         "--init", os.path.join(base, "last.pt")), log=lines.append)
+        run = torch.load(os.path.join(self.tmp.name, "frz", "last.pt"))["model"]
+        moved = 0
+        for k, v in src.items():
+            if k.startswith(("img.", "txt.")):  # weights and BN running statistics alike
+                torch.testing.assert_close(run[k], v, rtol=0, atol=0, msg=k)
+            elif v.is_floating_point() and not torch.equal(run[k], v):
+                moved += 1
+        self.assertGreater(moved, 10)
+        self.assertTrue(any(line.startswith("--freeze img., txt.: training") for line in lines))
+        with self.assertRaisesRegex(ValueError, "--freeze nope.: no parameter"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "frz-none"), "--max-iters", "1",
+                             "--val-every", "0", "--no-final-eval", "--freeze", "nope."), log=quiet)
+
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
         from potamoi_ref.infer import InferencePotamoi
