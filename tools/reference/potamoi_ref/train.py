@@ -69,6 +69,10 @@ def build_parser():
                    help="with --init: parameters whose names start with PREFIX (e.g. 'arw.') "
                    "keep this run's fresh initialisation instead of the source's weights; "
                    "repeatable")
+    p.add_argument("--zero-init", action="append", default=[], metavar="PREFIX",
+                   help="parameters whose names start with PREFIX start at zero (after --init), "
+                   "e.g. a new branch's last layer so that it joins a trained model as a no-op "
+                   "and grows only as far as it helps; repeatable")
     p.add_argument("--freeze", action="append", default=[], metavar="PREFIX",
                    help="parameters whose names start with PREFIX (e.g. 'img.') are not trained "
                    "and their modules stay in eval mode; repeatable")
@@ -181,6 +185,20 @@ def init_state_for(source, fresh, vision_only, reinit=()):
         for k in names:
             state[k] = fresh[k]
     return state, left_out
+
+
+def zero_init_(model, prefixes):
+    """Sets the parameters under `prefixes` to zero; returns how many tensors it set."""
+    n = 0
+    with torch.no_grad():
+        for prefix in prefixes:
+            params = [p for name, p in model.named_parameters() if name.startswith(prefix)]
+            if not params:
+                raise ValueError(f"--zero-init {prefix}: no parameter of the model starts with it")
+            for p in params:
+                p.zero_()
+            n += len(params)
+    return n
 
 
 def freeze_(model, prefixes):
@@ -360,6 +378,8 @@ def train(args, log=print):
             loss_fn.load_state_dict(init["loss"])
         log(f"initialised from {args.init} ({init['origin']}, "
             f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
+    if args.zero_init and not ck:
+        log(f"--zero-init {', '.join(args.zero_init)}: {zero_init_(model, args.zero_init)} tensors set to 0")
     frozen_modules = freeze_(model, args.freeze)
     if args.freeze:
         n_train = sum(p.numel() for p in model.parameters() if p.requires_grad)

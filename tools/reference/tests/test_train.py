@@ -233,6 +233,24 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "frz-none"), "--max-iters", "1",
                              "--val-every", "0", "--no-final-eval", "--freeze", "nope."), log=quiet)
 
+    def test_zero_init_starts_the_named_parts_at_zero(self):
+        base = os.path.join(self.tmp.name, "zero-src")
+        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        src = torch.load(os.path.join(base, "last.pt"))["model"]
+        T.train(args_for(self.data, os.path.join(self.tmp.name, "zero"), "--max-iters", "1", "--val-every", "0",
+                         "--no-final-eval", "--lr", "0", "--lr-min", "0", "--zero-init", "arw.",
+                         "--init", os.path.join(base, "last.pt")), log=quiet)
+        run = torch.load(os.path.join(self.tmp.name, "zero", "last.pt"))["model"]
+        arw = [k for k in src if k.startswith("arw.")]
+        self.assertTrue(arw)
+        for k in arw:
+            self.assertEqual(float(run[k].abs().max()), 0.0, k)
+        self.assertTrue(torch.equal(run["rad.stem.0.conv.weight"], src["rad.stem.0.conv.weight"]))
+        with self.assertRaisesRegex(ValueError, "--zero-init nope.: no parameter"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "zero-none"), "--max-iters", "1",
+                             "--val-every", "0", "--no-final-eval", "--zero-init", "nope."), log=quiet)
+
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
         from potamoi_ref.infer import InferencePotamoi
