@@ -40,6 +40,11 @@ class EvalCommand : public Command {
     cmd->add_option("--from-predictions", predictions_in_,
                     "score this predictions file instead of asking a server");
     cmd->add_option("--json", json_out_, "write the report as JSON");
+    cmd->add_option("--radar-min-score", radar_min_score_,
+                    "score the radar answers of boxes with at least this score (0 = the "
+                    "model's score_threshold, from the server's GetModelInfo)")
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     flags_.score_threshold = 0.001f;  // mAP protocol: keep low-score boxes (as YOLO val)
     flags_.max_targets = 100;         // COCO maxDets
     AddGroundOptionFlags(cmd, &flags_);
@@ -66,17 +71,27 @@ class EvalCommand : public Command {
     }
     std::vector<eval::Prediction> predictions;
     absl::Status request_errors;
+    std::unique_ptr<rpc::Connection> conn;
+    if (predictions_in_.empty() || radar_min_score_ == 0) {
+      POTAMOI_CLIENT_ASSIGN_OR_RETURN(conn, Connect(global, 0));
+    }
+    if (radar_min_score_ == 0) {
+      v1::ModelInfo info;
+      POTAMOI_CLIENT_RETURN_IF_ERROR(FromGrpc(
+          conn->GetModelInfo(&info), "GetModelInfo (for --radar-min-score 0, the model's cut)"));
+      radar_min_score_ = info.score_threshold();
+    }
     if (!predictions_in_.empty()) {
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(predictions, eval::ReadPredictions(predictions_in_));
     } else {
-      POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn, Connect(global, 0));
       request_errors = Predict(*conn, reader, ids, &predictions);
       if (!predictions_out_.empty()) {
         POTAMOI_CLIENT_RETURN_IF_ERROR(eval::WritePredictions(predictions_out_, predictions));
       }
     }
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(eval::EvalReport report,
-                                    eval::Evaluate(annotations, predictions));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(
+        eval::EvalReport report,
+        eval::Evaluate(annotations, predictions, eval::DefaultCocoParams(), radar_min_score_));
     std::cout << "eval: " << dataset_ << " split " << split_ << ", " << annotations.size()
               << " samples\n\n"
               << eval::FormatReportText(report);
@@ -147,6 +162,7 @@ class EvalCommand : public Command {
   std::string dataset_, split_ = "val", predictions_out_, predictions_in_, json_out_;
   size_t limit_ = 0;
   int concurrency_ = 2;
+  double radar_min_score_ = eval::kDefaultRadarMinScore;
   GroundOptionFlags flags_;
 };
 

@@ -133,7 +133,7 @@ std::string GroupTable(const std::string& title, const std::vector<GroupMetrics>
 
 absl::StatusOr<EvalReport> Evaluate(const std::vector<data::Annotation>& annotations,
                                     const std::vector<Prediction>& predictions,
-                                    const CocoParams& params) {
+                                    const CocoParams& params, double radar_min_score) {
   std::map<std::string, const Prediction*, std::less<>> by_id;
   for (const Prediction& p : predictions) by_id.emplace(p.id, &p);
   EvalReport report;
@@ -160,7 +160,7 @@ absl::StatusOr<EvalReport> Evaluate(const std::vector<data::Annotation>& annotat
       scored, [](const Scored& s) { return s.query_type; }, params);
   report.by_waterway = GroupBy<data::Waterway>(
       scored, [](const Scored& s) { return s.waterway; }, params);
-  report.radar = ScoreRadar(annotations, predictions);
+  report.radar = ScoreRadar(annotations, predictions, radar_min_score);
   return report;
 }
 

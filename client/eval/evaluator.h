@@ -44,7 +44,7 @@ struct EvalReport {
   std::vector<GroupMetrics> by_sentence_pattern;  // enum order, only values present
   std::vector<GroupMetrics> by_query_type;        // likewise
   std::vector<GroupMetrics> by_waterway;          // likewise
-  RadarAccuracy radar;                            // whole set, score >= 0.25
+  RadarAccuracy radar;                            // whole set, score >= radar_min_score
   int missing_predictions = 0;                    // annotations without a prediction
   int extra_predictions = 0;                      // predictions without an annotation
 };
@@ -53,7 +53,8 @@ struct EvalReport {
 // or a mask is malformed (the message names the sample id).
 absl::StatusOr<EvalReport> Evaluate(const std::vector<data::Annotation>& annotations,
                                     const std::vector<Prediction>& predictions,
-                                    const CocoParams& params = DefaultCocoParams());
+                                    const CocoParams& params = DefaultCocoParams(),
+                                    double radar_min_score = kDefaultRadarMinScore);
 
 // Markdown tables: overall, by sentence pattern, by query type, by waterway. Metrics in
 // percent with two decimals ("n/a" when undefined).

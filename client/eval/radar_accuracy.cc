@@ -69,6 +69,7 @@ RadarAccuracy ScoreRadar(const std::vector<data::Annotation>& annotations,
   std::map<std::string, const Prediction*, std::less<>> by_id;
   for (const Prediction& p : predictions) by_id.emplace(p.id, &p);
   RadarAccuracy r;
+  r.min_score = min_score;
   std::vector<RadarError> errors;
   for (const data::Annotation& a : annotations) {
     std::map<int, const data::SceneObject*> objects;
@@ -106,6 +107,7 @@ RadarAccuracy ScoreRadar(const std::vector<data::Annotation>& annotations,
 
 nlohmann::ordered_json RadarAccuracyToJson(const RadarAccuracy& r) {
   nlohmann::ordered_json j;
+  j["min_score"] = r.min_score;
   j["targets"] = r.targets;
   j["found"] = r.found;
   j["with_range"] = r.with_range;
@@ -119,9 +121,9 @@ nlohmann::ordered_json RadarAccuracyToJson(const RadarAccuracy& r) {
 }
 
 std::string FormatRadarAccuracy(const RadarAccuracy& r) {
-  output::Table t({"radar", "targets", "found", "with range", "range median error m",
-                   "range mean error m", "<= 2 m", "<= 10 %", "velocity median error m/s",
-                   "<= 0.5 m/s"});
+  output::Table t({"radar, score >= " + output::FormatFixed(r.min_score, 3), "targets", "found",
+                   "with range", "range median error m", "range mean error m", "<= 2 m", "<= 10 %",
+                   "velocity median error m/s", "<= 0.5 m/s"});
   const auto percent = [](double v) {
     return std::isnan(v) ? "n/a" : output::FormatFixed(100 * v, 2);
   };

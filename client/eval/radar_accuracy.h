@@ -2,14 +2,16 @@
 // annotated objects' distance and radial velocity, for the targets the boxes found.
 //
 //   RadarAccuracy r = ScoreRadar(annotations, predictions);   // score >= 0.25, IoU >= 0.5
+//   RadarAccuracy m = ScoreRadar(annotations, predictions, 0.12);  // a model's own cut
 //
 // Each ground-truth target with a scene object (the annotation's `objects`, matched by
 // instance) takes the highest-scoring predicted box with score >= min_score that overlaps
 // it at IoU >= 0.5; the prediction's range counts when it carries radar
-// (radar_point_count > 0). min_score defaults to the service's score threshold, so the
-// figures describe what a caller with default options gets. A box may serve two
-// overlapping targets (each is scored on its own object). Annotations without `objects`
-// (real WaterVG) contribute nothing.
+// (radar_point_count > 0). min_score defaults to a fixed 0.25 (YOLOv8's deployment
+// default), so that models with different serving thresholds compare on the same cut;
+// pass a model's `score_threshold` (GetModelInfo) to describe what a caller with default
+// options gets from it. A box may serve two overlapping targets (each is scored on its own
+// object). Annotations without `objects` (real WaterVG) contribute nothing.
 //
 // tools/reference/range_estimators.py --predictions computes the same range figures (its
 // "reported" row).
@@ -24,10 +26,13 @@
 
 namespace potamoi::client::eval {
 
+inline constexpr double kDefaultRadarMinScore = 0.25;
+
 struct RadarAccuracy {
-  int targets = 0;     // ground-truth targets with a scene object
-  int found = 0;       // of those, found by a predicted box
-  int with_range = 0;  // of those, whose box carried radar
+  double min_score = kDefaultRadarMinScore;  // the score cut the boxes were taken at
+  int targets = 0;                           // ground-truth targets with a scene object
+  int found = 0;                             // of those, found by a predicted box
+  int with_range = 0;                        // of those, whose box carried radar
   // Over the `with_range` targets; NaN when there are none.
   double range_median_abs_error_m = 0, range_mean_abs_error_m = 0;
   double range_within_2m = 0, range_within_10pct = 0;  // fractions
@@ -35,9 +40,10 @@ struct RadarAccuracy {
 };
 
 RadarAccuracy ScoreRadar(const std::vector<data::Annotation>& annotations,
-                         const std::vector<Prediction>& predictions, double min_score = 0.25);
+                         const std::vector<Prediction>& predictions,
+                         double min_score = kDefaultRadarMinScore);
 
-// {"targets", "found", "with_range", "range_median_abs_error_m", ...}; NaN as null.
+// {"min_score", "targets", "found", "with_range", "range_median_abs_error_m", ...}; NaN as null.
 nlohmann::ordered_json RadarAccuracyToJson(const RadarAccuracy& r);
 // A one-row markdown table.
 std::string FormatRadarAccuracy(const RadarAccuracy& r);

@@ -121,7 +121,8 @@ absl::StatusOr<std::vector<engine::GroundOutput>> FakeBackend::Run(
     t.score = 0.9f;
     data::RleMask background{h, w, {static_cast<uint32_t>(w * h)}};
     if (options[i].mask_mode == engine::MaskMode::kPerTarget) t.mask = background;
-    const float min_score = options[i].score_threshold > 0 ? options[i].score_threshold : 0.25f;
+    const float min_score =
+        options[i].score_threshold > 0 ? options[i].score_threshold : info_.score_threshold;
     if (options[i].max_targets > 0 && t.score >= min_score) {
       out[i].targets.push_back(t);
     }

@@ -281,6 +281,16 @@ TEST_F(ClientE2E, EvalPredictionsRoundTripAndMatchPython) {
   ASSERT_EQ(r.rc, 0) << r.err;
   Json a = Json::parse(ReadFile(j1)), b = Json::parse(ReadFile(j2));
   EXPECT_EQ(a["report"], b["report"]);
+  EXPECT_EQ(b["report"]["radar"]["min_score"], 0.25);
+  // --radar-min-score 0 asks the server for the model's own cut, even for a file.
+  const fs::path j3 = dir_ / "eval3.json";
+  r = Client("eval --dataset " + Quote(dataset().string()) + " --split train --from-predictions " +
+             Quote(preds.string()) + " --radar-min-score 0 --json " + Quote(j3.string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  Result info = Client("info --compact");
+  ASSERT_EQ(info.rc, 0) << info.err;
+  EXPECT_NEAR(Json::parse(ReadFile(j3))["report"]["radar"]["min_score"].get<double>(),
+              Json::parse(info.out)["score_threshold"].get<double>(), 1e-6);
   // ... and the Python reference agrees on it.
   const std::string src = Env("POTAMOI_SOURCE_DIR");
   r = Shell(

@@ -157,6 +157,15 @@ TEST(Evaluate, RadarAnswersAgainstTheSceneObjects) {
   EXPECT_NEAR(j["radar"]["range_median_abs_error_m"].get<double>(), 1.75, kTol);
   EXPECT_NE(FormatReportText(*r).find("| radar"), std::string::npos);
 
+  // A lower cut (a model's own serving threshold) takes a's 0.2 box for target 1: exact.
+  r = Evaluate(anns, preds, DefaultCocoParams(), 0.15);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->radar.found, 3);
+  EXPECT_EQ(r->radar.with_range, 3);
+  EXPECT_NEAR(r->radar.range_median_abs_error_m, 0.5, kTol);  // errors 3, 0, 0.5 m
+  EXPECT_NEAR(ReportToJson(*r)["radar"]["min_score"].get<double>(), 0.15, kTol);
+  EXPECT_NE(FormatReportText(*r).find("score >= 0.150"), std::string::npos);
+
   // Nothing with a range: the error statistics are undefined, not 0.
   r = Evaluate(anns, {});
   ASSERT_TRUE(r.ok()) << r.status();
