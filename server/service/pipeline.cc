@@ -307,6 +307,8 @@ size_t InferencePipeline::InFlightCount() const {
   return batcher_->InFlightCount() + static_cast<size_t>(preparing_.load());
 }
 
+size_t InferencePipeline::BatchQueueDepth() const { return batcher_->queue_depth(); }
+
 void InferencePipeline::Sample() {
   metrics_->queue_depth_preprocess().Set(static_cast<double>(prep_pool_->queue_depth()));
   metrics_->queue_depth_batch().Set(static_cast<double>(batcher_->queue_depth()));

@@ -109,6 +109,8 @@ class InferencePipeline {
   InferenceBackend& backend() { return *backend_; }
   int max_batch_size() const { return options_.policy.max_batch_size; }
   size_t InFlightCount() const;
+  // Prepared jobs waiting for an instance (InFlightCount less those preparing or running).
+  size_t BatchQueueDepth() const;
 
  private:
   class Job;

@@ -133,7 +133,9 @@ TEST(ServerE2E, BatchesFormUnderConcurrency) {
     calls.back()->request = RawRequest();
     calls.back()->Start(s.stub());
   }
-  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 7; }));
+  // Prepared and queued, not only submitted: a call still preparing at Release() would
+  // miss the batch (seen on a loaded CI machine).
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().BatchQueueDepth() == 6; }));
   s.backend().Release();
   ASSERT_TRUE(first.Wait());
   EXPECT_EQ(first.response.timings().batch_size(), 1u);
@@ -442,11 +444,11 @@ TEST(ServerE2E, StreamFramesGoAheadOfQueuedBulkCalls) {
     bulk.back()->request = RawRequest();
     bulk.back()->Start(s.stub());
   }
-  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 4; }));
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().BatchQueueDepth() == 3; }));
   StreamClient c(s.stub());
   ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 4));
   ASSERT_TRUE(c.Send(RawFrame(1)));
-  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 5; }));
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().BatchQueueDepth() == 4; }));
   s.backend().Release();
   auto answers = c.CloseAndReadAll();
   ASSERT_EQ(answers.size(), 1u);
