@@ -87,6 +87,13 @@ class SmokeTrainTest(unittest.TestCase):
     def tearDownClass(cls):
         cls.tmp.cleanup()
 
+    def one_step_run(self, name):
+        """One iteration, no validation, into tmp/NAME: the source run of an --init test."""
+        out = os.path.join(self.tmp.name, name)
+        T.train(args_for(self.data, out, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
+                log=quiet)
+        return out
+
     def test_two_iterations_then_resume_matches(self):
         full = os.path.join(self.tmp.name, "full")
         s = T.train(args_for(self.data, full, "--max-iters", "2", "--val-every", "0"), log=quiet)
@@ -149,9 +156,7 @@ class SmokeTrainTest(unittest.TestCase):
         self.assertTrue(changed, "gain 2 at the same learning rate should take a larger step")
 
     def test_init_fine_tunes_at_another_input_size(self):
-        base = os.path.join(self.tmp.name, "init-src")
-        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
-                log=quiet)
+        base = self.one_step_run("init-src")
         src = torch.load(os.path.join(base, "last.pt"))
         out = os.path.join(self.tmp.name, "init-128")
         lines = []
@@ -175,9 +180,7 @@ class SmokeTrainTest(unittest.TestCase):
                              "--config", "nano", "--init", os.path.join(base, "last.pt")), log=quiet)
 
     def test_init_of_a_vision_only_twin_and_of_a_restarted_part(self):
-        base = os.path.join(self.tmp.name, "twin-src")
-        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
-                log=quiet)
+        base = self.one_step_run("twin-src")
         src = torch.load(os.path.join(base, "last.pt"))["model"]
         frozen = ("--max-iters", "1", "--val-every", "0", "--no-final-eval", "--lr", "0", "--lr-min", "0")
 
@@ -212,9 +215,7 @@ class SmokeTrainTest(unittest.TestCase):
                     log=quiet)
 
     def test_freeze_keeps_the_named_parts_and_their_statistics(self):
-        base = os.path.join(self.tmp.name, "frz-src")
-        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
-                log=quiet)
+        base = self.one_step_run("frz-src")
         src = torch.load(os.path.join(base, "last.pt"))["model"]
         lines = []
         T.train(args_for(self.data, os.path.join(self.tmp.name, "frz"), "--max-iters", "2", "--val-every", "0",
@@ -234,9 +235,7 @@ class SmokeTrainTest(unittest.TestCase):
                              "--val-every", "0", "--no-final-eval", "--freeze", "nope."), log=quiet)
 
     def test_zero_init_starts_the_named_parts_at_zero(self):
-        base = os.path.join(self.tmp.name, "zero-src")
-        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
-                log=quiet)
+        base = self.one_step_run("zero-src")
         src = torch.load(os.path.join(base, "last.pt"))["model"]
         T.train(args_for(self.data, os.path.join(self.tmp.name, "zero"), "--max-iters", "1", "--val-every", "0",
                          "--no-final-eval", "--lr", "0", "--lr-min", "0", "--zero-init", "arw.",
@@ -254,9 +253,7 @@ class SmokeTrainTest(unittest.TestCase):
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
         from potamoi_ref.infer import InferencePotamoi
-        base = os.path.join(self.tmp.name, "export-src")
-        T.train(args_for(self.data, base, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
-                log=quiet)
+        base = self.one_step_run("export-src")
         trained, ck = load_checkpoint(os.path.join(base, "last.pt"))
         exported = os.path.join(self.tmp.name, "src.safetensors")
         export_inference(trained, exported, ck["tokenizer"], "src")
@@ -327,9 +324,7 @@ class SmokeTrainTest(unittest.TestCase):
         sd = hf_state_dict(te)  # random tensors under AlbertModel names, the tiny sizes
         sd_path = os.path.join(self.tmp.name, "pytorch_model.bin")
         torch.save(sd, sd_path)
-        first = os.path.join(self.tmp.name, "tok-src")
-        T.train(args_for(self.data, first, "--max-iters", "1", "--val-every", "0", "--no-final-eval"),
-                log=quiet)
+        first = self.one_step_run("tok-src")
         out = os.path.join(self.tmp.name, "hf")
         lines = []
         T.train(args_for(self.data, out, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
