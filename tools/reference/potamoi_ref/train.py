@@ -187,17 +187,22 @@ def init_state_for(source, fresh, vision_only, reinit=()):
     return state, left_out
 
 
+def parameters_under(model, prefix, flag):
+    """The parameters whose names start with `prefix`; ValueError naming `flag` if none do."""
+    params = [p for name, p in model.named_parameters() if name.startswith(prefix)]
+    if not params:
+        raise ValueError(f"{flag} {prefix}: no parameter of the model starts with it")
+    return params
+
+
 def zero_init_(model, prefixes):
     """Sets the parameters under `prefixes` to zero; returns how many tensors it set."""
     n = 0
     with torch.no_grad():
         for prefix in prefixes:
-            params = [p for name, p in model.named_parameters() if name.startswith(prefix)]
-            if not params:
-                raise ValueError(f"--zero-init {prefix}: no parameter of the model starts with it")
-            for p in params:
+            for p in parameters_under(model, prefix, "--zero-init"):
                 p.zero_()
-            n += len(params)
+                n += 1
     return n
 
 
@@ -206,13 +211,9 @@ def freeze_(model, prefixes):
     nothing for a frozen encoder that only frozen inputs feed). Returns the modules under
     them, which `train` keeps in eval mode (BatchNorm statistics frozen too)."""
     for prefix in prefixes:
-        names = [n for n, p in model.named_parameters() if n.startswith(prefix)]
-        if not names:
-            raise ValueError(f"--freeze {prefix}: no parameter of the model starts with it")
-    for name, p in model.named_parameters():
-        if name.startswith(tuple(prefixes)):
+        for p in parameters_under(model, prefix, "--freeze"):
             p.requires_grad_(False)
-    return [m for name, m in model.named_modules() if prefixes and (name + ".").startswith(tuple(prefixes))]
+    return [m for name, m in model.named_modules() if (name + ".").startswith(tuple(prefixes))]
 
 
 def param_groups(model, extra_modules=(), weight_decay=5e-4):
