@@ -1,10 +1,14 @@
 #include "engine/model/config.h"
 
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/string_view.h"
+#include "engine/base/json_excerpt.h"
 #include "engine/base/status_macros.h"
 
 namespace potamoi::engine {
@@ -35,14 +39,16 @@ class ObjectReader {
 
   absl::Status Int(absl::string_view key, int* out) {
     POTAMOI_ASSIGN_OR_RETURN(const json* v, Field(key));
-    if (!v->is_number_integer()) return TypeError(key, "int", *v);
-    *out = v->get<int>();
+    POTAMOI_ASSIGN_OR_RETURN(*out, ToInt(key, *v, "int", *v));
     return absl::OkStatus();
   }
   absl::Status Float(absl::string_view key, float* out) {
     POTAMOI_ASSIGN_OR_RETURN(const json* v, Field(key));
     if (!v->is_number()) return TypeError(key, "float", *v);
     *out = v->get<float>();
+    if (!std::isfinite(*out))
+      return absl::InvalidArgumentError(absl::StrCat(
+          "config key '", Path(key), "': ", JsonExcerpt(*v), " is not a finite float"));
     return absl::OkStatus();
   }
   // The Optional* readers leave *out as it is when the key is absent.
@@ -78,8 +84,8 @@ class ObjectReader {
     if (!v->is_array()) return TypeError(key, "list[int]", *v);
     out->clear();
     for (const auto& e : *v) {
-      if (!e.is_number_integer()) return TypeError(key, "list[int]", *v);
-      out->push_back(e.get<int>());
+      POTAMOI_ASSIGN_OR_RETURN(int i, ToInt(key, e, "list[int]", *v));
+      out->push_back(i);
     }
     return absl::OkStatus();
   }
@@ -122,9 +128,23 @@ class ObjectReader {
     return !j_.contains(std::string(key));
   }
   std::string Path(absl::string_view key) const { return prefix_ + std::string(key); }
+  // `e` as an int: TypeError (quoting `whole`) unless an integer, InvalidArgument outside
+  // int's range (json's get<int> would wrap 4294967680 to 384).
+  absl::StatusOr<int> ToInt(absl::string_view key, const json& e, absl::string_view type,
+                            const json& whole) const {
+    if (!e.is_number_integer()) return TypeError(key, type, whole);
+    const bool fits = e.is_number_unsigned()
+                          ? e.get<uint64_t>() <= uint64_t{std::numeric_limits<int>::max()}
+                          : e.get<int64_t>() >= std::numeric_limits<int>::min() &&
+                                e.get<int64_t>() <= std::numeric_limits<int>::max();
+    if (!fits)
+      return absl::InvalidArgumentError(
+          absl::StrCat("config key '", Path(key), "': ", JsonExcerpt(e), " is out of range"));
+    return static_cast<int>(e.get<int64_t>());
+  }
   absl::Status TypeError(absl::string_view key, absl::string_view type, const json& v) const {
     return absl::InvalidArgumentError(
-        absl::StrCat("config key '", Path(key), "': expected ", type, ", got ", v.dump()));
+        absl::StrCat("config key '", Path(key), "': expected ", type, ", got ", JsonExcerpt(v)));
   }
 
   const json& j_;
@@ -147,7 +167,7 @@ absl::Status ParseImage(ObjectReader& r, ImageEncoderConfig* c) {
   for (const auto& m : *mixers) {
     if (!m.is_string() || (m != "R" && m != "A"))
       return absl::InvalidArgumentError(absl::StrCat(
-          "config key 'image_encoder.mixers': entries must be 'R' or 'A', got ", m.dump()));
+          "config key 'image_encoder.mixers': entries must be 'R' or 'A', got ", JsonExcerpt(m)));
     c->mixers.push_back(m.get<std::string>()[0]);
   }
   POTAMOI_ASSIGN_OR_RETURN(const json* cpe, r.Field("repcpe"));
@@ -157,7 +177,7 @@ absl::Status ParseImage(ObjectReader& r, ImageEncoderConfig* c) {
   for (const auto& b : *cpe) {
     if (!b.is_boolean())
       return absl::InvalidArgumentError(absl::StrCat(
-          "config key 'image_encoder.repcpe': expected a list of bool, got ", cpe->dump()));
+          "config key 'image_encoder.repcpe': expected a list of bool, got ", JsonExcerpt(*cpe)));
     c->repcpe.push_back(b.get<bool>());
   }
   POTAMOI_RETURN_IF_ERROR(r.Int("down_patch_size", &c->down_patch_size));
@@ -201,12 +221,19 @@ absl::Status ParsePan(ObjectReader& r, PanConfig* c) {
   return r.Finish();
 }
 
+// Bounds on the sizes that no weight tensor's shape limits: a model file is input too,
+// and a bad one must be refused at load rather than stall or exhaust memory per request.
+constexpr int kMaxInputSide = 4096;
+constexpr int kMaxTextLayers = 64;
+constexpr int kMaxPooledSide = 64;  // MHSCA's agent grid and SPPM's bins (7 and 1-4 here)
+
 absl::Status CheckConsistency(const ModelConfig& c) {
   const auto& ie = c.image;
   POTAMOI_RETURN_IF_ERROR(
-      Need(c.input_h > 0 && c.input_w > 0 && c.input_h % 64 == 0 && c.input_w % 64 == 0,
-           absl::StrCat("config key 'input_size': H and W must be positive multiples of 64, got ",
-                        c.input_h, "x", c.input_w)));
+      Need(c.input_h > 0 && c.input_w > 0 && c.input_h % 64 == 0 && c.input_w % 64 == 0 &&
+               c.input_h <= kMaxInputSide && c.input_w <= kMaxInputSide,
+           absl::StrCat("config key 'input_size': H and W must be positive multiples of 64 up to ",
+                        kMaxInputSide, ", got ", c.input_h, "x", c.input_w)));
   for (auto [k, n] : {std::pair<const char*, size_t>{"layers", ie.layers.size()},
                       {"dims", ie.dims.size()},
                       {"mixers", ie.mixers.size()},
@@ -247,6 +274,13 @@ absl::Status CheckConsistency(const ModelConfig& c) {
                                    te.num_attention_heads > 0 && te.intermediate_size > 0 &&
                                    te.num_hidden_layers >= 0,
                                "text_encoder sizes must be positive"));
+  // ALBERT shares one layer's weights across all of them, so no tensor shape bounds this.
+  POTAMOI_RETURN_IF_ERROR(Need(te.num_hidden_layers <= kMaxTextLayers,
+                               absl::StrCat("config key 'text_encoder.num_hidden_layers' must be "
+                                            "at most ",
+                                            kMaxTextLayers)));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(te.layer_norm_eps > 0, "config key 'text_encoder.layer_norm_eps' must be positive"));
   POTAMOI_RETURN_IF_ERROR(Need(te.hidden_size % te.num_attention_heads == 0,
                                "text_encoder.hidden_size must divide by heads"));
   POTAMOI_RETURN_IF_ERROR(Need(c.max_tokens >= 2 && te.max_position_embeddings >= c.max_tokens,
@@ -258,7 +292,8 @@ absl::Status CheckConsistency(const ModelConfig& c) {
         Need(c.mhsca.heads[i] > 0 && ie.dims[i + 1] % c.mhsca.heads[i] == 0,
              absl::StrCat("mhsca.heads[", i, "] must divide image_encoder.dims[", i + 1, "]")));
   POTAMOI_RETURN_IF_ERROR(
-      Need(c.mhsca.agent_size > 0, "config key 'mhsca.agent_size' must be positive"));
+      Need(c.mhsca.agent_size > 0 && c.mhsca.agent_size <= kMaxPooledSide,
+           absl::StrCat("config key 'mhsca.agent_size' must be in [1, ", kMaxPooledSide, "]")));
   POTAMOI_RETURN_IF_ERROR(Need(c.pan.repblock_n >= 1, "config key 'pan.repblock_n' must be >= 1"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.reg_max > 0 && c.rec.nc > 0 && c.rec.c2 > 0 && c.rec.c3 > 0,
                                "rec_head sizes must be positive"));
@@ -272,7 +307,9 @@ absl::Status CheckConsistency(const ModelConfig& c) {
   POTAMOI_RETURN_IF_ERROR(
       Need(!rh.cm_bins.empty(), "config key 'res_head.cm_bins' must not be empty"));
   for (int b : rh.cm_bins)
-    POTAMOI_RETURN_IF_ERROR(Need(b > 0, "res_head.cm_bins entries must be positive"));
+    POTAMOI_RETURN_IF_ERROR(
+        Need(b > 0 && b <= kMaxPooledSide,
+             absl::StrCat("res_head.cm_bins entries must be in [1, ", kMaxPooledSide, "]")));
   POTAMOI_RETURN_IF_ERROR(
       Need(rh.num_classes > 0 && rh.cm_out_ch > 0, "res_head sizes must be positive"));
   POTAMOI_RETURN_IF_ERROR(Need(rh.mask_threshold > 0 && rh.mask_threshold < 1,

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "engine/base/json_excerpt.h"
 
 namespace potamoi::engine::pre {
 namespace {
@@ -13,7 +14,7 @@ absl::Status Triple(const nlohmann::json& j, const std::string& key, bool positi
                     std::array<double, 3>* out) {
   if (!j.is_array() || j.size() != 3) {
     return absl::InvalidArgumentError(
-        absl::StrCat("config key '", key, "': expected 3 numbers, got ", j.dump()));
+        absl::StrCat("config key '", key, "': expected 3 numbers, got ", JsonExcerpt(j)));
   }
   for (int i = 0; i < 3; ++i) {
     if (!j[i].is_number()) {

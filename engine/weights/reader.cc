@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "engine/base/json_excerpt.h"
 #include "engine/base/status_macros.h"
 #include "nlohmann/json.hpp"
 
@@ -74,7 +75,8 @@ absl::Status WeightFile::Parse(const std::string& label) {
       if (!v.is_object()) return loss("__metadata__ is not an object");
       for (auto m = v.begin(); m != v.end(); ++m) {
         if (!m.value().is_string())
-          return loss("__metadata__ '", m.key(), "': expected a string, got ", m.value().dump());
+          return loss("__metadata__ '", m.key(), "': expected a string, got ",
+                      JsonExcerpt(m.value()));
         metadata_[m.key()] = m.value().get<std::string>();
       }
       continue;
@@ -93,10 +95,10 @@ absl::Status WeightFile::Parse(const std::string& label) {
     uint64_t numel = 1;
     for (const auto& d : *sh) {
       if (!d.is_number_unsigned() && !(d.is_number_integer() && d.get<int64_t>() >= 0))
-        return bad("shape entries must be non-negative integers, got ", sh->dump());
+        return bad("shape entries must be non-negative integers, got ", JsonExcerpt(*sh));
       const uint64_t dim = d.get<uint64_t>();
       if (dim > (uint64_t{1} << 40) || (dim > 0 && numel > (uint64_t{1} << 40) / dim))
-        return bad("shape too large: ", sh->dump());
+        return bad("shape too large: ", JsonExcerpt(*sh));
       numel *= dim;
       e.dims.push_back(static_cast<int64_t>(dim));
     }
@@ -104,7 +106,8 @@ absl::Status WeightFile::Parse(const std::string& label) {
       return bad("rank ", e.dims.size(), " > ", Shape::kMaxRank);
     if (!off->is_array() || off->size() != 2 || !(*off)[0].is_number_unsigned() ||
         !(*off)[1].is_number_unsigned())
-      return bad("data_offsets must be [begin, end] with non-negative integers, got ", off->dump());
+      return bad("data_offsets must be [begin, end] with non-negative integers, got ",
+                 JsonExcerpt(*off));
     e.begin = (*off)[0].get<uint64_t>();
     e.end = (*off)[1].get<uint64_t>();
     if (e.begin > e.end) return bad("data_offsets begin ", e.begin, " > end ", e.end);

@@ -117,6 +117,43 @@ TEST(ModelConfig, RejectsUnknownMissingAndIllTypedKeys) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// Values a model file could carry to wrap, stall or exhaust the engine are refused at load.
+TEST(ModelConfig, RejectsValuesOutOfRange) {
+  const auto base =
+      nlohmann::json::parse(ReadText(SourceDir() + "/tools/reference/configs/nano.json"));
+  const auto message = [&](auto mutate) {
+    auto j = base;
+    mutate(j);
+    const absl::Status s = ParseModelConfig(j).status();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+    return std::string(s.message());
+  };
+  using J = nlohmann::json;
+  EXPECT_THAT(message([](J& j) {
+                j["input_size"] = {4294967680u, 640};
+              }),
+              HasSubstr("'input_size': 4294967680 is out of range"));
+  EXPECT_THAT(message([](J& j) { j["image_encoder"]["layers"][3] = 4294967297u; }),
+              HasSubstr("'image_encoder.layers': 4294967297 is out of range"));
+  EXPECT_THAT(message([](J& j) { j["input_size"] = {8192, 640}; }), HasSubstr("up to 4096"));
+  EXPECT_THAT(message([](J& j) { j["text_encoder"]["num_hidden_layers"] = 100'000'000; }),
+              HasSubstr("num_hidden_layers' must be at most 64"));
+  EXPECT_THAT(message([](J& j) { j["mhsca"]["agent_size"] = 1'000'000; }),
+              HasSubstr("'mhsca.agent_size' must be in [1, 64]"));
+  EXPECT_THAT(message([](J& j) {
+                j["res_head"]["cm_bins"] = {1, 2, 100'000};
+              }),
+              HasSubstr("cm_bins entries must be in [1, 64]"));
+  EXPECT_THAT(message([](J& j) { j["text_encoder"]["layer_norm_eps"] = -1; }),
+              HasSubstr("layer_norm_eps' must be positive"));
+  EXPECT_THAT(message([](J& j) { j["image_encoder"]["mlp_ratio"] = 1e300; }),
+              HasSubstr("'image_encoder.mlp_ratio': 1e+300 is not a finite float"));
+  EXPECT_THAT(message([](J& j) {
+                j["name"] = J::parse(std::string(100'000, '[') + std::string(100'000, ']'));
+              }),
+              HasSubstr("'name': expected str, got a list of 1 entries, nested"));
+}
+
 // The optional threshold keys a calibration writes into a model's config: absent, each
 // takes its documented default; present, it must be a number in its range.
 struct OptionalThresholdKey {

@@ -174,6 +174,21 @@ INSTANTIATE_TEST_SUITE_P(
                     "expected 'potamoi-1', got 'pt'"}),
     [](const ::testing::TestParamInfo<CorruptCase>& info) { return std::string(info.param.name); });
 
+// The header is untrusted: a value nested 100,000 deep is refused with a short message
+// (quoting it in full recursed once per level and overflowed the stack).
+TEST(WeightFile, DeeplyNestedValueIsDataLossWithAShortMessage) {
+  const int depth = 100'000;
+  const std::string nested = std::string(depth, '[') + std::string(depth, ']');
+  for (const std::string& header :
+       {"{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":" + nested + ",\"data_offsets\":[0,0]}}",
+        "{\"__metadata__\":{\"format\":\"potamoi-1\",\"v\":" + nested + "}}"}) {
+    const absl::Status s = OpenRaw(header);
+    EXPECT_EQ(s.code(), absl::StatusCode::kDataLoss) << s.message().substr(0, 200);
+    EXPECT_THAT(std::string(s.message()), HasSubstr("a list of 1 entries, nested"));
+    EXPECT_LT(s.message().size(), 300u);
+  }
+}
+
 TEST(WeightFile, TooShortIsDataLoss) {
   const std::vector<uint8_t> bytes = {1, 2, 3};
   EXPECT_EQ(WeightFile::FromBytes(bytes, "short").status().code(), absl::StatusCode::kDataLoss);
