@@ -57,12 +57,8 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
       control = control_;
     }
     if (control == nullptr) return;
-    const absl::Time deadline = DeadlineOf(*context_);
-    const bool expired =
-        deadline != absl::InfiniteFuture() &&
-        service_->clock().Now() + kDeadlineSkew + (deadline - arrival_) / 100 >= deadline;
-    control->Cancel(expired ? absl::DeadlineExceededError("deadline exceeded")
-                            : absl::CancelledError("cancelled by the client"));
+    control->Cancel(
+        CancelStatus(*context_, arrival_, service_->clock().Now(), "cancelled by the client"));
   }
 
   void OnDone() override { Unref(); }
@@ -143,6 +139,15 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 };
 
 }  // namespace
+
+absl::Status CancelStatus(const grpc::CallbackServerContext& context, absl::Time arrival,
+                          absl::Time now, absl::string_view cancelled_message) {
+  const absl::Time deadline = DeadlineOf(context);
+  const bool expired = deadline != absl::InfiniteFuture() &&
+                       now + kDeadlineSkew + (deadline - arrival) / 100 >= deadline;
+  return expired ? absl::DeadlineExceededError("deadline exceeded")
+                 : absl::CancelledError(cancelled_message);
+}
 
 absl::Time DeadlineOf(const grpc::CallbackServerContext& context) {
   const auto deadline = context.deadline();

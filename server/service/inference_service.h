@@ -97,4 +97,10 @@ class GroundingService final : public v1::Grounding::CallbackService {
 // gRPC deadline -> absl::Time (InfiniteFuture when the client set none).
 absl::Time DeadlineOf(const grpc::CallbackServerContext& context);
 
+// The status a call cancelled at `now` ends with: DEADLINE_EXCEEDED when the cancel is the
+// client's deadline timer (it fires a little before ours), else CANCELLED with
+// `cancelled_message`.
+absl::Status CancelStatus(const grpc::CallbackServerContext& context, absl::Time arrival,
+                          absl::Time now, absl::string_view cancelled_message);
+
 }  // namespace potamoi::server

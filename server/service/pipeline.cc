@@ -158,9 +158,12 @@ std::shared_ptr<JobControl> InferencePipeline::Submit(JobSpec spec) {
   preparing_.fetch_add(1);
   if (!prep_pool_->TrySubmit([this, holder] { PrepareAndEnqueue(std::move(*holder)); })) {
     preparing_.fetch_sub(1);
-    (*holder)->Finish(absl::ResourceExhaustedError(
-        absl::StrFormat("preprocessing queue is full (%d requests waiting); retry later",
-                        options_.prep_queue_size)));
+    // The pool also refuses once Stop() has stopped it.
+    (*holder)->Finish(!accepting_.load()
+                          ? absl::UnavailableError("server is shutting down")
+                          : absl::ResourceExhaustedError(absl::StrFormat(
+                                "preprocessing queue is full (%d requests waiting); retry later",
+                                options_.prep_queue_size)));
   }
   return control;
 }
@@ -308,6 +311,8 @@ size_t InferencePipeline::InFlightCount() const {
 }
 
 size_t InferencePipeline::BatchQueueDepth() const { return batcher_->queue_depth(); }
+
+size_t InferencePipeline::PrepareQueueDepth() const { return prep_pool_->queue_depth(); }
 
 void InferencePipeline::Sample() {
   metrics_->queue_depth_preprocess().Set(static_cast<double>(prep_pool_->queue_depth()));

@@ -111,6 +111,8 @@ class InferencePipeline {
   size_t InFlightCount() const;
   // Prepared jobs waiting for an instance (InFlightCount less those preparing or running).
   size_t BatchQueueDepth() const;
+  // Jobs waiting for a preprocessing worker (not those being prepared).
+  size_t PrepareQueueDepth() const;
 
  private:
   class Job;

@@ -13,6 +13,13 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
   switch (image.data_case()) {
     case v1::Image::kEncoded:
       if (image.encoded().empty()) return absl::InvalidArgumentError("image.encoded is empty");
+      // Checked here, not only when the frame is prepared: a stream's newer frame replaces
+      // the waiting one (DROP_POLICY_LATEST_ONLY) only if it can be decoded at all.
+      if (!HasPngOrJpegSignature(image.encoded())) {
+        return absl::InvalidArgumentError(
+            absl::StrFormat("image.encoded: not a PNG or JPEG file (%d bytes, bad signature)",
+                            image.encoded().size()));
+      }
       out->format = engine::PixelFormat::kEncoded;
       out->bytes = {reinterpret_cast<const uint8_t*>(image.encoded().data()),
                     image.encoded().size()};
@@ -35,9 +42,11 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
       } else if (raw.format() == v1::PIXEL_FORMAT_BGR8) {
         out->format = engine::PixelFormat::kBgr8;
       } else {
-        return absl::InvalidArgumentError(
-            "image.raw.format: expected PIXEL_FORMAT_RGB8 or PIXEL_FORMAT_BGR8, got "
-            "PIXEL_FORMAT_UNSPECIFIED");
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "image.raw.format: expected PIXEL_FORMAT_RGB8 or PIXEL_FORMAT_BGR8, got %s",
+            raw.format() == v1::PIXEL_FORMAT_UNSPECIFIED
+                ? std::string("PIXEL_FORMAT_UNSPECIFIED")
+                : absl::StrCat("unknown value ", static_cast<int>(raw.format()))));
       }
       const uint64_t expected = pixels * 3;  // pixels is capped above: no overflow
       if (raw.pixels().size() != expected) {
@@ -106,6 +115,13 @@ absl::Status ToCalibration(const v1::Calibration& c, const std::string& field,
 }
 
 }  // namespace
+
+bool HasPngOrJpegSignature(std::string_view bytes) {
+  const auto b = [&](size_t i) { return static_cast<unsigned char>(bytes[i]); };
+  const bool png = bytes.size() >= 4 && b(0) == 0x89 && bytes.substr(1, 3) == "PNG";
+  const bool jpeg = bytes.size() >= 3 && b(0) == 0xFF && b(1) == 0xD8 && b(2) == 0xFF;
+  return png || jpeg;
+}
 
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field) {
   if (!Given(calibration)) return absl::OkStatus();
@@ -177,9 +193,15 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
     case v1::MASK_OUTPUT_PER_TARGET:
       r.mask_mode = engine::MaskMode::kPerTarget;
       break;
-    default:
+    case v1::MASK_OUTPUT_UNSPECIFIED:
+    case v1::MASK_OUTPUT_UNION:
       r.mask_mode = engine::MaskMode::kUnion;
       break;
+    default:
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "options.mask_output: unknown value %d (expected MASK_OUTPUT_NONE, MASK_OUTPUT_UNION "
+          "or MASK_OUTPUT_PER_TARGET)",
+          static_cast<int>(o.mask_output())));
   }
   switch (o.radar_region()) {
     case v1::RADAR_REGION_UNSPECIFIED:

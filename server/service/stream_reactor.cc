@@ -30,10 +30,15 @@ void StreamReactor::Start() {
   }
   registered_ = admitted.ok();
   {
+    // Under mu_: once registered, BeginShutdown may Finish the call at any moment, and a
+    // read must not start after that.
     absl::MutexLock lock(&mu_);
-    if (!admitted.ok()) FinishLocked(actions, admitted);
+    if (!admitted.ok()) {
+      FinishLocked(actions, admitted);
+    } else if (!finished_) {
+      StartRead(&incoming_);
+    }
   }
-  if (admitted.ok()) StartRead(&incoming_);
   Run(actions);
   Unref();
 }
@@ -190,16 +195,31 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
           if (slot->state == Slot::State::kWaiting) slot->state = Slot::State::kRunning;
         };
         spec.done = [this, slot](absl::StatusOr<JobResult> r) { OnFrameDone(slot, std::move(r)); };
+        // The job may be answered before Submit returns (a full queue, a fast failure):
+        // the slot stays until its control is stored.
+        slot->submitting = true;
       }
     }
     PumpLocked(actions);
   }
   Run(actions);
-  if (submit) {
-    std::shared_ptr<JobControl> control = service_->pipeline()->Submit(std::move(spec));
+  if (!submit) return;
+  std::shared_ptr<JobControl> control = service_->pipeline()->Submit(std::move(spec));
+  {
     absl::MutexLock lock(&mu_);
-    slot->control = std::move(control);
+    slot->control = control;
+    slot->submitting = false;
+    // Superseded, or the call cancelled, while the control was not yet stored.
+    if (slot->state == Slot::State::kWaiting && (slot->superseded || finished_)) {
+      actions.cancel = {control};
+      actions.cancel_status =
+          slot->superseded
+              ? absl::CancelledError(absl::StrCat("superseded by frame ", slot->superseded_by))
+              : absl::CancelledError("stream cancelled by the client");
+    }
+    PumpLocked(actions);
   }
+  Run(actions);
 }
 
 void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {
@@ -243,6 +263,8 @@ void StreamReactor::AnswerLocked(Slot* slot, const absl::Status& status) {
   a.set_status_code(static_cast<int32_t>(status.code()));
   a.set_status_message(std::string(status.message()));
   slot->state = Slot::State::kReady;
+  slot->input.reset();  // an answered frame keeps no bytes while it waits to be written
+  slot->frame.reset();
   if (!status.ok() && !a.dropped()) {
     spdlog::debug("rid={}/{} frame answered {}", stream_id_, slot->sequence, status.ToString());
   }
@@ -255,7 +277,8 @@ void StreamReactor::CountFrameLocked(const v1::StreamResponse& answer) {
 
 void StreamReactor::PumpLocked(Actions& actions) {
   if (finished_) return;
-  if (!writing_ && !slots_.empty() && slots_.front()->state == Slot::State::kReady) {
+  if (!writing_ && !slots_.empty() && slots_.front()->state == Slot::State::kReady &&
+      !slots_.front()->submitting) {
     outgoing_ = std::move(slots_.front()->answer);
     slots_.pop_front();
     writing_ = true;
@@ -320,8 +343,10 @@ void StreamReactor::OnCancel() {
     for (auto& s : slots_) {
       if (s->state == Slot::State::kWaiting && s->control) actions.cancel.push_back(s->control);
     }
-    actions.cancel_status = absl::CancelledError("stream cancelled by the client");
-    FinishLocked(actions, absl::CancelledError("stream cancelled by the client"));
+    const absl::Status status = CancelStatus(*context_, arrival_, service_->clock().Now(),
+                                             "stream cancelled by the client");
+    actions.cancel_status = status;
+    FinishLocked(actions, status);
   }
   Run(actions);
 }

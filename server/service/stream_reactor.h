@@ -55,6 +55,7 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
     absl::Time arrival;
     enum class State { kWaiting, kRunning, kReady } state = State::kWaiting;
     bool superseded = false;
+    bool submitting = false;  // Submit has not returned: the slot must stay
     uint64_t superseded_by = 0;
     std::shared_ptr<JobControl> control;
     std::unique_ptr<v1::Frame> frame;  // owns the bytes `input` borrows

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
+#include "server/service/proto_conversion.h"
 
 namespace potamoi::server {
 namespace {
@@ -15,10 +16,7 @@ void SleepMs(double ms) {
 }
 
 bool LooksLikeImage(std::span<const uint8_t> b) {
-  static constexpr uint8_t kPng[] = {0x89, 'P', 'N', 'G'};
-  const bool png = b.size() >= 4 && std::equal(kPng, kPng + 4, b.begin());
-  const bool jpeg = b.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF;
-  return png || jpeg;
+  return HasPngOrJpegSignature({reinterpret_cast<const char*>(b.data()), b.size()});
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The daemon stack over loopback gRPC with the fake backend: unary and stream answers,
 // ordering and drop policies, batching under concurrency, overload, deadlines,
 // cancellation, bad inputs, auth, health, drain, and /metrics agreeing with what was sent.
+#include <chrono>
 #include <map>
 #include <memory>
 #include <string>
@@ -89,6 +90,14 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        "options.score_threshold"},
       {"bad mask threshold", [](auto& r) { r.mutable_options()->set_mask_threshold(1); },
        "options.mask_threshold"},
+      {"unknown pixel format",
+       [](auto& r) {
+         r.mutable_image()->mutable_raw()->set_format(static_cast<v1::PixelFormat>(7));
+       },
+       "got unknown value 7"},
+      {"unknown mask output",
+       [](auto& r) { r.mutable_options()->set_mask_output(static_cast<v1::MaskOutput>(9)); },
+       "options.mask_output: unknown value 9"},
       {"unknown radar region",
        [](auto& r) { r.mutable_options()->set_radar_region(static_cast<v1::RadarRegion>(7)); },
        "options.radar_region: unknown value 7"},
@@ -299,6 +308,9 @@ TEST(ServerE2E, CancelledRequestLeavesTheQueue) {
 class StreamClient {
  public:
   explicit StreamClient(v1::Grounding::Stub& stub) : rw_(stub.GroundStream(&ctx_)) {}
+  StreamClient(v1::Grounding::Stub& stub, std::chrono::system_clock::time_point deadline)
+      : rw_((ctx_.set_deadline(deadline), stub.GroundStream(&ctx_))) {}
+  void Cancel() { ctx_.TryCancel(); }
   bool Config(v1::DropPolicy policy, uint32_t max_queued = 0, const std::string& prompt = "boat") {
     v1::StreamRequest r;
     r.mutable_config()->set_prompt(prompt);
@@ -415,6 +427,91 @@ TEST(ServerE2E, StreamBadFrameGetsItsOwnErrorAndStreamGoesOn) {
   EXPECT_THAT(answers[3].status_message(), HasSubstr("must increase"));
   EXPECT_EQ(answers[4].status_code(), 0);
   EXPECT_EQ(answers[4].sequence(), 4u);
+}
+
+// A newer frame replaces the waiting one only if it could run: a corrupt one is answered
+// on its own and the waiting frame still runs.
+TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
+  InProcessServer s;
+  s.backend().Hold();
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  s.backend().AwaitBatchesStarted(1);
+  ASSERT_TRUE(c.Send(RawFrame(2)));
+  v1::Frame corrupt = RawFrame(3);
+  corrupt.mutable_image()->set_encoded("garbage");
+  ASSERT_TRUE(c.Send(corrupt));
+  ASSERT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(), "potamoi_stream_frames_total{code=\"INVALID_ARGUMENT\"}") == 1;
+  }));
+  s.backend().Release();
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 3u);
+  EXPECT_EQ(answers[1].sequence(), 2u);
+  EXPECT_EQ(answers[1].status_code(), 0);
+  EXPECT_FALSE(answers[1].dropped());
+  EXPECT_EQ(answers[2].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[2].status_message(), HasSubstr("not a PNG or JPEG"));
+}
+
+// A frame refused as it is submitted (the preprocessing queue is full) is answered inside
+// Submit; the stream answers it once, in order, and goes on. (Before the fix the slot was
+// freed while Submit was still returning: the ASan build reported a use-after-free here.)
+TEST(ServerE2E, StreamFrameRefusedAtSubmitIsAnsweredAndStreamGoesOn) {
+  HarnessOptions o;
+  o.config.prep_threads = 1;
+  o.config.prep_queue_size = 1;
+  o.backend.prep_ms = 300;
+  InProcessServer s(o);
+  AsyncGround preparing, queued;
+  preparing.request = RawRequest();
+  preparing.Start(s.stub());
+  ASSERT_TRUE(WaitFor(
+      [&] { return s.pipeline().InFlightCount() == 1 && s.pipeline().PrepareQueueDepth() == 0; }));
+  queued.request = RawRequest();
+  queued.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().PrepareQueueDepth() == 1; }));
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 4));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  v1::StreamResponse first;
+  ASSERT_TRUE(c.Read(&first));
+  EXPECT_EQ(first.sequence(), 1u);
+  EXPECT_EQ(first.status_code(), static_cast<int>(Code::RESOURCE_EXHAUSTED));
+  EXPECT_THAT(first.status_message(), HasSubstr("preprocessing queue is full"));
+  ASSERT_TRUE(preparing.Wait());
+  ASSERT_TRUE(queued.Wait());
+  ASSERT_TRUE(c.Send(RawFrame(2)));
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 1u);
+  EXPECT_EQ(answers[0].sequence(), 2u);
+  EXPECT_EQ(answers[0].status_code(), 0);
+}
+
+// As for Ground: a stream whose client gives up at its deadline counts as
+// DEADLINE_EXCEEDED, not CANCELLED.
+TEST(ServerE2E, StreamCancelledAtItsDeadlineCountsAsDeadline) {
+  InProcessServer s;
+  s.backend().Hold();
+  StreamClient c(s.stub(), std::chrono::system_clock::now() + std::chrono::seconds(3));
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 4));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  s.backend().AwaitBatchesStarted(1);
+  s.clock().Skip(absl::Milliseconds(2985));  // the server now sees about 25 ms left
+  c.Cancel();
+  ASSERT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(),
+                       "potamoi_requests_total{code=\"DEADLINE_EXCEEDED\","
+                       "method=\"GroundStream\"}") == 1;
+  }));
+  EXPECT_LE(  // -1: no such series
+      MetricValue(s.Scrape(), "potamoi_requests_total{code=\"CANCELLED\",method=\"GroundStream\"}"),
+      0);
+  s.backend().Release();
+  c.CloseAndReadAll();
 }
 
 TEST(ServerE2E, StreamMustStartWithConfig) {
