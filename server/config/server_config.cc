@@ -88,6 +88,8 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
       ->check(CLI::PositiveNumber);
   Flag(app, "max-prompt-chars", c.max_prompt_chars, "Longest prompt in characters", limits)
       ->check(CLI::PositiveNumber);
+  Flag(app, "max-radar-points", c.max_radar_points, "Most radar points in one frame", limits)
+      ->check(CLI::PositiveNumber);
   Flag(app, "max-concurrent-streams", c.max_concurrent_streams,
        "Concurrent RPCs per client connection (HTTP/2 streams)", limits)
       ->check(CLI::PositiveNumber);
@@ -193,7 +195,9 @@ ParseResult ParseServerConfig(int argc, const char* const* argv,
   try {
     app.parse(static_cast<int>(cargs.size()), cargs.data());
   } catch (const CLI::ParseError& e) {
-    return {std::nullopt, app.exit(e)};
+    // --help and --version exit 0; any bad flag 2, as every other refused setting (CLI11's
+    // own codes, 105 or 109, would say nothing more to a supervisor).
+    return {std::nullopt, app.exit(e) == 0 ? 0 : 2};
   }
   if (auto* opt = app.get_config_ptr(); opt != nullptr && opt->count() > 0) {
     config.config_file = opt->as<std::string>();

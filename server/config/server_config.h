@@ -43,6 +43,9 @@ struct ServerConfig {
   int64_t max_send_message_bytes = 64ll << 20;
   int64_t max_image_pixels = 40'000'000;
   int max_prompt_chars = 4096;
+  // A 4D radar frame holds hundreds to a few thousand points; each answered target's range
+  // scans them all, so this bounds the post-processing one request can cause.
+  int max_radar_points = 65'536;
   int prompt_cache_entries = 256;
   int max_concurrent_streams = 128;  // HTTP/2 streams per connection
 

@@ -161,6 +161,7 @@ ServiceOptions ServiceOptionsFrom(const ServerConfig& c) {
   ServiceOptions o;
   o.limits.max_image_pixels = c.max_image_pixels;
   o.limits.max_prompt_chars = static_cast<size_t>(c.max_prompt_chars);
+  o.limits.max_radar_points = static_cast<size_t>(c.max_radar_points);
   o.auth_token = c.auth_token;
   o.max_queued_frames_limit = static_cast<uint32_t>(c.stream_max_queued_frames);
   o.default_max_queued_frames = std::min<uint32_t>(8, o.max_queued_frames_limit);

@@ -65,13 +65,18 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
   return absl::InvalidArgumentError("image: set either image.encoded or image.raw");
 }
 
-absl::Status ToPoints(const v1::RadarPoints& radar, std::vector<engine::RadarPoint>* out) {
+absl::Status ToPoints(const v1::RadarPoints& radar, size_t max_points,
+                      std::vector<engine::RadarPoint>* out) {
   const int stride = radar.has_range() ? 6 : 5;
   const int n = radar.packed_size();
   if (n % stride != 0) {
     return absl::InvalidArgumentError(
         absl::StrFormat("radar.packed: %d floats is not a multiple of %d (x, y, z, v, p%s)", n,
                         stride, radar.has_range() ? ", range" : ""));
+  }
+  if (static_cast<size_t>(n / stride) > max_points) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("radar.packed: %d points exceeds the limit of %d", n / stride, max_points));
   }
   out->resize(n / stride);
   for (int i = 0, p = 0; i < n; i += stride, ++p) {
@@ -141,7 +146,7 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out) {
   if (absl::Status s = ToImage(image, limits, &out->input.image); !s.ok()) return s;
-  if (absl::Status s = ToPoints(radar, &out->points); !s.ok()) return s;
+  if (absl::Status s = ToPoints(radar, limits.max_radar_points, &out->points); !s.ok()) return s;
   if (Given(calibration)) {
     if (absl::Status s = ToCalibration(calibration, "calibration", &out->input.calibration);
         !s.ok())

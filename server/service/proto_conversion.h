@@ -18,6 +18,7 @@ namespace potamoi::server {
 struct InputLimits {
   int64_t max_image_pixels = 40'000'000;
   size_t max_prompt_chars = 4096;
+  size_t max_radar_points = 65'536;
 };
 
 // The engine's view of a request. `input.image.bytes` borrows from the proto Image it was

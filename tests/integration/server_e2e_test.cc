@@ -53,6 +53,7 @@ TEST(ServerE2E, GetModelInfo) {
 TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
   HarnessOptions o;
   o.config.max_image_pixels = 10'000;
+  o.config.max_radar_points = 3;
   InProcessServer s(o);
   struct Case {
     const char* name;
@@ -81,6 +82,11 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
          for (int i = 0; i < 7; ++i) r.mutable_radar()->add_packed(1);
        },
        "not a multiple of 5"},
+      {"too many radar points",
+       [](auto& r) {
+         for (int i = 0; i < 20; ++i) r.mutable_radar()->add_packed(1);
+       },
+       "radar.packed: 4 points exceeds the limit of 3"},
       {"radar without calibration",
        [](auto& r) {
          for (int i = 0; i < 5; ++i) r.mutable_radar()->add_packed(1);

@@ -71,9 +71,9 @@ TEST(ServerConfig, BooleanFlagsFromEnvironmentAndNegation) {
 }
 
 TEST(ServerConfig, RejectsBadValues) {
-  EXPECT_NE(Parse({"--max-batch-size", "0"}).exit_code, 0);
-  EXPECT_NE(Parse({"--log-format", "xml"}).exit_code, 0);
-  EXPECT_NE(Parse({"--no-such-flag"}).exit_code, 0);
+  EXPECT_EQ(Parse({"--max-batch-size", "0"}).exit_code, 2);
+  EXPECT_EQ(Parse({"--log-format", "xml"}).exit_code, 2);
+  EXPECT_EQ(Parse({"--no-such-flag"}).exit_code, 2);
   EXPECT_NE(Parse({"--tls-cert", "a.pem"}).exit_code, 0) << "cert without key";
   EXPECT_NE(Parse({"--max-queue-size", "2", "--max-batch-size", "4"}).exit_code, 0);
   EXPECT_FALSE(Parse({"--max-batch-size", "0"}).config.has_value());
