@@ -6,6 +6,45 @@
 
 namespace potamoi::client {
 
+namespace {
+
+// Well-formed UTF-8: no stray continuation bytes, overlong forms, surrogates or code points
+// past U+10FFFF.
+bool IsValidUtf8(std::string_view s) {
+  static constexpr char32_t kSmallest[] = {0, 0x80, 0x800, 0x10000};
+  for (size_t i = 0; i < s.size();) {
+    const auto lead = static_cast<unsigned char>(s[i]);
+    int tail = 0;  // continuation bytes after the lead byte
+    if (lead >= 0x80) {
+      if ((lead & 0xE0) == 0xC0) {
+        tail = 1;
+      } else if ((lead & 0xF0) == 0xE0) {
+        tail = 2;
+      } else if ((lead & 0xF8) == 0xF0) {
+        tail = 3;
+      } else {
+        return false;
+      }
+    }
+    if (s.size() - i <= static_cast<size_t>(tail)) return false;
+    char32_t cp = lead & (0x7F >> tail);
+    for (int k = 1; k <= tail; ++k) {
+      const auto b = static_cast<unsigned char>(s[i + k]);
+      if ((b & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (b & 0x3F);
+    }
+    if (cp < kSmallest[tail] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += tail + 1;
+  }
+  return true;
+}
+
+}  // namespace
+
+const CLI::Validator kUtf8Text(
+    [](std::string& s) { return IsValidUtf8(s) ? std::string() : std::string("not valid UTF-8"); },
+    "UTF-8");
+
 void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--score-threshold", flags->score_threshold,
                   "minimum box score in (0, 1); 0 = the model's (info: score_threshold)")

@@ -22,7 +22,8 @@ class GroundCommand : public Command {
     cmd->add_option("--image", image_, "camera frame (JPEG or PNG)");
     cmd->add_option("--radar", radar_, "radar CSV, WaterScenes columns");
     cmd->add_option("--calib", calib_, "calibration txt, WaterScenes layout");
-    cmd->add_option("--prompt", prompt_, "the prompt (default with --sample: the sample's)");
+    cmd->add_option("--prompt", prompt_, "the prompt (default with --sample: the sample's)")
+        ->check(kUtf8Text);
     cmd->add_option("--dataset", dataset_, "WaterVG-format dataset directory");
     cmd->add_option("--sample", sample_, "sample id in --dataset");
     cmd->add_option("--overlay", overlay_, "write the answer drawn on the frame to this PNG");

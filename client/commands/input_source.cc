@@ -6,6 +6,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "client/commands/command.h"
 #include "client/commands/synthetic_source.h"
 #include "client/internal/status_macros.h"
 #include "data/calibration.h"
@@ -107,7 +108,7 @@ void AddInputFlags(CLI::App* app, InputFlags* f) {
   app->add_option("--image", f->image, "one camera frame");
   app->add_option("--radar", f->radar, "radar CSV for --image");
   app->add_option("--calib", f->calib, "calibration for --image (or every --frames-dir frame)");
-  app->add_option("--prompt", f->prompt, "prompt (overrides the dataset's)");
+  app->add_option("--prompt", f->prompt, "prompt (overrides the dataset's)")->check(kUtf8Text);
   app->add_option("--synthetic", f->synthetic, "generate this many scenes with tools/synth")
       ->check(CLI::Range(0, 10000));
   app->add_option("--synth-width", f->synth_width, "synthetic frame width")->capture_default_str();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -75,10 +76,16 @@ std::chrono::milliseconds BackoffDelay(const RetryOptions& o, int retry, double 
 }
 
 absl::StatusOr<std::string> ReadFileToString(const std::string& path) {
+  std::error_code ec;
+  // An ifstream opens a directory and reads it as empty.
+  if (std::filesystem::is_directory(path, ec)) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": is a directory, not a file"));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
   std::ostringstream ss;
   ss << in.rdbuf();
+  if (in.bad()) return absl::DataLossError(absl::StrCat(path, ": read error"));
   return ss.str();
 }
 

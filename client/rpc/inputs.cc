@@ -12,6 +12,8 @@
 namespace potamoi::client::rpc {
 
 absl::StatusOr<cv::Mat> DecodeImage(const std::string& bytes) {
+  // OpenCV asserts (an exception, not a status) on an empty buffer.
+  if (bytes.empty()) return absl::InvalidArgumentError("empty file, not a JPEG or PNG image");
   std::vector<uint8_t> buf(bytes.begin(), bytes.end());
   cv::Mat img = cv::imdecode(buf, cv::IMREAD_COLOR);
   if (img.empty()) return absl::InvalidArgumentError("image does not decode (JPEG or PNG)");

@@ -10,6 +10,10 @@
 namespace potamoi::data::internal {
 
 absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return absl::InvalidArgumentError(internal::Cat(path.string(), ": is a directory, not a file"));
+  }
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) {
     const int err = errno;

@@ -264,6 +264,39 @@ TEST_F(ClientE2E, GroundFromFiles) {
   EXPECT_NE(r.err.find("--calib"), std::string::npos) << r.err;
 }
 
+// Inputs the client cannot send are refused with what is wrong, before any request.
+TEST_F(ClientE2E, GroundRefusesUnusableInputsSayingWhy) {
+  const fs::path empty = dir_ / "empty.jpg";
+  std::ofstream(empty).close();
+  const fs::path image =
+      dataset() / "image" / (FirstSample().substr(0, FirstSample().find('_')) + ".jpg");
+  struct Case {
+    std::string args, message;
+  };
+  const std::vector<Case> cases = {
+      {"--image " + Quote(empty.string()) + " --prompt boat", "empty file, not a JPEG or PNG"},
+      {"--image " + Quote(dir_.string()) + " --prompt boat", "is a directory"},
+      {"--image " + Quote(image.string()) + " --radar " + Quote(dir_.string()) + " --calib " +
+           Quote(dir_.string()) + " --prompt boat",
+       "is a directory"},
+      // (sh has no $'...': printf writes the bytes) a stray 0xff, and a UTF-16 surrogate.
+      {"--image " + Quote(image.string()) + " --prompt \"$(printf 'boat\\377')\"",
+       "not valid UTF-8"},
+      {"--image " + Quote(image.string()) + " --prompt \"$(printf '\\355\\240\\200')\"",
+       "not valid UTF-8"},
+  };
+  for (const Case& c : cases) {
+    Result r = Client("ground " + c.args);
+    EXPECT_NE(r.rc, 0) << c.args;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(r.err.find("INTERNAL"), std::string::npos) << c.args << ": " << r.err;
+  }
+  // Valid multi-byte text passes the check.
+  Result ok =
+      Client("ground --image " + Quote(image.string()) + " --prompt 'das Boot am Ufer, ça'");
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+}
+
 TEST_F(ClientE2E, EvalPredictionsRoundTripAndMatchPython) {
   const fs::path preds = dir_ / "preds.jsonl", j1 = dir_ / "eval1.json", j2 = dir_ / "eval2.json";
   // The fake backend answers masks at a fixed 640x480, whatever the image: skip them.
