@@ -80,8 +80,10 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
   frames_dropped_superseded_ = &dropped.Add({{"reason", "superseded"}});
   frames_dropped_queue_full_ = &dropped.Add({{"reason", "queue_full"}});
 
-  queue_duration_ = NewHistogram(r, "potamoi_queue_duration_seconds",
-                                 "Time in the batch queue, from enqueue to batch start.", lat);
+  queue_duration_ = NewHistogram(
+      r, "potamoi_queue_duration_seconds",
+      "Time waiting for a preprocessing worker, then in the batch queue until the batch starts.",
+      lat);
   preprocess_duration_ = NewHistogram(r, "potamoi_preprocess_duration_seconds",
                                       "Decode, resize, radar projection and tokenisation, per "
                                       "request.",

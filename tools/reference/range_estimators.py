@@ -137,7 +137,8 @@ def main(argv=None):
     p.add_argument("--split", default="test")
     p.add_argument("--predictions", help="potamoi-client eval JSONL: score predicted regions")
     p.add_argument("--min-score", type=float, default=0.25,
-                   help="predicted boxes below this score are ignored (the daemon's default)")
+                   help="predicted boxes below this score are ignored (default 0.25, potamoi-client eval's "
+                   "fixed radar cut; the daemon's own default is the model's score_threshold)")
     args = p.parse_args(argv)
     with open(os.path.join(args.data, "splits", args.split + ".txt")) as f:
         ids = [line.strip() for line in f if line.strip()]
