@@ -45,6 +45,27 @@ std::array<double, 9> CameraMatrix(const Calibration& calib) {
   return k;
 }
 
+std::array<double, 16> RadarToCameraForCameraMatrix(const Calibration& calib) {
+  const auto& p = calib.projection;
+  std::array<double, 16> t = calib.t_camera_radar;
+  const double offset[3] = {p[3], p[7], p[11]};
+  if (offset[0] == 0 && offset[1] == 0 && offset[2] == 0) return t;
+  // K^-1 * offset by Cramer's rule: column c of K replaced by the offset.
+  const auto k = CameraMatrix(calib);
+  const auto det3 = [](const std::array<double, 9>& m) {
+    return m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
+           m[2] * (m[3] * m[7] - m[4] * m[6]);
+  };
+  const double det = det3(k);
+  if (det == 0) return t;
+  for (int c = 0; c < 3; ++c) {
+    std::array<double, 9> m = k;
+    for (int r = 0; r < 3; ++r) m[r * 3 + c] = offset[r];
+    t[c * 4 + 3] += det3(m) / det;  // row c of the translation column
+  }
+  return t;
+}
+
 Intrinsics GetIntrinsics(const Calibration& calib) {
   const auto& p = calib.projection;
   return Intrinsics{.fx = p[0], .fy = p[5], .cx = p[2], .cy = p[6]};

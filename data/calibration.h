@@ -38,6 +38,10 @@ Calibration MakeCalibration(double fx, double fy, double cx, double cy,
 
 // K as a row-major 3x3, taken from the first three columns of the projection.
 std::array<double, 9> CameraMatrix(const Calibration& calib);
+// The radar->camera extrinsic that goes with CameraMatrix when a consumer takes only
+// (K, extrinsic), as the service does: P = [K | p] projects like K [I | K^-1 p], so K^-1 p
+// joins the extrinsic's translation. The extrinsic itself for [K | 0] (or a singular K).
+std::array<double, 16> RadarToCameraForCameraMatrix(const Calibration& calib);
 // fx = P[0][0], fy = P[1][1], cx = P[0][2], cy = P[1][2].
 Intrinsics GetIntrinsics(const Calibration& calib);
 

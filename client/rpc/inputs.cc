@@ -100,7 +100,7 @@ void FillRadar(const std::vector<data::RadarPoint>& points, v1::RadarPoints* out
 void FillCalibration(const data::Calibration& calib, v1::Calibration* out) {
   out->Clear();
   for (double v : data::CameraMatrix(calib)) out->add_intrinsics(v);
-  for (double v : calib.t_camera_radar) out->add_radar_to_camera(v);
+  for (double v : data::RadarToCameraForCameraMatrix(calib)) out->add_radar_to_camera(v);
 }
 
 v1::GroundRequest BuildGroundRequest(const FrameInput& input, const v1::GroundOptions& options) {

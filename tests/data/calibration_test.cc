@@ -73,6 +73,26 @@ TEST(Calibration, IntrinsicAccessors) {
   EXPECT_EQ(k.cy, 540);
 }
 
+// A projection [K | p] (a KITTI-style offset) becomes K with the offset folded into the
+// extrinsic, the form the service takes: both project every point alike.
+TEST(Calibration, ProjectionOffsetFoldsIntoTheExtrinsic) {
+  Calibration c = MakeCalibration(1000, 800, 960, 540, kShift);
+  EXPECT_EQ(RadarToCameraForCameraMatrix(c), c.t_camera_radar) << "[K | 0]: unchanged";
+  const double b[3] = {0.5, -0.2, 0.1};  // p = K * b
+  c.projection[3] = 1000 * b[0] + 960 * b[2];
+  c.projection[7] = 800 * b[1] + 540 * b[2];
+  c.projection[11] = b[2];
+  const Calibration folded = MakeCalibration(1000, 800, 960, 540, RadarToCameraForCameraMatrix(c));
+  for (const auto& [x, y, z] : {std::array<double, 3>{0, 0, 5}, {3, -1, 20}, {-7, 2, 60.5}}) {
+    double u1, v1, d1, u2, v2, d2;
+    ASSERT_TRUE(c.Project(x, y, z, &u1, &v1, &d1));
+    ASSERT_TRUE(folded.Project(x, y, z, &u2, &v2, &d2));
+    EXPECT_NEAR(u1, u2, 1e-9);
+    EXPECT_NEAR(v1, v2, 1e-9);
+    EXPECT_NEAR(d1, d2, 1e-12);
+  }
+}
+
 TEST(Calibration, FormatIsWaterScenesLayout) {
   const Calibration c = MakeCalibration(1000, 800, 960.5, 540, kShift);
   EXPECT_EQ(FormatCalibration(c),
