@@ -124,6 +124,8 @@ absl::StatusOr<std::vector<RadarPoint>> ParseRadarCsv(std::string_view text,
   size_t num_fields = 0;
   bool have_header = false;
   int line_no = 0;
+  // Spreadsheet exports start with a UTF-8 byte-order mark; it is not part of the header.
+  if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);
   for (std::string_view line : internal::Split(text, '\n')) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);

@@ -158,7 +158,11 @@ absl::StatusOr<PreparedSample> EngineImpl::Prepare(const GroundInput& input) con
   }
   auto tokens = st.tokenizer->Encode(input.prompt);
   if (!tokens.ok()) return tokens.status();
-  if (tokens->normalized.empty()) return absl::InvalidArgumentError("prompt: empty");
+  if (tokens->normalized.empty()) {
+    return absl::InvalidArgumentError(
+        "prompt: empty after normalisation (it holds only spaces, control or combining "
+        "characters)");
+  }
   s.token_ids = std::move(tokens->ids);
   s.prompt_truncated = tokens->truncated;
   s.prompt = std::move(tokens->normalized);

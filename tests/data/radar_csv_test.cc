@@ -95,6 +95,15 @@ TEST(RadarCsv, ReadsColumnsByNameWithRcsAliasAndDefaults) {
   EXPECT_EQ(p.instance, -1);
 }
 
+TEST(RadarCsv, SkipsAUtf8ByteOrderMark) {
+  absl::StatusOr<std::vector<RadarPoint>> r = ParseRadarCsv(
+      "\xEF\xBB\xBFrange,doppler,azimuth,elevation,power,x,y,z\n4,0,0,0,1,1,2,3\n", "excel.csv");
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->size(), 1u);
+  EXPECT_EQ((*r)[0].x, 1);
+  EXPECT_EQ((*r)[0].range, 4);
+}
+
 TEST(RadarCsv, AcceptsIntegerValuedFloatLabels) {
   const std::string text =
       "range,doppler,azimuth,elevation,power,x,y,z,label,instance\n"

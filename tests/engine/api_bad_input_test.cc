@@ -193,6 +193,9 @@ TEST_F(ApiBadInput, Prompts) {
   EXPECT_EQ(PrepareCode(in), kInvalid);
   in.prompt = " \t\n ";
   EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.prompt = "\u3000\u3000";  // ideographic spaces: nothing left once normalised
+  EXPECT_NE(engine_->Prepare(in).status().message().find("empty after normalisation"),
+            std::string::npos);
   in.prompt = std::string(10000, 'x');
   EXPECT_EQ(PrepareCode(in), kInvalid);  // over max_prompt_chars (4096)
   in.prompt = "bad \xff utf-8";
