@@ -1,6 +1,7 @@
 #include "engine/weights/reader.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
@@ -173,6 +174,12 @@ absl::StatusOr<WeightTensor> WeightFile::FloatAnyShape(const std::string& name) 
   if (e.dtype == DType::kU8)
     return absl::InvalidArgumentError(
         absl::StrCat("tensor '", name, "': expected a float dtype, got U8"));
+  // A NaN or inf weight loads silently and then turns every answer into nothing.
+  const auto bad =
+      std::find_if(e.f32.begin(), e.f32.end(), [](float v) { return !std::isfinite(v); });
+  if (bad != e.f32.end())
+    return absl::InvalidArgumentError(absl::StrCat(
+        "tensor '", name, "': value ", bad - e.f32.begin(), " is ", *bad, ", not a finite number"));
   used_.insert(name);
   return WeightTensor{it->first, Shape::FromRange(e.dims.begin(), e.dims.end()), e.f32};
 }

@@ -53,8 +53,8 @@ class WeightFile {
   const std::map<std::string, Entry>& entries() const { return entries_; }
   bool Has(const std::string& name) const { return entries_.count(name) > 0; }
 
-  // F32/F16/BF16 tensor `name` with shape `expected`. InvalidArgument if missing, U8, or of
-  // another shape. Marks it used.
+  // F32/F16/BF16 tensor `name` with shape `expected`. InvalidArgument if missing, U8, of
+  // another shape, or holding a NaN or infinity. Marks it used.
   absl::StatusOr<WeightTensor> Float(const std::string& name, const Shape& expected) const;
   // As Float without a shape check.
   absl::StatusOr<WeightTensor> FloatAnyShape(const std::string& name) const;

@@ -1,5 +1,7 @@
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -105,6 +107,21 @@ TEST(WeightFile, AccessorErrorsNameTheTensor) {
   EXPECT_EQ((*f)->Float("tokenizer.model", {5}).status().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ((*f)->Bytes("a.weight").status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(WeightFile, NonFiniteWeightsAreRefusedNamingTheTensor) {
+  WeightWriter w;
+  w.SetMetadata("format", "potamoi-1");
+  const std::vector<float> values = {1, 2, std::numeric_limits<float>::quiet_NaN()};
+  w.AddF32("bad.weight", {3}, values);
+  w.AddF16("inf.half", {2}, std::vector<uint16_t>{FloatToHalf(1.0f), 0x7C00});  // +inf
+  auto f = WeightFile::FromBytes(w.Serialize(), "mem");
+  ASSERT_TRUE(f.ok()) << f.status();
+  const absl::Status nan = (*f)->Float("bad.weight", {3}).status();
+  EXPECT_EQ(nan.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(nan.message()), HasSubstr("'bad.weight': value 2 is nan"));
+  EXPECT_THAT(std::string((*f)->FloatAnyShape("inf.half").status().message()),
+              HasSubstr("'inf.half': value 1 is inf"));
 }
 
 TEST(WeightFile, ReportsUnusedTensors) {
