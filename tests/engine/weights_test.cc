@@ -1,7 +1,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <limits>
 #include <string>
 #include <vector>
 
