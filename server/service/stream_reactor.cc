@@ -205,6 +205,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
   Run(actions);
   if (!submit) return;
   std::shared_ptr<JobControl> control = service_->pipeline()->Submit(std::move(spec));
+  actions = Actions{};
   {
     absl::MutexLock lock(&mu_);
     slot->control = control;
@@ -215,7 +216,8 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
       actions.cancel_status =
           slot->superseded
               ? absl::CancelledError(absl::StrCat("superseded by frame ", slot->superseded_by))
-              : absl::CancelledError("stream cancelled by the client");
+              : CancelStatus(*context_, arrival_, service_->clock().Now(),
+                             "stream cancelled by the client");
     }
     PumpLocked(actions);
   }

@@ -56,6 +56,7 @@ FakeBackend::FakeBackend(const FakeBackendOptions& options) : options_(options) 
   info_.input_width = 640;
   info_.input_height = 640;
   info_.max_tokens = 32;
+  info_.score_threshold = 0.3f;  // not the 0.25 default: tests can tell which one applies
   info_.parameters = 1'000'000;
   info_.macs_per_sample = 2'000'000'000;
   info_.modules = {{"vision", 800'000, 1'500'000'000}, {"text", 200'000, 500'000'000}};

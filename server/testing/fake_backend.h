@@ -6,7 +6,8 @@
 // Prepare validates like the engine: encoded bytes must start with a PNG or JPEG
 // signature ("image: not a PNG or JPEG file" otherwise), raw buffers are taken as given
 // (the service already checked their size). Run answers one target per sample, a box in
-// the middle quarter of the image with score 0.9, and all-background masks.
+// the middle quarter of the image with score 0.9, and all-background masks. Its ModelInfo
+// carries score_threshold 0.3.
 //
 // Tests can hold every batch at the start of Run (Hold / Release) to make queueing,
 // cancellation and drain deterministic. Thread-safety: as InferenceBackend.

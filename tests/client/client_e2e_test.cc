@@ -166,7 +166,9 @@ class ClientE2E : public ::testing::Test {
       const Result r =
           Shell("cd " + Quote(src.string()) +
                 " && timeout 600 /usr/bin/python3 tools/reference/export.py --config tiny"
-                " --random-init --seed 1 --out " +
+                // A serving threshold other than the 0.25 default, so that a test can tell
+                // the model's own from the default.
+                " --random-init --seed 1 --score-threshold 0.2 --out " +
                 Quote(model.string()));
       if (r.rc == 0 && fs::exists(model)) {
         server_kind_ = "real";

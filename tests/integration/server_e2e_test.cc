@@ -469,7 +469,7 @@ TEST(ServerE2E, StreamFrameRefusedAtSubmitIsAnsweredAndStreamGoesOn) {
   HarnessOptions o;
   o.config.prep_threads = 1;
   o.config.prep_queue_size = 1;
-  o.backend.prep_ms = 300;
+  o.backend.prep_ms = 1000;  // the frame must reach Submit while the pool is full
   InProcessServer s(o);
   AsyncGround preparing, queued;
   preparing.request = RawRequest();
