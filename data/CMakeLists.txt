@@ -9,6 +9,7 @@ potamoi_cc_library(NAME data
     enums.cc
     radar_csv.cc
     rle.cc
+    image_header.cc
     internal/file_util.cc
     internal/json_fields.cc
     internal/number_text.cc

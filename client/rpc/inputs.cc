@@ -6,6 +6,7 @@
 #include "client/internal/status_macros.h"
 #include "client/rpc/connection.h"
 #include "data/calibration.h"
+#include "data/image_header.h"
 #include "data/radar_csv.h"
 #include "opencv2/imgcodecs.hpp"
 
@@ -28,13 +29,15 @@ absl::StatusOr<FrameInput> LoadFileInput(const std::filesystem::path& image,
   in.id = image.stem().string();
   in.prompt = prompt;
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(in.image_bytes, ReadFileToString(image.string()));
-  absl::StatusOr<cv::Mat> decoded = DecodeImage(in.image_bytes);
-  if (!decoded.ok()) {
+  // The header's size, not a decode: the server checks the pixels (and the limit on them).
+  if (in.image_bytes.empty()) {
     return absl::InvalidArgumentError(
-        absl::StrCat(image.string(), ": ", decoded.status().message()));
+        absl::StrCat(image.string(), ": empty file, not a JPEG or PNG image"));
   }
-  in.image_width = decoded->cols;
-  in.image_height = decoded->rows;
+  if (absl::Status s = data::ReadImageHeaderSize(in.image_bytes, &in.image_width, &in.image_height);
+      !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(image.string(), ": ", s.message()));
+  }
   if (!radar_csv.empty()) {
     if (calib.empty()) return absl::InvalidArgumentError("--radar needs --calib");
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(in.radar, data::ReadRadarCsv(radar_csv));

@@ -27,8 +27,4 @@ namespace potamoi::engine::pre {
 // over view.bytes (no copy; valid while those bytes are); otherwise it owns its pixels.
 absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb);
 
-// Width and height declared by a JPEG (SOFn marker) or PNG (IHDR) header; InvalidArgument
-// when the bytes are neither or the header is truncated.
-absl::Status ReadImageHeaderSize(std::span<const uint8_t> bytes, int* width, int* height);
-
 }  // namespace potamoi::engine::pre

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "data/image_header.h"
 #include "data/rle.h"
 
 namespace potamoi::server {
@@ -15,7 +16,7 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
       if (image.encoded().empty()) return absl::InvalidArgumentError("image.encoded is empty");
       // Checked here, not only when the frame is prepared: a stream's newer frame replaces
       // the waiting one (DROP_POLICY_LATEST_ONLY) only if it can be decoded at all.
-      if (!HasPngOrJpegSignature(image.encoded())) {
+      if (!data::HasPngOrJpegSignature(image.encoded())) {
         return absl::InvalidArgumentError(
             absl::StrFormat("image.encoded: not a PNG or JPEG file (%d bytes, bad signature)",
                             image.encoded().size()));
@@ -120,13 +121,6 @@ absl::Status ToCalibration(const v1::Calibration& c, const std::string& field,
 }
 
 }  // namespace
-
-bool HasPngOrJpegSignature(std::string_view bytes) {
-  const auto b = [&](size_t i) { return static_cast<unsigned char>(bytes[i]); };
-  const bool png = bytes.size() >= 4 && b(0) == 0x89 && bytes.substr(1, 3) == "PNG";
-  const bool jpeg = bytes.size() >= 3 && b(0) == 0xFF && b(1) == 0xD8 && b(2) == 0xFF;
-  return png || jpeg;
-}
 
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field) {
   if (!Given(calibration)) return absl::OkStatus();

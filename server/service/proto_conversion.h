@@ -5,7 +5,6 @@
 
 #include <cstdint>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -42,10 +41,6 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
 // A calibration that is either empty or complete: 9 finite intrinsics and 16 finite
 // radar_to_camera values. InvalidArgument naming `field` (e.g. "calibration") otherwise.
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field);
-
-// Whether encoded image bytes start like a PNG or a JPEG file (the formats the engine
-// decodes).
-bool HasPngOrJpegSignature(std::string_view bytes);
 
 // Defaults for zero fields (the model's score, NMS IoU and mask thresholds, 100 targets,
 // union mask).

@@ -6,7 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
-#include "server/service/proto_conversion.h"
+#include "data/image_header.h"
 
 namespace potamoi::server {
 namespace {
@@ -16,7 +16,7 @@ void SleepMs(double ms) {
 }
 
 bool LooksLikeImage(std::span<const uint8_t> b) {
-  return HasPngOrJpegSignature({reinterpret_cast<const char*>(b.data()), b.size()});
+  return data::HasPngOrJpegSignature({reinterpret_cast<const char*>(b.data()), b.size()});
 }
 
 }  // namespace
