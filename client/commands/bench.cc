@@ -41,10 +41,18 @@ class BenchCommand : public Command {
         ->check(CLI::IsMember({"latest", "queue"}))
         ->capture_default_str();
     cmd->add_option("--max-queued", max_queued_, "stream queue bound (0 = server default)");
-    cmd->add_option("--warmup-s", load_.warmup_s, "warm-up per level")->capture_default_str();
-    cmd->add_option("--window-s", load_.window_s, "measurement window")->capture_default_str();
+    cmd->add_option("--warmup-s", load_.warmup_s, "warm-up per level")
+        ->check(kFiniteNumber)
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    cmd->add_option("--window-s", load_.window_s, "measurement window")
+        ->check(kFiniteNumber)
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
     cmd->add_option("--stability-pct", load_.stability_pct,
                     "windows agree when throughput and p50 are within this percent")
+        ->check(kFiniteNumber)
+        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     cmd->add_option("--stable-windows", load_.stable_windows, "windows that must agree")
         ->check(CLI::Range(1, 100))
@@ -53,6 +61,7 @@ class BenchCommand : public Command {
         ->check(CLI::Range(1, 1000))
         ->capture_default_str();
     cmd->add_option("--max-duration-s", load_.max_duration_s, "per level, warm-up included")
+        ->check(kFiniteNumber)
         ->check(CLI::Range(0.1, 3600.0))
         ->capture_default_str();
     cmd->add_option("--max-requests", load_.max_requests,
@@ -62,7 +71,9 @@ class BenchCommand : public Command {
         ->check(CLI::Range(1, 100000))
         ->capture_default_str();
     cmd->add_option("--seed", load_.seed, "Poisson arrivals seed")->capture_default_str();
-    cmd->add_option("--slo-ms", load_.slo_ms, "goodput counts answers within this latency");
+    cmd->add_option("--slo-ms", load_.slo_ms, "goodput counts answers within this latency")
+        ->check(kFiniteNumber)
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--csv", csv_, "write every figure per level as CSV");
     cmd->add_option("--json", json_, "write the results as JSON");
     cmd->add_option("--plot", plot_, "write a latency-throughput plot (PNG)");

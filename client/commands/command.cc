@@ -1,5 +1,8 @@
 #include "client/commands/command.h"
 
+#include <cmath>
+#include <cstdlib>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "client/internal/status_macros.h"
@@ -45,9 +48,20 @@ const CLI::Validator kUtf8Text(
     [](std::string& s) { return IsValidUtf8(s) ? std::string() : std::string("not valid UTF-8"); },
     "UTF-8");
 
+const CLI::Validator kFiniteNumber(
+    [](std::string& s) {
+      char* end = nullptr;
+      const double v = std::strtod(s.c_str(), &end);
+      // Text that is no number at all is left to the option's own conversion error.
+      if (end == s.c_str() || std::isfinite(v)) return std::string();
+      return std::string("not a finite number");
+    },
+    "FINITE");
+
 void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--score-threshold", flags->score_threshold,
                   "minimum box score in (0, 1); 0 = the model's (info: score_threshold)")
+      ->check(kFiniteNumber)
       ->check(CLI::Range(0.0f, 1.0f))
       ->capture_default_str();
   app->add_option("--max-targets", flags->max_targets,
@@ -57,9 +71,11 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
       ->check(CLI::IsMember({"none", "union", "per-target"}));
   app->add_option("--nms-iou", flags->nms_iou,
                   "NMS IoU threshold; 0 = the model's (info: nms_iou_threshold)")
+      ->check(kFiniteNumber)
       ->check(CLI::Range(0.0f, 1.0f));
   app->add_option("--mask-threshold", flags->mask_threshold,
                   "mask foreground probability in (0, 1); 0 = the model's")
+      ->check(kFiniteNumber)
       ->check(CLI::Range(0.0f, 0.999999f));
   app->add_option("--radar-region", flags->radar_region,
                   "radar points a target's range comes from: box (default) or mask")
@@ -86,6 +102,9 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
 absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global, int wait_ms) {
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> c,
                                   rpc::Connection::Create(global.connection));
+  // --wait-ready-ms, when given, is the whole bound on waiting for the server (a daemon
+  // still starting is not listening yet).
+  if (global.wait_ready_ms > 0) wait_ms = 0;
   if (wait_ms > 0 && !c->WaitForReady(std::chrono::milliseconds(wait_ms))) {
     return absl::UnavailableError(absl::StrCat("cannot connect to ",
                                                absl::StrJoin(global.connection.targets, ", "),

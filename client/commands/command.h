@@ -54,6 +54,9 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags);
 // A --prompt option's check: proto3 strings must be UTF-8, and gRPC would refuse to
 // serialise the request without saying why.
 extern const CLI::Validator kUtf8Text;
+// A float option's first check: CLI11's Range and PositiveNumber let NaN through (every
+// comparison with it is false).
+extern const CLI::Validator kFiniteNumber;
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags);
 
 // Connects and, with `wait_ms` > 0, waits for the channels (Unavailable when they do not

@@ -43,6 +43,7 @@ class EvalCommand : public Command {
     cmd->add_option("--radar-min-score", radar_min_score_,
                     "score the radar answers of boxes with at least this score (0 = the "
                     "model's score_threshold, from the server's GetModelInfo)")
+        ->check(kFiniteNumber)
         ->check(CLI::Range(0.0, 1.0))
         ->capture_default_str();
     flags_.score_threshold = 0.001f;  // mAP protocol: keep low-score boxes (as YOLO val)

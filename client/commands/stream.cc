@@ -46,6 +46,7 @@ class StreamCommand : public Command {
   CLI::App* Register(CLI::App& app) override {
     CLI::App* cmd = app.add_subcommand("stream", "stream frames over GroundStream at a frame rate");
     cmd->add_option("--fps", fps_, "frames per second")
+        ->check(kFiniteNumber)
         ->check(CLI::Range(0.01, 1000.0))
         ->capture_default_str();
     cmd->add_option("--drop-policy", drop_policy_, "server-side policy when frames pile up")
@@ -111,7 +112,10 @@ class StreamCommand : public Command {
     }
     cv_.notify_all();
     writer.join();
-    if (answered < total) ctx.TryCancel();
+    // No cancel: reading stops when every frame is answered (the writer has sent
+    // WritesDone, so the server finishes) or when the stream is already over, and then
+    // Finish returns the server's own status (a cancel here turned a server's
+    // INVALID_ARGUMENT or UNAUTHENTICATED into CANCELLED).
     const grpc::Status st = rw->Finish();
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     PrintSummary(seconds);

@@ -48,6 +48,10 @@ grpc::Status WithRetries(Connection& c, int* attempts_out, Call call) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   grpc::Status status;
   int attempt = 0;
+  // One pick of the shared round-robin per call, then the next targets in turn: other
+  // threads advancing the counter must not send a retry back to the target that failed.
+  size_t first = 0;
+  c.NextStub(&first);
   while (true) {
     ++attempt;
     grpc::ClientContext ctx;
@@ -56,7 +60,7 @@ grpc::Status WithRetries(Connection& c, int* attempts_out, Call call) {
     } else {
       c.ConfigureContext(&ctx);
     }
-    status = call(c.NextStub(), &ctx);
+    status = call(c.stub((first + attempt - 1) % c.num_targets()), &ctx);
     if (status.error_code() != grpc::StatusCode::UNAVAILABLE || attempt >= max_attempts) break;
     const auto delay = BackoffDelay(o.retry, attempt, unit(rng));
     if (has_deadline && std::chrono::system_clock::now() + delay >= deadline) break;

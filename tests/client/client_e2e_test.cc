@@ -437,6 +437,31 @@ TEST_F(ClientE2E, RoundRobinOverTwoTargetsAndDnsName) {
   EXPECT_EQ(r.rc, 0) << r.err;
 }
 
+// A retry goes to the next target even while other threads share the round-robin: with
+// one dead target of two, every request of a concurrent eval is answered.
+TEST_F(ClientE2E, RetriesMoveOnToTheNextTargetUnderConcurrency) {
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target 127.0.0.1:" +
+                   std::to_string(FreePort()) + " --target 127.0.0.1:" + std::to_string(port_) +
+                   " --retries 2 --backoff-ms 1 eval --dataset " + Quote(dataset().string()) +
+                   " --split train --concurrency 4 --mask-output none");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.err.find("failed"), std::string::npos) << r.err;
+}
+
+// Float options refuse NaN and empty measurement windows as usage errors (exit 2).
+TEST_F(ClientE2E, FloatOptionsRefuseNanAndZeroWindows) {
+  for (const std::string& args :
+       {"stream --dataset " + Quote(dataset().string()) + " --fps nan",
+        "bench --dataset " + Quote(dataset().string()) + " --window-s 0",
+        "bench --dataset " + Quote(dataset().string()) + " --warmup-s nan",
+        "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
+            " --score-threshold nan",
+        "eval --dataset " + Quote(dataset().string()) + " --radar-min-score nan"}) {
+    Result r = Client(args);
+    EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
+  }
+}
+
 TEST_F(ClientE2E, UnavailableIsRetriedThenReported) {
   const int dead = FreePort();
   const auto start = std::chrono::steady_clock::now();
@@ -517,6 +542,11 @@ TEST_F(ClientE2E, TlsAndBearerToken) {
   EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
   r = Shell(base + " --token wrong --retries 1 info");
   EXPECT_EQ(r.rc, 1);
+  // A stream the server refuses reports the server's code, not CANCELLED.
+  r = Shell(base + " --retries 1 stream --dataset " + Quote(dataset().string()) +
+            " --split train --fps 100 -q");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
   // Plaintext against a TLS port does not get through.
   r = Shell("timeout 60 " + Quote(client_.string()) + " --target localhost:" +
             std::to_string(port) + " --token s3cret --retries 1 --deadline-ms 3000 info");
