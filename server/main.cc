@@ -115,6 +115,16 @@ int RunServer(const ServerConfig& config) {
 
   absl::StatusOr<std::unique_ptr<InferenceBackend>> backend = CreateBackend(config);
   absl::Status ready = backend.status();
+  // A SIGTERM during a long load is honoured when the load returns, before the warm-up
+  // and before health ever says SERVING (an orchestrator would otherwise SIGKILL us).
+  const auto stopped_while_loading = [&] {
+    if (!stop.HasBeenNotified()) return false;
+    spdlog::info("stop requested while loading the model; shutting down");
+    grpc->server->Shutdown(std::chrono::system_clock::now());
+    grpc->server->Wait();
+    return true;
+  };
+  if (stopped_while_loading()) return 0;
   if (ready.ok() && config.warmup) ready = (*backend)->Warmup();
   std::unique_ptr<InferencePipeline> pipeline;
   if (ready.ok()) {
@@ -127,6 +137,11 @@ int RunServer(const ServerConfig& config) {
     spdlog::critical("model '{}': {}", config.model_path, ready.ToString());
     grpc->server->Shutdown(std::chrono::system_clock::now());
     return 1;
+  }
+  if (stopped_while_loading()) {
+    pipeline->Stop();
+    (*power)->Stop();
+    return 0;
   }
   const engine::ModelInfo& info = (*backend)->info();
   service.SetPipeline(pipeline.get(), info);

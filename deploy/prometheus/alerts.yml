@@ -38,10 +38,13 @@ groups:
                 rate(potamoi_stream_frames_total{job=~"potamoi.*", code=~"UNKNOWN|INTERNAL|UNAVAILABLE|DATA_LOSS|DEADLINE_EXCEEDED"}[5m])
             )
           /
+            # Frames answered CANCELLED were dropped (superseded) or given up by the
+            # client: they never ran, and under DROP_POLICY_LATEST_ONLY they can be most
+            # frames, which would dilute the ratio below the threshold.
             sum by (job, instance) (
                 rate(potamoi_requests_total{job=~"potamoi.*", method="Ground"}[5m])
               or
-                rate(potamoi_stream_frames_total{job=~"potamoi.*"}[5m])
+                rate(potamoi_stream_frames_total{job=~"potamoi.*", code!="CANCELLED"}[5m])
             )
           ) > 0.05
         for: 10m

@@ -79,6 +79,26 @@ tests:
               summary: "potamoi-server a:9464: 20% of inferences fail"
               description: "More than 5% of Ground calls and stream frames ended UNKNOWN, INTERNAL, UNAVAILABLE, DATA_LOSS or DEADLINE_EXCEEDED over 5 minutes."
 
+  - name: error ratio ignores dropped stream frames
+    interval: 1m
+    input_series:
+      # 4/s OK and 1/s DEADLINE_EXCEEDED of the frames that ran (20 %), and 20/s frames
+      # superseded under DROP_POLICY_LATEST_ONLY (CANCELLED), which never ran.
+      - series: 'potamoi_stream_frames_total{job="potamoi", instance="a:9464", code="OK"}'
+        values: "0+240x20"
+      - series: 'potamoi_stream_frames_total{job="potamoi", instance="a:9464", code="DEADLINE_EXCEEDED"}'
+        values: "0+60x20"
+      - series: 'potamoi_stream_frames_total{job="potamoi", instance="a:9464", code="CANCELLED"}'
+        values: "0+1200x20"
+    alert_rule_test:
+      - eval_time: 15m
+        alertname: PotamoiHighErrorRatio
+        exp_alerts:
+          - exp_labels: {severity: critical, job: potamoi, instance: "a:9464"}
+            exp_annotations:
+              summary: "potamoi-server a:9464: 20% of inferences fail"
+              description: "More than 5% of Ground calls and stream frames ended UNKNOWN, INTERNAL, UNAVAILABLE, DATA_LOSS or DEADLINE_EXCEEDED over 5 minutes."
+
   - name: p99 latency
     interval: 1m
     input_series:

@@ -43,7 +43,7 @@ absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind
                            "num_threads",
                            threads.c_str(),
                            "request_timeout_ms",
-                           "10000",
+                           "2000",
                            nullptr};
   std::unique_ptr<Exposer> exposer(new Exposer());
   mg_callbacks callbacks;
@@ -118,10 +118,14 @@ int Exposer::Serve(mg_connection* conn, const std::string& uri) {
   {
     absl::MutexLock lock(&mu_);
     auto it = collectables_.find(uri);
-    if (it != collectables_.end()) {
-      for (const auto& weak : it->second) {
-        if (auto c = weak.lock()) live.push_back(std::move(c));
-      }
+    // civetweb matches handlers by prefix: /metrics/ or /metricsX must not look like an
+    // empty but healthy endpoint to a mistyped scrape config.
+    if (it == collectables_.end()) {
+      Reply(conn, 404, "Not Found", "no such path\n", "text/plain");
+      return 404;
+    }
+    for (const auto& weak : it->second) {
+      if (auto c = weak.lock()) live.push_back(std::move(c));
     }
   }
   std::vector<MetricFamily> families;

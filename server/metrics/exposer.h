@@ -31,8 +31,11 @@ class Exposer {
  public:
   // `bind_address` is civetweb's listening_ports syntax: "host:port" (IPv6 as
   // "[::1]:port"); port 0 picks a free port. Unavailable when the address cannot be bound.
+  // Each worker thread holds one connection until its request is read (at most 2 s), so
+  // the pool must outnumber idle or slow clients: with 2, two idle connections held off
+  // every scrape and the healthcheck for 10 s.
   static absl::StatusOr<std::unique_ptr<Exposer>> Create(const std::string& bind_address,
-                                                         int num_threads = 2);
+                                                         int num_threads = 16);
   ~Exposer();  // stops the server and waits for running handlers
   Exposer(const Exposer&) = delete;
   Exposer& operator=(const Exposer&) = delete;

@@ -41,6 +41,41 @@ TEST(Exposer, ServesRegisteredCollectables) {
   auto post = testing::HttpGet(port, "/metrics", "POST");
   ASSERT_TRUE(post.ok());
   EXPECT_EQ(post->status, 405);
+  // civetweb routes by prefix; only the registered path answers.
+  for (const char* path : {"/metrics/", "/metricsX", "/metrics/foo"}) {
+    auto other = testing::HttpGet(port, path);
+    ASSERT_TRUE(other.ok()) << path;
+    EXPECT_EQ(other->status, 404) << path;
+  }
+}
+
+// Clients that connect and never finish their request (idle keep-alives, a slow or
+// hostile peer) do not hold off a scrape: each occupies one worker for at most the
+// request timeout, and there are more workers than these eight.
+TEST(Exposer, IdleConnectionsDoNotBlockAScrape) {
+  auto exposer = StartExposer();
+  ASSERT_NE(exposer, nullptr);
+  auto registry = std::make_shared<Registry>();
+  BuildCounter().Name("t_total").Help("T.").Register(*registry).Add({}).Increment(1);
+  exposer->RegisterCollectable(registry);
+  const int port = exposer->GetListeningPorts().at(0);
+  std::vector<int> idle;
+  for (int i = 0; i < 8; ++i) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(port));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+    const std::string partial = "GET /metrics HTTP/1.1\r\n";
+    ASSERT_EQ(send(fd, partial.data(), partial.size(), 0), static_cast<ssize_t>(partial.size()));
+    idle.push_back(fd);
+  }
+  auto r = testing::HttpGet(port, "/metrics");  // gives up after 10 s without an answer
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->status, 200);
+  for (int fd : idle) close(fd);
 }
 
 TEST(Exposer, SkipsExpiredCollectables) {
