@@ -32,7 +32,8 @@ class EvalCommand : public Command {
     cmd->add_option("--split", split_, "split to evaluate")
         ->check(CLI::IsMember({"train", "val", "test"}))
         ->capture_default_str();
-    cmd->add_option("--limit", limit_, "evaluate at most the first N samples (0 = all)");
+    cmd->add_option("--limit", limit_, "evaluate at most the first N samples (0 = all)")
+        ->check(CLI::NonNegativeNumber);  // a size_t: -1 would wrap to "all"
     cmd->add_option("--concurrency", concurrency_, "requests in flight")
         ->check(CLI::Range(1, 64))
         ->capture_default_str();

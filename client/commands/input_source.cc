@@ -116,6 +116,7 @@ void AddInputFlags(CLI::App* app, InputFlags* f) {
       ->capture_default_str();
   app->add_option("--synth-seed", f->synth_seed, "synthetic generator seed")->capture_default_str();
   app->add_option("--limit", f->limit, "load at most this many inputs (0 = all)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
 }
 

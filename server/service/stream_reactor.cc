@@ -244,7 +244,10 @@ void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {
     } else {
       AnswerLocked(slot, result.status());
     }
-    service_->metrics().request_duration(Method::kGroundStream).Observe(total_ms * 1e-3);
+    // A superseded frame never ran: its wait is not a latency.
+    if (!slot->superseded) {
+      service_->metrics().request_duration(Method::kGroundStream).Observe(total_ms * 1e-3);
+    }
     slot->input.reset();  // release the frame's bytes early
     slot->frame.reset();
     PumpLocked(actions);

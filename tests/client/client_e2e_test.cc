@@ -448,7 +448,8 @@ TEST_F(ClientE2E, RetriesMoveOnToTheNextTargetUnderConcurrency) {
   EXPECT_EQ(r.err.find("failed"), std::string::npos) << r.err;
 }
 
-// Float options refuse NaN and empty measurement windows as usage errors (exit 2).
+// Float options refuse NaN, bench windows must be positive and limits non-negative: usage
+// errors (exit 2).
 TEST_F(ClientE2E, FloatOptionsRefuseNanAndZeroWindows) {
   for (const std::string& args :
        {"stream --dataset " + Quote(dataset().string()) + " --fps nan",
@@ -456,7 +457,9 @@ TEST_F(ClientE2E, FloatOptionsRefuseNanAndZeroWindows) {
         "bench --dataset " + Quote(dataset().string()) + " --warmup-s nan",
         "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
             " --score-threshold nan",
-        "eval --dataset " + Quote(dataset().string()) + " --radar-min-score nan"}) {
+        "eval --dataset " + Quote(dataset().string()) + " --radar-min-score nan",
+        "eval --dataset " + Quote(dataset().string()) + " --limit -1",
+        "bench --dataset " + Quote(dataset().string()) + " --limit -2"}) {
     Result r = Client(args);
     EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
   }

@@ -387,6 +387,10 @@ TEST(ServerE2E, StreamLatestOnlyDropsStaleFramesAndSaysWhich) {
   EXPECT_EQ(answers[3].sequence(), 4u);
   EXPECT_FALSE(answers[3].dropped());
   EXPECT_EQ(answers[3].status_code(), 0);
+  // Only the two frames that ran are latencies.
+  EXPECT_EQ(
+      MetricValue(s.Scrape(), "potamoi_request_duration_seconds_count{method=\"GroundStream\"}"),
+      2);
 }
 
 TEST(ServerE2E, StreamQueuePolicyBoundsWaitingFrames) {
