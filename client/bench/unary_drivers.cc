@@ -34,8 +34,17 @@ class ClosedUnaryDriver : public Driver {
     for (int i = 0; i < concurrency_; ++i) threads_.emplace_back([this] { Work(); });
   }
 
+  // As the open loop: the calls still out get drain_s, then are cancelled (a blocking
+  // call without a deadline would otherwise hold the level past its time bound).
   void Stop() override {
     stop_ = true;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      const auto drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                  std::chrono::duration<double>(options_.drain_s));
+      idle_.wait_until(lock, drain_until, [this] { return live_.empty(); });
+      for (grpc::ClientContext* c : live_) c->TryCancel();
+    }
     for (auto& t : threads_) t.join();
   }
 
@@ -46,6 +55,13 @@ class ClosedUnaryDriver : public Driver {
       const v1::GroundRequest& req = workload_.requests[i % workload_.requests.size()];
       grpc::ClientContext ctx;
       conn_.ConfigureContext(&ctx);
+      {
+        // Under mu_, so that Stop either sees this call (and can cancel it) or this
+        // worker sees the stop.
+        std::lock_guard<std::mutex> lock(mu_);
+        if (stop_.load()) return;
+        live_.insert(&ctx);
+      }
       v1::GroundResponse resp;
       RequestRecord rec;
       ++outstanding_;
@@ -57,12 +73,20 @@ class ClosedUnaryDriver : public Driver {
       if (s.ok()) FillFromResponse(resp, &rec);
       recorder_.Add(rec);
       --outstanding_;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        live_.erase(&ctx);
+      }
+      idle_.notify_all();
     }
   }
 
   const int concurrency_;
   std::atomic<uint64_t> next_{0};
   std::vector<std::thread> threads_;
+  std::mutex mu_;
+  std::condition_variable idle_;
+  std::set<grpc::ClientContext*> live_;  // calls out now
 };
 
 class OpenUnaryDriver : public Driver {

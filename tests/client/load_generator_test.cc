@@ -2,6 +2,11 @@
 // every call fails (nothing listens on the target).
 #include "client/bench/load_generator.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include "gtest/gtest.h"
 
 namespace potamoi::client::bench {
@@ -58,6 +63,42 @@ TEST(RunLevel, ClosedLoopCountsErrorsAndStopsAtTheRequestBound) {
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
   EXPECT_EQ(r->summary.ok, 0);
   EXPECT_FALSE(r->stable);
+}
+
+// A loopback port whose kernel accepts connections that nobody ever speaks HTTP/2 on:
+// calls to it wait for the connection (gRPC's connect timeout is 20 s) until cancelled.
+class SilentListener {
+ public:
+  SilentListener() : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t n = sizeof(a);
+    if (bind(fd_, reinterpret_cast<sockaddr*>(&a), n) == 0 && listen(fd_, 64) == 0 &&
+        getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &n) == 0) {
+      port_ = ntohs(a.sin_port);
+    }
+  }
+  ~SilentListener() { close(fd_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_;
+  int port_ = 0;
+};
+
+// Closed-loop calls still out when the level ends are cancelled after the drain, as the
+// open loop's are, instead of holding the level until they give up by themselves.
+TEST(RunLevel, ClosedLoopCancelsTheCallsLeftAtTheEnd) {
+  SilentListener silent;
+  ASSERT_GT(silent.port(), 0);
+  rpc::ConnectionOptions co;
+  co.targets = {"127.0.0.1:" + std::to_string(silent.port())};
+  auto conn = *rpc::Connection::Create(co);
+  absl::StatusOr<LevelResult> r = RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), Short());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
+  EXPECT_EQ(r->summary.ok, 0);
 }
 
 TEST(RunLevel, OpenLoopHoldsTheTimeBound) {
