@@ -115,17 +115,9 @@ int RunServer(const ServerConfig& config) {
 
   absl::StatusOr<std::unique_ptr<InferenceBackend>> backend = CreateBackend(config);
   absl::Status ready = backend.status();
-  // A SIGTERM during a long load is honoured when the load returns, before the warm-up
-  // and before health ever says SERVING (an orchestrator would otherwise SIGKILL us).
-  const auto stopped_while_loading = [&] {
-    if (!stop.HasBeenNotified()) return false;
-    spdlog::info("stop requested while loading the model; shutting down");
-    grpc->server->Shutdown(std::chrono::system_clock::now());
-    grpc->server->Wait();
-    return true;
-  };
-  if (stopped_while_loading()) return 0;
-  if (ready.ok() && config.warmup) ready = (*backend)->Warmup();
+  // A SIGTERM during a long load is honoured when the load returns: no warm-up, and health
+  // never says SERVING (an orchestrator would otherwise SIGKILL us after its grace).
+  if (ready.ok() && config.warmup && !stop.HasBeenNotified()) ready = (*backend)->Warmup();
   std::unique_ptr<InferencePipeline> pipeline;
   if (ready.ok()) {
     auto p = InferencePipeline::Create(backend->get(), PipelineOptionsFrom(config), metrics.get(),
@@ -138,19 +130,17 @@ int RunServer(const ServerConfig& config) {
     grpc->server->Shutdown(std::chrono::system_clock::now());
     return 1;
   }
-  if (stopped_while_loading()) {
-    pipeline->Stop();
-    (*power)->Stop();
-    return 0;
+  if (stop.HasBeenNotified()) {
+    spdlog::info("stop requested while loading the model; shutting down");
+  } else {
+    const engine::ModelInfo& info = (*backend)->info();
+    service.SetPipeline(pipeline.get(), info);
+    PublishModel(*metrics, info);
+    SetServing(grpc->server.get(), true);
+    spdlog::info("serving model {} {} ({} instance(s), max batch {})", info.name, info.version,
+                 (*backend)->instances(), pipeline->max_batch_size());
+    stop.WaitForNotification();
   }
-  const engine::ModelInfo& info = (*backend)->info();
-  service.SetPipeline(pipeline.get(), info);
-  PublishModel(*metrics, info);
-  SetServing(grpc->server.get(), true);
-  spdlog::info("serving model {} {} ({} instance(s), max batch {})", info.name, info.version,
-               (*backend)->instances(), pipeline->max_batch_size());
-
-  stop.WaitForNotification();
 
   // Drain: refuse new work, let what was accepted finish within the grace period.
   SetServing(grpc->server.get(), false);

@@ -216,8 +216,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
       actions.cancel_status =
           slot->superseded
               ? absl::CancelledError(absl::StrCat("superseded by frame ", slot->superseded_by))
-              : CancelStatus(*context_, arrival_, service_->clock().Now(),
-                             "stream cancelled by the client");
+              : CancelledCallStatus();
     }
     PumpLocked(actions);
   }
@@ -348,8 +347,7 @@ void StreamReactor::OnCancel() {
     for (auto& s : slots_) {
       if (s->state == Slot::State::kWaiting && s->control) actions.cancel.push_back(s->control);
     }
-    const absl::Status status = CancelStatus(*context_, arrival_, service_->clock().Now(),
-                                             "stream cancelled by the client");
+    const absl::Status status = CancelledCallStatus();
     actions.cancel_status = status;
     FinishLocked(actions, status);
   }
@@ -360,6 +358,11 @@ void StreamReactor::OnDone() {
   if (registered_) service_->UnregisterStream(this);
   service_->metrics().in_flight(Method::kGroundStream).Decrement();
   Unref();
+}
+
+absl::Status StreamReactor::CancelledCallStatus() const {
+  return CancelStatus(*context_, arrival_, service_->clock().Now(),
+                      "stream cancelled by the client");
 }
 
 void StreamReactor::Unref() {

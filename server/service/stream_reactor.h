@@ -79,6 +79,8 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   // Answers a slot without running it. 'mu_' must be held.
   void AnswerLocked(Slot* slot, const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void CountFrameLocked(const v1::StreamResponse& answer) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // How the call ends when gRPC cancels it now: at its deadline, or by the client.
+  absl::Status CancelledCallStatus() const;
   void Unref();
 
   GroundingService* const service_;
