@@ -76,6 +76,10 @@ def build_parser():
     p.add_argument("--freeze", action="append", default=[], metavar="PREFIX",
                    help="parameters whose names start with PREFIX (e.g. 'img.') are not trained "
                    "and their modules stay in eval mode; repeatable")
+    p.add_argument("--rec-boost", type=float, default=1.0, metavar="K",
+                   help="fixed task weights: REC's uncertainty weight e^-s_rec times K at the start, "
+                   "and both weights frozen for the run (learned ones would absorb the boost again); "
+                   "1 = learned weights")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -381,6 +385,10 @@ def train(args, log=print):
             f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
     if args.zero_init and not ck:
         log(f"--zero-init {', '.join(args.zero_init)}: {zero_init_(model, args.zero_init)} tensors set to 0")
+    if not (math.isfinite(args.rec_boost) and args.rec_boost > 0):
+        raise ValueError(f"--rec-boost must be a positive number, got {args.rec_boost}")
+    fixed_task_weights = args.rec_boost != 1.0
+    loss_fn.weighting.log_vars.requires_grad_(not fixed_task_weights)
     frozen_modules = freeze_(model, args.freeze)
     if args.freeze:
         n_train = sum(p.numel() for p in model.parameters() if p.requires_grad)
@@ -418,6 +426,11 @@ def train(args, log=print):
         s_init = settle_uncertainty_weights(model.eval(), loss_fn, train_ds, first, input_hw, strides)
         log(f"uncertainty weights from {len(first)} batches' losses: s_rec {s_init[0]:+.3f} "
             f"s_res {s_init[1]:+.3f}")
+    if fixed_task_weights and not args.resume:  # a resumed run's weights carry the boost already
+        with torch.no_grad():
+            loss_fn.weighting.log_vars[0] -= math.log(args.rec_boost)
+        s_rec, s_res = loss_fn.weighting.log_vars.tolist()
+        log(f"--rec-boost {args.rec_boost:g}: task weights fixed at s_rec {s_rec:+.3f} s_res {s_res:+.3f}")
     del init
 
     stopped = False

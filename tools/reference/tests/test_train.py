@@ -250,6 +250,24 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "zero-none"), "--max-iters", "1",
                              "--val-every", "0", "--no-final-eval", "--zero-init", "nope."), log=quiet)
 
+    def test_rec_boost_fixes_the_task_weights_once(self):
+        base = self.one_step_run("boost-src")
+        s_src = torch.load(os.path.join(base, "last.pt"))["loss"]["weighting.log_vars"]
+        out = os.path.join(self.tmp.name, "boost")
+        boosted = ("--val-every", "0", "--no-final-eval", "--rec-boost", "4", "--epochs", "2")
+        T.train(args_for(self.data, out, "--max-iters", "1", *boosted, "--init", os.path.join(base, "last.pt")),
+                log=quiet)
+        expected = torch.tensor([float(s_src[0]) - math.log(4), float(s_src[1])])
+        s_run = torch.load(os.path.join(out, "last.pt"))["loss"]["weighting.log_vars"]
+        self.assertTrue(torch.allclose(s_run, expected), (s_run, expected))
+        # A resume keeps them where they are: neither trained nor boosted a second time.
+        T.train(args_for(self.data, out, "--max-iters", "2", "--resume", *boosted), log=quiet)
+        s_resumed = torch.load(os.path.join(out, "last.pt"))["loss"]["weighting.log_vars"]
+        self.assertTrue(torch.equal(s_resumed, s_run))
+        with self.assertRaisesRegex(ValueError, "--rec-boost must be a positive number"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "boost-bad"), "--max-iters", "1",
+                             "--rec-boost", "0"), log=quiet)
+
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
         from potamoi_ref.infer import InferencePotamoi
