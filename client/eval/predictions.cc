@@ -1,8 +1,11 @@
 #include "client/eval/predictions.h"
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "client/internal/status_macros.h"
@@ -34,12 +37,23 @@ absl::StatusOr<PredictedTarget> ParseTarget(const Json& t, const std::string& fi
     return FieldError(field + ".score", "expected a number");
   }
   out.detection.score = score->get<double>();
-  if (auto it = t.find("range_m"); it != t.end() && it->is_number()) out.range_m = *it;
-  if (auto it = t.find("radial_velocity_mps"); it != t.end() && it->is_number()) {
-    out.radial_velocity_mps = *it;
+  // The radar fields are optional, but one that is present must be what it says: a
+  // mistyped range scored as 0 m, or a count written as 3.0 dropping the target's range,
+  // would skew the radar accuracy without a word.
+  for (auto [key, value] : {std::pair{"range_m", &out.range_m},
+                            std::pair{"radial_velocity_mps", &out.radial_velocity_mps}}) {
+    auto it = t.find(key);
+    if (it == t.end() || it->is_null()) continue;
+    if (!it->is_number()) return FieldError(absl::StrCat(field, ".", key), "expected a number");
+    *value = it->get<double>();
   }
-  if (auto it = t.find("radar_point_count"); it != t.end() && it->is_number_integer()) {
-    out.radar_point_count = *it;
+  if (auto it = t.find("radar_point_count"); it != t.end() && !it->is_null()) {
+    // JSON writers in other languages may write an integral count as 3.0.
+    const double count = it->is_number() ? it->get<double>() : -1;
+    if (!(count >= 0 && count <= std::numeric_limits<int>::max() && std::floor(count) == count)) {
+      return FieldError(field + ".radar_point_count", "expected a non-negative integer");
+    }
+    out.radar_point_count = static_cast<int>(count);
   }
   return out;
 }

@@ -222,5 +222,26 @@ TEST(Predictions, MalformedLinesAreRejectedWithTheField) {
   EXPECT_NE(p.status().message().find("id"), std::string::npos) << p.status();
 }
 
+TEST(Predictions, RadarFieldsAreCheckedWhenPresent) {
+  const std::string box = R"({"id": "a", "targets": [{"box": [1, 2, 3, 4], "score": 0.5, )";
+  // An integral count written as a float (Python's json of a numpy value) keeps the range.
+  absl::StatusOr<Prediction> p =
+      ParsePrediction(box + R"("range_m": 31.5, "radar_point_count": 3.0}]})");
+  ASSERT_TRUE(p.ok()) << p.status();
+  EXPECT_EQ(p->targets[0].radar_point_count, 3);
+  EXPECT_EQ(p->targets[0].range_m, 31.5);
+  p = ParsePrediction(box + R"("range_m": null, "radar_point_count": 0}]})");
+  ASSERT_TRUE(p.ok()) << p.status();
+  EXPECT_EQ(p->targets[0].radar_point_count, 0);
+  for (const char* bad : {R"("range_m": "31.5"})", R"("radial_velocity_mps": [1]})",
+                          R"("radar_point_count": 2.5})", R"("radar_point_count": -1})",
+                          R"("radar_point_count": "3"})", R"("radar_point_count": 1e12})"}) {
+    p = ParsePrediction(box + bad + "]}");
+    ASSERT_FALSE(p.ok()) << bad;
+    EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(p.status().message().find("targets[0]."), std::string::npos) << p.status();
+  }
+}
+
 }  // namespace
 }  // namespace potamoi::client::eval
