@@ -75,6 +75,11 @@ int main(int argc, char** argv) {
       s = absl::InternalError(std::string("unexpected exception: ") + e.what());
     }
     if (!s.ok()) {
+      if (potamoi::client::IsUsageError(s)) {
+        std::cerr << "potamoi-client " << sub->get_name() << ": " << s.message()
+                  << "\nRun with --help for more information.\n";
+        return 2;
+      }
       std::cerr << "potamoi-client " << sub->get_name() << ": " << s << "\n";
       return 1;
     }

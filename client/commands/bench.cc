@@ -119,19 +119,20 @@ class BenchCommand : public Command {
   absl::StatusOr<std::vector<bench::LevelSpec>> Levels() const {
     std::vector<bench::LevelSpec> levels;
     if (!rate_.empty()) {
-      POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<double> rates, bench::ParseSweep(rate_, 1e-6));
-      for (double r : rates) levels.push_back(bench::LevelSpec::Open(r, arrivals_, streams_));
+      absl::StatusOr<std::vector<double>> rates = bench::ParseSweep(rate_, 1e-6);
+      if (!rates.ok()) return UsageError(absl::StrCat("--rate: ", rates.status().message()));
+      for (double r : *rates) levels.push_back(bench::LevelSpec::Open(r, arrivals_, streams_));
     } else {
-      POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<double> cs, bench::ParseSweep(concurrency_, 1));
-      for (double c : cs) {
+      absl::StatusOr<std::vector<double>> cs = bench::ParseSweep(concurrency_, 1);
+      if (!cs.ok()) return UsageError(absl::StrCat("--concurrency: ", cs.status().message()));
+      for (double c : *cs) {
         if (c != static_cast<int>(c) || c > 1024) {
-          return absl::InvalidArgumentError(
-              absl::StrCat("concurrency must be an integer in [1, 1024], got ", c));
+          return UsageError(absl::StrCat("--concurrency must be integers in [1, 1024], got ", c));
         }
         levels.push_back(bench::LevelSpec::Closed(static_cast<int>(c)));
       }
     }
-    if (levels.size() > 64) return absl::InvalidArgumentError("more than 64 levels");
+    if (levels.size() > 64) return UsageError("more than 64 levels");
     return levels;
   }
 

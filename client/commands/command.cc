@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "absl/strings/cord.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "client/internal/status_macros.h"
@@ -42,7 +43,17 @@ bool IsValidUtf8(std::string_view s) {
   return true;
 }
 
+constexpr char kUsageErrorPayload[] = "type.potamoi.dev/client.UsageError";
+
 }  // namespace
+
+absl::Status UsageError(const std::string& message) {
+  absl::Status s = absl::InvalidArgumentError(message);
+  s.SetPayload(kUsageErrorPayload, absl::Cord());
+  return s;
+}
+
+bool IsUsageError(const absl::Status& s) { return s.GetPayload(kUsageErrorPayload).has_value(); }
 
 const CLI::Validator kUtf8Text(
     [](std::string& s) { return IsValidUtf8(s) ? std::string() : std::string("not valid UTF-8"); },

@@ -64,6 +64,12 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags);
 // the model (rpc::Connection::WaitUntilServing).
 absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global, int wait_ms);
 
+// A flag combination or value that parsing could not catch (e.g. two input sources):
+// InvalidArgument marked so that main exits 2 with the usage hint, as CLI11's own
+// errors do, rather than 1 like a failed call.
+absl::Status UsageError(const std::string& message);
+bool IsUsageError(const absl::Status& s);
+
 // grpc::Status -> absl::Status with the same code and "<what>: <message>".
 absl::Status FromGrpc(const grpc::Status& s, const std::string& what);
 

@@ -65,17 +65,17 @@ class GroundCommand : public Command {
   absl::StatusOr<rpc::FrameInput> LoadInput() {
     if (!dataset_.empty() || !sample_.empty()) {
       if (dataset_.empty() || sample_.empty()) {
-        return absl::InvalidArgumentError("--dataset and --sample go together");
+        return UsageError("--dataset and --sample go together");
       }
-      if (!image_.empty()) return absl::InvalidArgumentError("give --image or --sample, not both");
+      if (!image_.empty()) return UsageError("give --image or --sample, not both");
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(data::DatasetReader reader,
                                       data::DatasetReader::Open(dataset_));
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(rpc::FrameInput in, rpc::LoadDatasetInput(reader, sample_));
       if (!prompt_.empty()) in.prompt = prompt_;
       return in;
     }
-    if (image_.empty()) return absl::InvalidArgumentError("give --image or --dataset/--sample");
-    if (prompt_.empty()) return absl::InvalidArgumentError("--prompt is required with --image");
+    if (image_.empty()) return UsageError("give --image or --dataset/--sample");
+    if (prompt_.empty()) return UsageError("--prompt is required with --image");
     return rpc::LoadFileInput(image_, radar_, calib_, prompt_);
   }
 

@@ -124,7 +124,7 @@ absl::StatusOr<LoadedInputs> LoadInputs(const InputFlags& f, bool per_frame) {
   const int sources =
       !f.dataset.empty() + !f.frames_dir.empty() + !f.image.empty() + (f.synthetic > 0);
   if (sources != 1) {
-    return absl::InvalidArgumentError(
+    return UsageError(
         "give exactly one input source: --dataset, --frames-dir, --image or --synthetic N");
   }
   std::vector<rpc::FrameInput> out;
@@ -132,10 +132,10 @@ absl::StatusOr<LoadedInputs> LoadInputs(const InputFlags& f, bool per_frame) {
   if (!f.dataset.empty()) {
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(out, FromDataset(f, per_frame, &split));
   } else if (!f.frames_dir.empty()) {
-    if (f.prompt.empty()) return absl::InvalidArgumentError("--frames-dir needs --prompt");
+    if (f.prompt.empty()) return UsageError("--frames-dir needs --prompt");
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(out, FromDirectory(f));
   } else if (!f.image.empty()) {
-    if (f.prompt.empty()) return absl::InvalidArgumentError("--image needs --prompt");
+    if (f.prompt.empty()) return UsageError("--image needs --prompt");
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(rpc::FrameInput in,
                                     rpc::LoadFileInput(f.image, f.radar, f.calib, f.prompt));
     out.push_back(std::move(in));

@@ -1,6 +1,7 @@
 // Frames made on the fly by the synthetic generator (tools/synth/generator.h).
 #include "client/commands/synthetic_source.h"
 
+#include "client/commands/command.h"
 #include "client/internal/status_macros.h"
 #include "tools/synth/generator.h"
 
@@ -14,7 +15,7 @@ absl::StatusOr<std::vector<rpc::FrameInput>> GenerateSynthetic(const InputFlags&
   opt.width = flags.synth_width;
   opt.height = flags.synth_height;
   if (opt.width < 16 || opt.height < 16 || opt.width > 8192 || opt.height > 8192) {
-    return absl::InvalidArgumentError("--synth-width/--synth-height must be in [16, 8192]");
+    return UsageError("--synth-width/--synth-height must be in [16, 8192]");
   }
   std::vector<rpc::FrameInput> out;
   for (int i = 0; i < flags.synthetic; ++i) {

@@ -465,6 +465,30 @@ TEST_F(ClientE2E, FloatOptionsRefuseNanAndZeroWindows) {
   }
 }
 
+// Flag combinations that only the command can check are usage errors too: exit 2 with
+// the message and the --help hint, before any connection (the target here is dead).
+TEST_F(ClientE2E, FlagCombinationsAreUsageErrors) {
+  const std::string ds = Quote(dataset().string());
+  const std::string dead_client =
+      "timeout 60 " + Quote(client_.string()) + " --target 127.0.0.1:" + std::to_string(FreePort());
+  for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
+           {"ground --dataset " + ds, "--dataset and --sample go together"},
+           {"ground --image x.png", "--prompt is required with --image"},
+           {"ground", "give --image or --dataset/--sample"},
+           {"stream --dataset " + ds + " --synthetic 2", "give exactly one input source"},
+           {"bench --frames-dir " + ds, "--frames-dir needs --prompt"},
+           {"bench --dataset " + ds + " -c 1,2.5", "--concurrency must be integers"},
+           {"bench --dataset " + ds + " -c 4:1", "--concurrency: "},
+           {"bench --dataset " + ds + " --rate 0", "--rate: "},
+           {"bench --synthetic 2 --synth-width 8", "--synth-width/--synth-height"}}) {
+    Result r = Shell(dead_client + " " + args);
+    EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << args << ": " << r.err;
+    EXPECT_NE(r.err.find("Run with --help"), std::string::npos) << args << ": " << r.err;
+    EXPECT_EQ(r.err.find("UNAVAILABLE"), std::string::npos) << args << ": " << r.err;
+  }
+}
+
 TEST_F(ClientE2E, UnavailableIsRetriedThenReported) {
   const int dead = FreePort();
   const auto start = std::chrono::steady_clock::now();
