@@ -10,7 +10,7 @@ potamoi_cc_library(NAME data
     radar_csv.cc
     rle.cc
     image_header.cc
-    internal/file_util.cc
+    file_io.cc
     internal/json_fields.cc
     internal/number_text.cc
   PUBLIC_DEPS

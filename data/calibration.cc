@@ -3,7 +3,7 @@
 #include <cmath>
 #include <vector>
 
-#include "data/internal/file_util.h"
+#include "data/file_io.h"
 #include "data/internal/number_text.h"
 #include "data/internal/status_macros.h"
 #include "data/internal/text.h"
@@ -151,12 +151,12 @@ absl::StatusOr<Calibration> ParseCalibration(std::string_view text, std::string_
 }
 
 absl::StatusOr<Calibration> ReadCalibrationFile(const std::filesystem::path& path) {
-  POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, internal::ReadFile(path));
+  POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   return ParseCalibration(text, path.string());
 }
 
 absl::Status WriteCalibrationFile(const std::filesystem::path& path, const Calibration& calib) {
-  return internal::WriteFileAtomically(path, FormatCalibration(calib));
+  return WriteFileAtomically(path, FormatCalibration(calib));
 }
 
 }  // namespace potamoi::data

@@ -2,7 +2,7 @@
 #include "data/annotation_json.h"
 #include "data/calibration.h"
 #include "data/dataset_io.h"
-#include "data/internal/file_util.h"
+#include "data/file_io.h"
 #include "data/internal/layout.h"
 #include "data/internal/status_macros.h"
 #include "data/internal/text.h"
@@ -21,7 +21,7 @@ absl::Status CheckId(std::string_view what, std::string_view id) {
 }
 
 absl::StatusOr<std::vector<std::string>> ReadSplit(const std::filesystem::path& path) {
-  absl::StatusOr<std::string> text = internal::ReadFile(path);
+  absl::StatusOr<std::string> text = ReadFile(path);
   if (absl::IsNotFound(text.status())) return std::vector<std::string>{};
   if (!text.ok()) return text.status();
   std::vector<std::string> ids;
@@ -42,7 +42,7 @@ absl::StatusOr<std::vector<std::string>> ReadSplit(const std::filesystem::path& 
 }  // namespace
 
 absl::StatusOr<DatasetReader> DatasetReader::Open(const std::filesystem::path& root) {
-  absl::StatusOr<std::string> text = internal::ReadFile(root / internal::kInfoFile);
+  absl::StatusOr<std::string> text = ReadFile(root / internal::kInfoFile);
   if (absl::IsNotFound(text.status())) {
     return absl::NotFoundError(
         internal::Cat(root.string(), ": not a dataset (no ", internal::kInfoFile, ")"));
@@ -80,7 +80,7 @@ std::filesystem::path DatasetReader::AnnotationPath(std::string_view id) const {
 absl::StatusOr<Annotation> DatasetReader::ReadAnnotation(std::string_view id) const {
   POTAMOI_DATA_RETURN_IF_ERROR(CheckId("sample", id));
   const std::filesystem::path path = AnnotationPath(id);
-  POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, internal::ReadFile(path));
+  POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   absl::StatusOr<Annotation> a = ParseAnnotation(text);
   if (!a.ok()) {
     return absl::Status(a.status().code(),
@@ -95,7 +95,7 @@ absl::StatusOr<Annotation> DatasetReader::ReadAnnotation(std::string_view id) co
 
 absl::StatusOr<std::string> DatasetReader::ReadImageBytes(std::string_view frame) const {
   POTAMOI_DATA_RETURN_IF_ERROR(CheckId("frame", frame));
-  return internal::ReadFile(ImagePath(frame));
+  return ReadFile(ImagePath(frame));
 }
 
 absl::StatusOr<cv::Mat> DatasetReader::ReadImage(std::string_view frame) const {

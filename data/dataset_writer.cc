@@ -4,7 +4,7 @@
 #include "data/annotation_json.h"
 #include "data/calibration.h"
 #include "data/dataset_io.h"
-#include "data/internal/file_util.h"
+#include "data/file_io.h"
 #include "data/internal/layout.h"
 #include "data/internal/status_macros.h"
 #include "data/internal/text.h"
@@ -40,7 +40,7 @@ absl::StatusOr<DatasetWriter> DatasetWriter::Create(const std::filesystem::path&
     }
   }
   POTAMOI_DATA_RETURN_IF_ERROR(
-      internal::WriteFileAtomically(root / internal::kInfoFile, SerializeDatasetInfo(info)));
+      WriteFileAtomically(root / internal::kInfoFile, SerializeDatasetInfo(info)));
   return DatasetWriter(root, info);
 }
 
@@ -105,7 +105,7 @@ absl::Status DatasetWriter::WriteFrameFiles(std::string_view frame_id, std::stri
     return absl::AlreadyExistsError(internal::Cat("frame '", frame_id, "' already written"));
   }
   POTAMOI_DATA_RETURN_IF_ERROR(
-      internal::WriteFileAtomically(internal::ImageFile(root_, frame_id), jpeg_bytes));
+      WriteFileAtomically(internal::ImageFile(root_, frame_id), jpeg_bytes));
   POTAMOI_DATA_RETURN_IF_ERROR(WriteRadarCsv(internal::RadarFile(root_, frame_id), radar));
   POTAMOI_DATA_RETURN_IF_ERROR(WriteCalibrationFile(internal::CalibFile(root_, frame_id), calib));
   frame_sizes_.emplace(std::string(frame_id), std::make_pair(height, width));
@@ -131,7 +131,7 @@ absl::Status DatasetWriter::WriteSample(const Annotation& annotation) {
   }
   POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, SerializeAnnotation(annotation));
   POTAMOI_DATA_RETURN_IF_ERROR(
-      internal::WriteFileAtomically(internal::AnnotationFile(root_, annotation.id), text));
+      WriteFileAtomically(internal::AnnotationFile(root_, annotation.id), text));
   sample_frames_.emplace(annotation.id, annotation.frame);
   split_ids_[static_cast<int>(annotation.split)].insert(annotation.id);
   return absl::OkStatus();
@@ -151,12 +151,12 @@ absl::Status DatasetWriter::Finish() {
       internal::Append(&text, id, "\n");
     }
     POTAMOI_DATA_RETURN_IF_ERROR(
-        internal::WriteFileAtomically(internal::SplitFile(root_, Name(split)), text));
+        WriteFileAtomically(internal::SplitFile(root_, Name(split)), text));
   }
   DatasetInfo info = info_;
   info.num_samples = num_samples();
   POTAMOI_DATA_RETURN_IF_ERROR(
-      internal::WriteFileAtomically(root_ / internal::kInfoFile, SerializeDatasetInfo(info)));
+      WriteFileAtomically(root_ / internal::kInfoFile, SerializeDatasetInfo(info)));
   finished_ = true;
   return absl::OkStatus();
 }

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <optional>
 
-#include "data/internal/file_util.h"
+#include "data/file_io.h"
 #include "data/internal/number_text.h"
 #include "data/internal/status_macros.h"
 #include "data/internal/text.h"
@@ -174,13 +174,13 @@ absl::StatusOr<std::vector<RadarPoint>> ParseRadarCsv(std::string_view text,
 }
 
 absl::StatusOr<std::vector<RadarPoint>> ReadRadarCsv(const std::filesystem::path& path) {
-  POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, internal::ReadFile(path));
+  POTAMOI_DATA_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   return ParseRadarCsv(text, path.string());
 }
 
 absl::Status WriteRadarCsv(const std::filesystem::path& path,
                            const std::vector<RadarPoint>& points) {
-  return internal::WriteFileAtomically(path, FormatRadarCsv(points));
+  return WriteFileAtomically(path, FormatRadarCsv(points));
 }
 
 }  // namespace potamoi::data

@@ -23,7 +23,7 @@ potamoi_cc_library(NAME server_power
 
 potamoi_cc_library(NAME server_config
   SRCS config/server_config.cc config/logging.cc
-  DEPS absl::status absl::statusor absl::strings CLI11::CLI11 spdlog::spdlog)
+  DEPS potamoi::data absl::status absl::statusor absl::strings CLI11::CLI11 spdlog::spdlog)
 
 # The gRPC-facing layer needs the generated API, and data/ for RLE mask strings.
 if(TARGET potamoi::proto AND TARGET potamoi::data)

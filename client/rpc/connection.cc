@@ -2,14 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "client/internal/status_macros.h"
+#include "data/file_io.h"
 
 namespace potamoi::client::rpc {
 namespace {
@@ -27,11 +25,11 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
   }
   grpc::SslCredentialsOptions ssl;
   if (!o.ca_path.empty()) {
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_root_certs, ReadFileToString(o.ca_path));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_root_certs, data::ReadFile(o.ca_path));
   }
   if (!o.cert_path.empty()) {
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_cert_chain, ReadFileToString(o.cert_path));
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_private_key, ReadFileToString(o.key_path));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_cert_chain, data::ReadFile(o.cert_path));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_private_key, data::ReadFile(o.key_path));
   }
   return grpc::SslCredentials(ssl);
 }
@@ -77,20 +75,6 @@ std::chrono::milliseconds BackoffDelay(const RetryOptions& o, int retry, double 
   ms = std::min(ms, static_cast<double>(o.max_backoff_ms));
   ms *= 1.0 + o.jitter * (2.0 * unit_random - 1.0);
   return std::chrono::milliseconds(static_cast<int64_t>(std::max(0.0, std::round(ms))));
-}
-
-absl::StatusOr<std::string> ReadFileToString(const std::string& path) {
-  std::error_code ec;
-  // An ifstream opens a directory and reads it as empty.
-  if (std::filesystem::is_directory(path, ec)) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": is a directory, not a file"));
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return absl::DataLossError(absl::StrCat(path, ": read error"));
-  return ss.str();
 }
 
 absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(const ConnectionOptions& options) {

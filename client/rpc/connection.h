@@ -99,7 +99,4 @@ class Connection {
   std::atomic<uint64_t> next_{0};
 };
 
-// Reads a whole file (TLS material); NotFound when it cannot be opened.
-absl::StatusOr<std::string> ReadFileToString(const std::string& path);
-
 }  // namespace potamoi::client::rpc

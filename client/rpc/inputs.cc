@@ -4,8 +4,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/internal/status_macros.h"
-#include "client/rpc/connection.h"
 #include "data/calibration.h"
+#include "data/file_io.h"
 #include "data/image_header.h"
 #include "data/radar_csv.h"
 #include "opencv2/imgcodecs.hpp"
@@ -28,7 +28,7 @@ absl::StatusOr<FrameInput> LoadFileInput(const std::filesystem::path& image,
   FrameInput in;
   in.id = image.stem().string();
   in.prompt = prompt;
-  POTAMOI_CLIENT_ASSIGN_OR_RETURN(in.image_bytes, ReadFileToString(image.string()));
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN(in.image_bytes, data::ReadFile(image));
   // The header's size, not a decode: the server checks the pixels (and the limit on them).
   if (in.image_bytes.empty()) {
     return absl::InvalidArgumentError(

@@ -1,8 +1,6 @@
 #include "server/config/server_config.h"
 
-#include <fstream>
 #include <iostream>
-#include <sstream>
 #include <vector>
 
 #include "CLI/CLI.hpp"
@@ -11,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "absl/strings/strip.h"
+#include "data/file_io.h"
 
 extern char** environ;
 
@@ -239,11 +238,10 @@ absl::Status Validate(const ServerConfig& c) {
 }
 
 absl::StatusOr<std::string> ReadTextFile(const std::string& path, const std::string& what) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat(what, " '", path, "': cannot read"));
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
+  absl::StatusOr<std::string> text = data::ReadFile(path);
+  if (!text.ok())
+    return absl::Status(text.status().code(), absl::StrCat(what, ": ", text.status().message()));
+  return text;
 }
 
 std::string Describe(const ServerConfig& c) {

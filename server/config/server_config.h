@@ -99,7 +99,7 @@ std::map<std::string, std::string> Environment();
 // InvalidArgument naming the first inconsistent setting.
 absl::Status Validate(const ServerConfig& config);
 
-// The whole file; NotFound naming `what` (a flag, say) when it cannot be read.
+// The whole file (data::ReadFile), its error prefixed with `what` (a flag, say).
 absl::StatusOr<std::string> ReadTextFile(const std::string& path, const std::string& what);
 
 // One line for the start-up log; secrets are redacted.

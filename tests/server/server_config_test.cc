@@ -101,6 +101,20 @@ TEST(ServerConfig, ReadsTokenFile) {
   EXPECT_NE(Parse({"--auth-token-file", "/nonexistent/token"}).exit_code, 0);
 }
 
+// A directory opens as a file and reads as empty: TLS material would reach gRPC as an
+// empty PEM. The error names the flag and says what the path is.
+TEST(ServerConfig, ReadTextFileRefusesADirectoryAndNamesTheFlag) {
+  const std::string dir = ::testing::TempDir();
+  absl::StatusOr<std::string> text = ReadTextFile(dir, "--tls-cert");
+  EXPECT_EQ(text.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(text.status().message(), HasSubstr("--tls-cert: "));
+  EXPECT_THAT(text.status().message(), HasSubstr("is a directory"));
+  text = ReadTextFile("/nonexistent/cert.pem", "--tls-cert");
+  EXPECT_EQ(text.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(text.status().message(), HasSubstr("/nonexistent/cert.pem"));
+  EXPECT_EQ(*ReadTextFile(WriteFile("pem", "-----BEGIN x"), "--tls-cert"), "-----BEGIN x");
+}
+
 TEST(Logging, JsonLinesCarryRequestIds) {
   const std::string line =
       FormatJsonLogLine("warning", "rid=g-7 frame \"3\" failed\n", 1'700'000'000'123'000, 42);

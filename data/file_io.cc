@@ -1,4 +1,4 @@
-#include "data/internal/file_util.h"
+#include "data/file_io.h"
 
 #include <cerrno>
 #include <cstdio>
@@ -7,7 +7,7 @@
 
 #include "data/internal/text.h"
 
-namespace potamoi::data::internal {
+namespace potamoi::data {
 
 absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path) {
   std::error_code ec;
@@ -18,7 +18,9 @@ absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path) {
   if (f == nullptr) {
     const int err = errno;
     const std::string msg = internal::Cat(path.string(), ": ", std::strerror(err));
-    return err == ENOENT ? absl::NotFoundError(msg) : absl::InternalError(msg);
+    if (err == ENOENT) return absl::NotFoundError(msg);
+    if (err == EACCES) return absl::PermissionDeniedError(msg);
+    return absl::InternalError(msg);
   }
   std::string out;
   char buf[1 << 16];
@@ -52,4 +54,4 @@ absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_
   return absl::OkStatus();
 }
 
-}  // namespace potamoi::data::internal
+}  // namespace potamoi::data

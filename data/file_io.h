@@ -1,0 +1,21 @@
+// Whole-file read and atomic write: the dataset files, and every other file the client
+// and server read whole (images, TLS material).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace potamoi::data {
+
+// NotFound when the file does not exist, PermissionDenied when it may not be read,
+// InvalidArgument for a directory (an fopen of one succeeds and reads as empty), Internal
+// on another read error; the message names the path.
+absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path);
+// Writes `<path>.tmp` and renames it over `path`; Internal on failure (tmp removed).
+absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes);
+
+}  // namespace potamoi::data
