@@ -15,8 +15,9 @@ std::string Errors(const Summary& s) {
   return parts.empty() ? "0" : absl::StrJoin(parts, " ");
 }
 
+// The rate as given (0.05/s, not a rounded 0.1 or 0.0), as in the level's label.
 std::string Offered(const LevelResult& r) {
-  return r.spec.open_loop ? FormatFixed(r.spec.rate, 1) : std::to_string(r.spec.concurrency);
+  return r.spec.open_loop ? absl::StrCat(r.spec.rate) : std::to_string(r.spec.concurrency);
 }
 
 }  // namespace

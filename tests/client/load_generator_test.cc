@@ -7,6 +7,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "absl/strings/str_cat.h"
+#include "client/bench/report.h"
 #include "gtest/gtest.h"
 
 namespace potamoi::client::bench {
@@ -28,6 +30,20 @@ Workload OneRequest() {
 TEST(LevelSpec, Labels) {
   EXPECT_EQ(LevelSpec::Closed(4).Label(), "c=4");
   EXPECT_EQ(LevelSpec::Open(12.5, "poisson").Label(), "r=12.5/s");
+}
+
+// The offered rate goes into the CSV as given: small rates were rounded to one decimal.
+TEST(Report, FullTableKeepsTheOfferedRate) {
+  for (double rate : {0.05, 12.5, 250.0}) {
+    LevelResult r;
+    r.spec = LevelSpec::Open(rate, "constant");
+    const output::Table t = FullTable({r});
+    ASSERT_EQ(t.rows().size(), 1u);
+    EXPECT_EQ(t.rows()[0][2], absl::StrCat(rate)) << rate;
+  }
+  LevelResult closed;
+  closed.spec = LevelSpec::Closed(4);
+  EXPECT_EQ(FullTable({closed}).rows()[0][2], "4");
 }
 
 TEST(RunLevel, RejectsBadSpecs) {
