@@ -73,6 +73,12 @@ absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& work
   if (spec.open_loop) {
     absl::StatusOr<ArrivalSchedule> s = ArrivalSchedule::Create(spec.arrivals, spec.rate, 0);
     if (!s.ok()) return s.status();
+    // Each stream keeps at least one frame in flight, so more streams than the bound
+    // would exceed it.
+    if (options.streaming && spec.concurrency > options.max_inflight) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--streams ", spec.concurrency, " exceeds --max-inflight ", options.max_inflight));
+    }
   }
   if (options.streaming ? workload.frames.empty() : workload.requests.empty()) {
     return absl::InvalidArgumentError("no inputs to send");

@@ -133,6 +133,10 @@ class BenchCommand : public Command {
       }
     }
     if (levels.size() > 64) return UsageError("more than 64 levels");
+    if (mode_ == "stream" && !rate_.empty() && streams_ > load_.max_inflight) {
+      return UsageError(absl::StrCat("--streams ", streams_, " exceeds --max-inflight ",
+                                     load_.max_inflight, " (each stream keeps a frame in flight)"));
+    }
     return levels;
   }
 

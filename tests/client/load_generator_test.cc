@@ -57,6 +57,14 @@ TEST(RunLevel, RejectsBadSpecs) {
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(RunLevel(*conn, Workload{}, LevelSpec::Closed(1), o).status().code(),
             absl::StatusCode::kInvalidArgument);
+  // Open-loop streams keep a frame in flight each: more of them than --max-inflight allows.
+  LoadOptions streams = o;
+  streams.streaming = true;
+  streams.max_inflight = 2;
+  absl::StatusOr<LevelResult> r =
+      RunLevel(*conn, OneRequest(), LevelSpec::Open(5, "constant", 3), streams);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("--max-inflight 2"), std::string::npos) << r.status();
 }
 
 LoadOptions Short() {
