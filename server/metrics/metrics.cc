@@ -197,8 +197,12 @@ Gauge& Metrics::ModelInfo(const std::string& name, const std::string& version) {
   return model_info_family_->Add({{"name", name}, {"version", version}});
 }
 
-Gauge& Metrics::PowerWatts(const std::string& source) {
-  return power_family_->Add({{"source", source}});
+void Metrics::SetPowerWatts(const std::string& source, double watts) {
+  absl::MutexLock lock(&power_mu_);
+  Gauge& gauge = power_family_->Add({{"source", source}});
+  gauge.Set(watts);
+  if (power_in_use_ != nullptr && power_in_use_ != &gauge) power_family_->Remove(power_in_use_);
+  power_in_use_ = &gauge;
 }
 
 Counter& Metrics::EnergyJoules(const std::string& source) {

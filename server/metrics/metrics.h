@@ -85,7 +85,9 @@ class Metrics final : public Collectable {
   Gauge& model_ready() { return *model_ready_; }
 
   // --- power and process
-  Gauge& PowerWatts(const std::string& source);  // "rapl" | "cpu_model"
+  // The power of the source in use ("rapl" | "cpu_model"). A source given up (RAPL after
+  // its reads failed) loses its series rather than repeating its last reading.
+  void SetPowerWatts(const std::string& source, double watts);
   Counter& EnergyJoules(const std::string& source);
   Histogram& inference_energy() { return *inference_energy_; }
   Counter& process_cpu_seconds() { return *process_cpu_seconds_; }
@@ -98,6 +100,8 @@ class Metrics final : public Collectable {
   Family<Gauge>* model_info_family_;
   Family<Gauge>* power_family_;
   Family<Counter>* energy_family_;
+  absl::Mutex power_mu_;
+  Gauge* power_in_use_ ABSL_GUARDED_BY(power_mu_) = nullptr;
   // Lazily created per (method, code): lock-free after the first use of each pair.
   mutable std::array<std::atomic<Counter*>, kNumMethods * kNumStatusCodes> requests_{};
   mutable std::array<std::atomic<Counter*>, kNumStatusCodes> frames_{};

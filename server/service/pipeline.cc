@@ -27,7 +27,7 @@ PipelineOptions PipelineOptionsFrom(const ServerConfig& c) {
 }
 
 void RecordPowerSample(metrics::Metrics& metrics, const power::PowerSample& sample) {
-  metrics.PowerWatts(power::Name(sample.source)).Set(sample.watts);
+  metrics.SetPowerWatts(power::Name(sample.source), sample.watts);
   metrics.EnergyJoules(power::Name(sample.source)).Increment(sample.joules_delta);
 }
 

@@ -111,7 +111,7 @@ TEST(Exposer, ScrapePassesPromtoolCheckMetrics) {
   metrics->StreamFrames(0).Increment();
   metrics->request_duration(Method::kGround).Observe(0.012);
   metrics->batch_size().Observe(4);
-  metrics->PowerWatts("cpu_model").Set(12.5);
+  metrics->SetPowerWatts("cpu_model", 12.5);
   metrics->EnergyJoules("cpu_model").Increment(3);
   metrics->ModelInfo("tiny", "0.1").Set(1);
   auto exposer = StartExposer();

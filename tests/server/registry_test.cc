@@ -148,5 +148,24 @@ TEST(Metrics, RequestCountersByMethodAndCode) {
   EXPECT_THAT(text, HasSubstr("potamoi_batches_total{reason=\"deadline\"} 0\n"));
 }
 
+// After a fallback from RAPL to the CPU model, a scrape shows the model's watts only: the
+// RAPL gauge held its last reading forever. The energy counters both stay (a total).
+TEST(Metrics, PowerGaugeFollowsTheSourceInUse) {
+  Metrics m;
+  m.SetPowerWatts("rapl", 30);
+  m.EnergyJoules("rapl").Increment(60);
+  std::string text = TextSerializer().Serialize(m.Collect());
+  EXPECT_THAT(text, HasSubstr("potamoi_power_watts{source=\"rapl\"} 30\n"));
+  m.SetPowerWatts("cpu_model", 12.5);
+  m.EnergyJoules("cpu_model").Increment(25);
+  text = TextSerializer().Serialize(m.Collect());
+  EXPECT_THAT(text, HasSubstr("potamoi_power_watts{source=\"cpu_model\"} 12.5\n"));
+  EXPECT_THAT(text, ::testing::Not(HasSubstr("potamoi_power_watts{source=\"rapl\"}")));
+  EXPECT_THAT(text, HasSubstr("potamoi_energy_joules_total{source=\"rapl\"} 60\n"));
+  m.SetPowerWatts("cpu_model", 13);
+  EXPECT_THAT(TextSerializer().Serialize(m.Collect()),
+              HasSubstr("potamoi_power_watts{source=\"cpu_model\"} 13\n"));
+}
+
 }  // namespace
 }  // namespace potamoi::server::metrics
