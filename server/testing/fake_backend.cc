@@ -40,6 +40,8 @@ absl::StatusOr<FakeBackendOptions> ParseFakeModelSpec(const std::string& spec,
       o.sample_ms = v;
     } else if (p.first == "prep_ms") {
       o.prep_ms = v;
+    } else if (p.first == "load_ms") {
+      o.load_ms = v;
     } else if (p.first == "instances" && v >= 1) {
       o.instances = static_cast<int>(v);
     } else {
@@ -162,6 +164,7 @@ absl::StatusOr<std::unique_ptr<InferenceBackend>> CreateBackend(const ServerConf
   auto options =
       ParseFakeModelSpec(config.model_path.empty() ? "fake" : config.model_path, defaults);
   if (!options.ok()) return options.status();
+  SleepMs(options->load_ms);
   return std::make_unique<FakeBackend>(*options);
 }
 

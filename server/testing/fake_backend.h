@@ -31,6 +31,7 @@ struct FakeBackendOptions {
   double batch_ms = 20;
   double sample_ms = 2;
   double prep_ms = 0;
+  double load_ms = 0;  // CreateBackend takes this long, as a large model's load does
 };
 
 // Parses "fake" or "fake:batch_ms=5,sample_ms=1,..."; InvalidArgument otherwise.

@@ -179,6 +179,21 @@ TEST(ServerProcess, HealthServingThenSigtermDrainsAndExitsZero) {
   EXPECT_THAT(d.process->log(), ::testing::HasSubstr("shut down cleanly"));
 }
 
+// A SIGTERM while the model loads: the daemon finishes the load, skips warm-up, never
+// says SERVING and exits 0 through the normal drain.
+TEST(ServerProcess, SigtermDuringTheModelLoadExitsZeroWithoutServing) {
+  const std::string dir = TempDir("process-load-stop");
+  Daemon d = StartDaemon(Env("POTAMOI_SERVER_FAKE"), "fake:load_ms=1500", {}, dir);
+  ASSERT_GT(d.grpc_port, 0) << d.process->log();
+  EXPECT_EQ(HealthStatus(Channel(d.grpc_port)), 2) << "NOT_SERVING while loading";
+  d.process->Signal(SIGTERM);
+  EXPECT_EQ(d.process->Wait(absl::Seconds(30)), 0) << d.process->log();
+  const std::string log = d.process->log();
+  EXPECT_THAT(log, ::testing::HasSubstr("stop requested while loading the model"));
+  EXPECT_THAT(log, ::testing::HasSubstr("shut down cleanly"));
+  EXPECT_THAT(log, ::testing::Not(::testing::HasSubstr("serving model")));
+}
+
 TEST(ServerProcess, PrometheusScrapesTheDaemon) {
   const std::string prometheus = Env("POTAMOI_PROMETHEUS");
   if (prometheus.empty()) GTEST_SKIP() << "prometheus binary not installed";
