@@ -76,6 +76,7 @@ class GroundCommand : public Command {
     }
     if (image_.empty()) return UsageError("give --image or --dataset/--sample");
     if (prompt_.empty()) return UsageError("--prompt is required with --image");
+    if (!radar_.empty() && calib_.empty()) return UsageError("--radar needs --calib");
     return rpc::LoadFileInput(image_, radar_, calib_, prompt_);
   }
 

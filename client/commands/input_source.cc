@@ -136,6 +136,7 @@ absl::StatusOr<LoadedInputs> LoadInputs(const InputFlags& f, bool per_frame) {
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(out, FromDirectory(f));
   } else if (!f.image.empty()) {
     if (f.prompt.empty()) return UsageError("--image needs --prompt");
+    if (!f.radar.empty() && f.calib.empty()) return UsageError("--radar needs --calib");
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(rpc::FrameInput in,
                                     rpc::LoadFileInput(f.image, f.radar, f.calib, f.prompt));
     out.push_back(std::move(in));

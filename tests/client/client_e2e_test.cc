@@ -259,10 +259,10 @@ TEST_F(ClientE2E, GroundFromFiles) {
                     " --prompt 'the boat on the left' --compact --mask-output per-target");
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NO_THROW(Json::parse(r.out)) << r.out;
-  // Radar without calibration is refused before any request.
+  // Radar without calibration is refused before any request, as a usage error.
   r = Client("ground --image " + Quote((d / "image" / (frame + ".jpg")).string()) + " --radar " +
              Quote((d / "radar" / (frame + ".csv")).string()) + " --prompt x");
-  EXPECT_EQ(r.rc, 1);
+  EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("--calib"), std::string::npos) << r.err;
 }
 
@@ -474,6 +474,8 @@ TEST_F(ClientE2E, FlagCombinationsAreUsageErrors) {
   for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
            {"ground --dataset " + ds, "--dataset and --sample go together"},
            {"ground --image x.png", "--prompt is required with --image"},
+           {"ground --image x.png --prompt boat --radar r.csv", "--radar needs --calib"},
+           {"bench --image x.png --prompt boat --radar r.csv", "--radar needs --calib"},
            {"ground", "give --image or --dataset/--sample"},
            {"stream --dataset " + ds + " --synthetic 2", "give exactly one input source"},
            {"bench --frames-dir " + ds, "--frames-dir needs --prompt"},
