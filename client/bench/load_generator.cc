@@ -63,9 +63,7 @@ std::string LevelSpec::Label() const {
   return absl::StrCat("r=", buf, "/s");
 }
 
-absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& workload,
-                                     const LevelSpec& spec, const LoadOptions& options,
-                                     const ProgressFn& progress) {
+absl::Status CheckLevel(const LevelSpec& spec, const LoadOptions& options) {
   if (spec.concurrency < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("concurrency must be >= 1, got ", spec.concurrency));
@@ -80,10 +78,17 @@ absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& work
           "--streams ", spec.concurrency, " exceeds --max-inflight ", options.max_inflight));
     }
   }
+  if (!(options.max_duration_s > 0)) return absl::InvalidArgumentError("max duration must be > 0");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& workload,
+                                     const LevelSpec& spec, const LoadOptions& options,
+                                     const ProgressFn& progress) {
+  if (absl::Status s = CheckLevel(spec, options); !s.ok()) return s;
   if (options.streaming ? workload.frames.empty() : workload.requests.empty()) {
     return absl::InvalidArgumentError("no inputs to send");
   }
-  if (!(options.max_duration_s > 0)) return absl::InvalidArgumentError("max duration must be > 0");
   LevelResult result;
   result.spec = spec;
   Recorder recorder;

@@ -79,8 +79,12 @@ struct LevelResult {
 // fraction of the level done (by time), and a short status text.
 using ProgressFn = std::function<void(double, const std::string&)>;
 
-// InvalidArgument for a bad spec (concurrency < 1, rate <= 0, unknown arrivals) or an empty
-// workload for the mode; otherwise the measured level (errors are in its summary).
+// InvalidArgument when `spec` cannot run under `options`: concurrency < 1, rate <= 0,
+// unknown arrivals, open-loop streams more than max_inflight, max duration <= 0.
+absl::Status CheckLevel(const LevelSpec& spec, const LoadOptions& options);
+
+// CheckLevel's errors, or InvalidArgument for an empty workload for the mode; otherwise
+// the measured level (errors are in its summary).
 absl::StatusOr<LevelResult> RunLevel(rpc::Connection& conn, const Workload& workload,
                                      const LevelSpec& spec, const LoadOptions& options,
                                      const ProgressFn& progress = nullptr);

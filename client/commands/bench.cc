@@ -89,11 +89,11 @@ class BenchCommand : public Command {
   }
 
   absl::Status Run(const GlobalOptions& global) override {
+    load_.streaming = mode_ == "stream";
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::vector<bench::LevelSpec> levels, Levels());
-    POTAMOI_CLIENT_ASSIGN_OR_RETURN(LoadedInputs loaded, LoadInputs(inputs_, mode_ == "stream"));
+    POTAMOI_CLIENT_ASSIGN_OR_RETURN(LoadedInputs loaded, LoadInputs(inputs_, load_.streaming));
     const std::vector<rpc::FrameInput>& inputs = loaded.frames;
     inputs_description_ = loaded.description;
-    load_.streaming = mode_ == "stream";
     const bench::Workload workload = BuildWorkload(inputs);
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn,
                                     Connect(global, global.connection.connect_timeout_ms));
@@ -133,9 +133,11 @@ class BenchCommand : public Command {
       }
     }
     if (levels.size() > 64) return UsageError("more than 64 levels");
-    if (mode_ == "stream" && !rate_.empty() && streams_ > load_.max_inflight) {
-      return UsageError(absl::StrCat("--streams ", streams_, " exceeds --max-inflight ",
-                                     load_.max_inflight, " (each stream keeps a frame in flight)"));
+    // The level checks RunLevel makes, before any input is loaded or a call made.
+    for (const bench::LevelSpec& level : levels) {
+      if (absl::Status s = bench::CheckLevel(level, load_); !s.ok()) {
+        return UsageError(std::string(s.message()));
+      }
     }
     return levels;
   }
