@@ -15,3 +15,9 @@ potamoi_cc_test(NAME server_power_test SRCS power_monitor_test.cc
   DEPS potamoi::server_power LABELS server TIMEOUT 120)
 potamoi_cc_test(NAME server_config_test SRCS server_config_test.cc
   DEPS potamoi::server_config LABELS server TIMEOUT 120)
+# The request pipeline (preprocessing pool, batcher, instance threads) on the fake
+# backend, without gRPC: one answer per job, also when Stop() races with Submit().
+if(TARGET potamoi::server_fake_backend)
+  potamoi_cc_test(NAME server_pipeline_test SRCS pipeline_test.cc
+    DEPS potamoi::server_fake_backend LABELS server TIMEOUT 120)
+endif()

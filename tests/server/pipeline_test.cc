@@ -1,0 +1,258 @@
+// InferencePipeline on the fake backend, without gRPC: every job gets exactly one answer,
+// with the status its fate calls for (pipeline.h), also when Stop() races with Submit.
+#include "server/service/pipeline.h"
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "absl/synchronization/notification.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "server/testing/fake_backend.h"
+
+namespace potamoi::server {
+namespace {
+
+using ::testing::HasSubstr;
+
+bool WaitFor(const std::function<bool()>& pred, absl::Duration timeout = absl::Seconds(10)) {
+  const absl::Time end = absl::Now() + timeout;
+  while (absl::Now() < end) {
+    if (pred()) return true;
+    absl::SleepFor(absl::Milliseconds(1));
+  }
+  return pred();
+}
+
+// Every answer of every job, by the index the test gave the job.
+class Answers {
+ public:
+  std::function<void(absl::StatusOr<JobResult>)> For(int job) {
+    return [this, job](absl::StatusOr<JobResult> r) {
+      absl::MutexLock lock(&mu_);
+      by_job_[job].push_back(r.status());
+    };
+  }
+  int count() const {
+    absl::MutexLock lock(&mu_);
+    int n = 0;
+    for (const auto& [job, statuses] : by_job_) n += static_cast<int>(statuses.size());
+    return n;
+  }
+  // The job's only answer; a test failure if it has none or several.
+  absl::Status Of(int job) const {
+    absl::MutexLock lock(&mu_);
+    auto it = by_job_.find(job);
+    if (it == by_job_.end() || it->second.size() != 1) {
+      ADD_FAILURE() << "job " << job << " has " << (it == by_job_.end() ? 0 : it->second.size())
+                    << " answers";
+      return absl::UnknownError("not answered exactly once");
+    }
+    return it->second.front();
+  }
+  std::map<int, std::vector<absl::Status>> all() const {
+    absl::MutexLock lock(&mu_);
+    return by_job_;
+  }
+
+ private:
+  mutable absl::Mutex mu_;
+  std::map<int, std::vector<absl::Status>> by_job_ ABSL_GUARDED_BY(mu_);
+};
+
+class PipelineTest : public ::testing::Test {
+ protected:
+  void Start(PipelineOptions options, FakeBackendOptions fake = {.batch_ms = 1, .sample_ms = 0}) {
+    backend_ = std::make_unique<FakeBackend>(fake);
+    auto p = InferencePipeline::Create(backend_.get(), options, &metrics_, nullptr, &clock_);
+    ASSERT_TRUE(p.ok()) << p.status();
+    pipeline_ = std::move(*p);
+  }
+
+  static PipelineOptions OneAtATime() {
+    PipelineOptions o;
+    o.policy.max_batch_size = 1;
+    o.policy.max_queue_delay = absl::ZeroDuration();
+    o.prep_threads = 1;
+    return o;
+  }
+
+  // A job whose prepare is the fake engine's on a small raw frame.
+  JobSpec Spec(int job) {
+    JobSpec spec;
+    spec.prepare = [this] {
+      engine::GroundInput in;
+      in.image = {.format = engine::PixelFormat::kRgb8, .bytes = pixels_, .width = 4, .height = 4};
+      in.prompt = "the boat";
+      return backend_->Prepare(in);
+    };
+    spec.done = answers_.For(job);
+    return spec;
+  }
+
+  // Declared before the pipeline, so they outlive the answers its destructor may give.
+  const std::vector<uint8_t> pixels_ = std::vector<uint8_t>(4 * 4 * 3, 128);
+  Answers answers_;
+  batcher::SystemClock clock_;
+  metrics::Metrics metrics_;
+  std::unique_ptr<FakeBackend> backend_;
+  std::unique_ptr<InferencePipeline> pipeline_;
+};
+
+TEST_F(PipelineTest, AnswersAJobWithTheEnginesResult) {
+  Start(OneAtATime());
+  pipeline_->Submit(Spec(0));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 1; }));
+  EXPECT_TRUE(answers_.Of(0).ok()) << answers_.Of(0);
+}
+
+TEST_F(PipelineTest, SubmitAfterStopIsUnavailableAndAnsweredAtOnce) {
+  Start(OneAtATime());
+  pipeline_->Stop();
+  pipeline_->Submit(Spec(0));
+  // Answered inside Submit: no thread is left to answer it later.
+  ASSERT_EQ(answers_.count(), 1);
+  EXPECT_EQ(answers_.Of(0).code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(answers_.Of(0).message(), HasSubstr("shutting down"));
+}
+
+TEST_F(PipelineTest, StopRejectsQueuedJobsAndLetsTheRunningBatchFinish) {
+  Start(OneAtATime());
+  backend_->Hold();
+  for (int i = 0; i < 3; ++i) pipeline_->Submit(Spec(i));
+  backend_->AwaitBatchesStarted(1);
+  ASSERT_TRUE(WaitFor([&] { return pipeline_->BatchQueueDepth() == 2; }));
+  std::thread stopper([&] { pipeline_->Stop(); });
+  // The two queued jobs are refused while the held batch still runs.
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 2; }));
+  backend_->Release();
+  stopper.join();
+  ASSERT_EQ(answers_.count(), 3);
+  EXPECT_TRUE(answers_.Of(0).ok()) << answers_.Of(0);
+  for (int i : {1, 2}) {
+    EXPECT_EQ(answers_.Of(i).code(), absl::StatusCode::kUnavailable) << answers_.Of(i);
+  }
+}
+
+TEST_F(PipelineTest, FullPreprocessingQueueIsResourceExhausted) {
+  PipelineOptions o = OneAtATime();
+  o.prep_queue_size = 1;
+  Start(o);
+  absl::Notification entered, gate;
+  JobSpec blocking = Spec(0);
+  auto prepare = blocking.prepare;
+  blocking.prepare = [&, prepare] {
+    entered.Notify();
+    gate.WaitForNotification();
+    return prepare();
+  };
+  pipeline_->Submit(std::move(blocking));
+  entered.WaitForNotification();
+  pipeline_->Submit(Spec(1));  // waits in the queue
+  pipeline_->Submit(Spec(2));  // finds it full
+  ASSERT_EQ(answers_.count(), 1);
+  EXPECT_EQ(answers_.Of(2).code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(answers_.Of(2).message(), HasSubstr("preprocessing queue is full"));
+  gate.Notify();
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 3; }));
+  EXPECT_TRUE(answers_.Of(0).ok());
+  EXPECT_TRUE(answers_.Of(1).ok());
+}
+
+TEST_F(PipelineTest, PrepareFailuresAreTheJobsAnswer) {
+  Start(OneAtATime());
+  JobSpec refused = Spec(0);
+  refused.prepare = [] { return absl::InvalidArgumentError("image: not a PNG or JPEG file"); };
+  JobSpec throwing = Spec(1);
+  throwing.prepare = []() -> absl::StatusOr<engine::PreparedSample> {
+    throw std::runtime_error("decoder exploded");
+  };
+  pipeline_->Submit(std::move(refused));
+  pipeline_->Submit(std::move(throwing));
+  pipeline_->Submit(Spec(2));  // the worker survived the exception
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 3; }));
+  EXPECT_EQ(answers_.Of(0), absl::InvalidArgumentError("image: not a PNG or JPEG file"));
+  EXPECT_EQ(answers_.Of(1).code(), absl::StatusCode::kInternal);
+  EXPECT_THAT(answers_.Of(1).message(), HasSubstr("preprocessing threw: decoder exploded"));
+  EXPECT_TRUE(answers_.Of(2).ok()) << answers_.Of(2);
+}
+
+TEST_F(PipelineTest, CancelEndsAQueuedJobButNotARunningOne) {
+  Start(OneAtATime());
+  backend_->Hold();
+  std::shared_ptr<JobControl> running = pipeline_->Submit(Spec(0));
+  std::shared_ptr<JobControl> queued = pipeline_->Submit(Spec(1));
+  backend_->AwaitBatchesStarted(1);
+  ASSERT_TRUE(WaitFor([&] { return pipeline_->BatchQueueDepth() == 1; }));
+  queued->Cancel(absl::CancelledError("client went away"));
+  running->Cancel(absl::CancelledError("too late"));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 1; }));
+  EXPECT_EQ(answers_.Of(1), absl::CancelledError("client went away"));
+  backend_->Release();
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 2; }));
+  EXPECT_TRUE(answers_.Of(0).ok()) << "a started batch cannot be cancelled: " << answers_.Of(0);
+}
+
+TEST_F(PipelineTest, PassedDeadlineIsDeadlineExceeded) {
+  Start(OneAtATime());
+  JobSpec late = Spec(0);
+  late.deadline = absl::Now() - absl::Milliseconds(1);
+  pipeline_->Submit(std::move(late));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 1; }));
+  EXPECT_EQ(answers_.Of(0).code(), absl::StatusCode::kDeadlineExceeded);
+}
+
+// Submitters keep going while the pipeline stops, and a little after: whichever step a job
+// reached (queued for preprocessing, prepared, in a batch, not yet submitted) it is
+// answered once, and what was submitted before Stop() is answered when Stop() returns.
+TEST_F(PipelineTest, EveryJobIsAnsweredOnceWhenStopRacesWithSubmit) {
+  PipelineOptions o;
+  o.policy.max_batch_size = 4;
+  o.policy.max_queue_delay = absl::Microseconds(200);
+  o.prep_threads = 2;
+  o.prep_queue_size = 8;
+  Start(o);
+  constexpr int kThreads = 3, kMaxJobsEach = 5000, kJobsAfterStop = 20;
+  std::atomic<int> submitted{0};
+  std::atomic<bool> stopped{false};
+  std::vector<std::thread> submitters;
+  for (int t = 0; t < kThreads; ++t) {
+    submitters.emplace_back([&, t] {
+      int after_stop = 0;
+      for (int i = 0; i < kMaxJobsEach && after_stop < kJobsAfterStop; ++i) {
+        if (stopped.load()) ++after_stop;
+        pipeline_->Submit(Spec(t * kMaxJobsEach + i));
+        submitted.fetch_add(1);
+        absl::SleepFor(absl::Microseconds(50));
+      }
+    });
+  }
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() > 0 && submitted.load() >= 100; }));
+  const int submitted_before_stop = submitted.load();
+  pipeline_->Stop();
+  const int answered_at_stop = answers_.count();
+  stopped.store(true);
+  for (auto& s : submitters) s.join();
+  EXPECT_GE(answered_at_stop, submitted_before_stop);
+  ASSERT_EQ(answers_.count(), submitted.load()) << "jobs after Stop are answered in Submit";
+  int ok = 0, unavailable = 0;
+  for (const auto& [job, statuses] : answers_.all()) {
+    ASSERT_EQ(statuses.size(), 1u) << "job " << job;
+    const absl::StatusCode code = statuses.front().code();
+    ok += code == absl::StatusCode::kOk;
+    unavailable += code == absl::StatusCode::kUnavailable;
+    EXPECT_TRUE(code == absl::StatusCode::kOk || code == absl::StatusCode::kUnavailable ||
+                code == absl::StatusCode::kResourceExhausted)
+        << "job " << job << ": " << statuses.front();
+  }
+  EXPECT_GT(ok, 0);
+  EXPECT_GE(unavailable, kThreads * kJobsAfterStop) << "every job after Stop is Unavailable";
+}
+
+}  // namespace
+}  // namespace potamoi::server
