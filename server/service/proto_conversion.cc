@@ -136,6 +136,20 @@ size_t Utf8Length(const std::string& text) {
   return n;
 }
 
+absl::Status CheckPrompt(const std::string& prompt, const std::string& field,
+                         const InputLimits& limits) {
+  if (prompt.find_first_not_of(" \t\r\n") == std::string::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": must contain some text, got an empty prompt"));
+  }
+  const size_t chars = Utf8Length(prompt);
+  if (chars > limits.max_prompt_chars) {
+    return absl::InvalidArgumentError(absl::StrFormat("%s: %d characters exceeds the limit of %d",
+                                                      field, chars, limits.max_prompt_chars));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out) {
@@ -150,14 +164,7 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
         "calibration: required when radar points are given (intrinsics: 9 values, "
         "radar_to_camera: 16 values)");
   }
-  if (prompt.find_first_not_of(" \t\r\n") == std::string::npos) {
-    return absl::InvalidArgumentError("prompt: must contain some text, got an empty prompt");
-  }
-  const size_t chars = Utf8Length(prompt);
-  if (chars > limits.max_prompt_chars) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "prompt: %d characters exceeds the limit of %d", chars, limits.max_prompt_chars));
-  }
+  if (absl::Status s = CheckPrompt(prompt, "prompt", limits); !s.ok()) return s;
   out->input.points = out->points;
   out->input.prompt = prompt;
   return absl::OkStatus();

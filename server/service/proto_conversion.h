@@ -38,6 +38,11 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out);
 
+// A prompt with some text (not only whitespace) and at most max_prompt_chars characters.
+// InvalidArgument naming `field` (e.g. "prompt") otherwise.
+absl::Status CheckPrompt(const std::string& prompt, const std::string& field,
+                         const InputLimits& limits);
+
 // A calibration that is either empty or complete: 9 finite intrinsics and 16 finite
 // radar_to_camera values. InvalidArgument naming `field` (e.g. "calibration") otherwise.
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field);

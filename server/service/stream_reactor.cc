@@ -76,20 +76,25 @@ void StreamReactor::OnReadDone(bool ok) {
     frame->Swap(incoming_.mutable_frame());
     HandleFrame(std::move(frame));
   } else {
+    // A protocol error ends the stream as a half-close does, with the error: frames
+    // already accepted are still answered, then the call finishes.
     Actions actions;
     {
       absl::MutexLock lock(&mu_);
-      FinishLocked(actions, absl::InvalidArgumentError(
-                                incoming_.has_config()
-                                    ? "GroundStream: `config` is allowed only in the first message"
-                                    : "GroundStream: message carries neither config nor frame"));
+      read_done_ = true;
+      end_status_ = absl::InvalidArgumentError(
+          incoming_.has_config() ? "GroundStream: `config` is allowed only in the first message"
+                                 : "GroundStream: message carries neither config nor frame");
+      PumpLocked(actions);
     }
     Run(actions);
     return;
   }
   incoming_.Clear();
   absl::MutexLock lock(&mu_);
-  if (finished_) return;
+  // Shutting down: no more reads, so a client that keeps sending cannot hold the call
+  // open past the drain; the frames already read are answered, then UNAVAILABLE.
+  if (finished_ || shutting_down_) return;
   if (slots_.size() >= kMaxPendingSlots) {
     read_paused_ = true;  // OnWriteDone resumes
   } else {
@@ -102,6 +107,10 @@ void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
   absl::StatusOr<engine::RunOptions> run_options = ToRunOptions(config.options());
   absl::Status status = run_options.status();
   if (status.ok()) status = CheckCalibration(config.calibration(), "config.calibration");
+  // Empty: the frames carry the prompt.
+  if (status.ok() && !config.prompt().empty()) {
+    status = CheckPrompt(config.prompt(), "config.prompt", service_->options().limits);
+  }
   if (status.ok() && config.drop_policy() != v1::DROP_POLICY_UNSPECIFIED &&
       config.drop_policy() != v1::DROP_POLICY_LATEST_ONLY &&
       config.drop_policy() != v1::DROP_POLICY_QUEUE) {
@@ -152,11 +161,19 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
     } else {
       have_sequence_ = true;
       last_sequence_ = slot->sequence;
-      if (!frame->prompt().empty()) prompt_ = frame->prompt();
+      // A frame's prompt replaces the stream's only when it is valid; an invalid one fails
+      // this frame alone, and the next frames keep the prompt in force.
+      absl::Status valid;
+      if (!frame->prompt().empty()) {
+        valid = CheckPrompt(frame->prompt(), "frame.prompt", service_->options().limits);
+        if (valid.ok()) prompt_ = frame->prompt();
+      }
       slot->frame = std::move(frame);
       slot->input = std::make_unique<EngineInput>();
-      absl::Status valid = ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_,
-                                         prompt_, service_->options().limits, slot->input.get());
+      if (valid.ok()) {
+        valid = ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_, prompt_,
+                              service_->options().limits, slot->input.get());
+      }
       const auto waiting = [&] {
         return std::count_if(slots_.begin(), slots_.end(),
                              [](const auto& s) {
@@ -293,7 +310,7 @@ void StreamReactor::PumpLocked(Actions& actions) {
   }
   if (writing_ || !slots_.empty()) return;
   if (read_done_) {
-    FinishLocked(actions, absl::OkStatus());
+    FinishLocked(actions, end_status_);
   } else if (shutting_down_) {
     FinishLocked(actions, absl::UnavailableError("server is shutting down"));
   }
@@ -320,7 +337,7 @@ void StreamReactor::OnWriteDone(bool ok) {
     if (!ok) {
       FinishLocked(actions, absl::CancelledError("GroundStream: writing an answer failed"));
     } else {
-      if (read_paused_ && !finished_ && slots_.size() < kMaxPendingSlots) {
+      if (read_paused_ && !finished_ && !shutting_down_ && slots_.size() < kMaxPendingSlots) {
         read_paused_ = false;
         StartRead(&incoming_);
       }

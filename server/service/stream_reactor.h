@@ -11,9 +11,11 @@
 //                  QUEUE: beyond max_queued_frames waiting, RESOURCE_EXHAUSTED for it;
 //                Answers leave from the front of slots_ only, one write at a time, so they
 //                come in order even when batches finish out of order;
-//   finishing    the client half-closed (OK), the server is shutting down (UNAVAILABLE),
-//                the call was cancelled (CANCELLED) or a write failed; Finish is called
-//                once all answers are written (at once when cancelled).
+//   finishing    the client half-closed (OK), sent a second config or an empty message
+//                (INVALID_ARGUMENT), the server is shutting down (UNAVAILABLE: no more
+//                reads), the call was cancelled (CANCELLED) or a write failed; Finish is
+//                called once every frame read is answered and written (at once when
+//                cancelled).
 // The reactor deletes itself once gRPC's OnDone has run and every job has called back.
 #pragma once
 
@@ -93,7 +95,8 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   absl::Mutex mu_;
   int refs_ ABSL_GUARDED_BY(mu_) = 2;  // Start and OnDone, plus one per job in flight
   bool configured_ ABSL_GUARDED_BY(mu_) = false;
-  bool read_done_ ABSL_GUARDED_BY(mu_) = false;
+  bool read_done_ ABSL_GUARDED_BY(mu_) = false;   // no more reads: half-close or protocol error
+  absl::Status end_status_ ABSL_GUARDED_BY(mu_);  // how the call ends once read_done_ (OK)
   bool writing_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
   bool shutting_down_ ABSL_GUARDED_BY(mu_) = false;

@@ -329,6 +329,7 @@ class StreamClient {
     *r.mutable_frame() = f;
     return rw_->Write(r);
   }
+  bool Write(const v1::StreamRequest& r) { return rw_->Write(r); }
   bool Read(v1::StreamResponse* r) { return rw_->Read(r); }
   std::vector<v1::StreamResponse> CloseAndReadAll() {
     rw_->WritesDone();
@@ -532,6 +533,70 @@ TEST(ServerE2E, StreamMustStartWithConfig) {
   EXPECT_TRUE(answers.empty());
   EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
   EXPECT_THAT(c.status().error_message(), HasSubstr("first message must carry `config`"));
+}
+
+// A frame's invalid prompt fails that frame only: the stream's prompt stays in force.
+TEST(ServerE2E, StreamFrameWithAnInvalidPromptKeepsTheStreamsPrompt) {
+  HarnessOptions o;
+  o.config.max_prompt_chars = 16;
+  InProcessServer s(o);
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8, "the boat"));
+  v1::Frame blank = RawFrame(1);
+  blank.set_prompt(" \t ");
+  v1::Frame long_prompt = RawFrame(2);
+  long_prompt.set_prompt("the red boat approaching us");
+  ASSERT_TRUE(c.Send(blank));
+  ASSERT_TRUE(c.Send(long_prompt));
+  ASSERT_TRUE(c.Send(RawFrame(3)));  // no prompt: the stream's
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 3u);
+  EXPECT_EQ(answers[0].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[0].status_message(), HasSubstr("frame.prompt: must contain some text"));
+  EXPECT_EQ(answers[1].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[1].status_message(), HasSubstr("frame.prompt: 27 characters exceeds"));
+  EXPECT_EQ(answers[2].status_code(), 0) << answers[2].status_message();
+}
+
+TEST(ServerE2E, StreamConfigWithABlankPromptIsRefused) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8, "   "));
+  c.Send(RawFrame(1));  // may fail: the server may have ended the call already
+  auto answers = c.CloseAndReadAll();
+  EXPECT_TRUE(answers.empty());
+  EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("config.prompt: must contain some text"));
+}
+
+// A second config, or an empty message, ends the stream with INVALID_ARGUMENT, but only
+// after the frames it had accepted are answered (every frame gets one answer).
+TEST(ServerE2E, StreamProtocolErrorAnswersTheAcceptedFramesFirst) {
+  for (bool second_config : {true, false}) {
+    SCOPED_TRACE(second_config ? "second config" : "empty message");
+    InProcessServer s;
+    s.backend().Hold();
+    StreamClient c(s.stub());
+    ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8));
+    ASSERT_TRUE(c.Send(RawFrame(1)));
+    ASSERT_TRUE(c.Send(RawFrame(2)));
+    s.backend().AwaitBatchesStarted(1);
+    v1::StreamRequest bad;
+    if (second_config) bad.mutable_config()->set_prompt("the kayak");
+    ASSERT_TRUE(c.Write(bad));
+    // Give the server time to read the bad message while both frames are unanswered.
+    absl::SleepFor(absl::Milliseconds(100));
+    s.backend().Release();
+    auto answers = c.CloseAndReadAll();
+    ASSERT_EQ(answers.size(), 2u);
+    EXPECT_EQ(answers[0].status_code(), 0);
+    EXPECT_EQ(answers[1].status_code(), 0);
+    EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
+    EXPECT_THAT(c.status().error_message(),
+                HasSubstr(second_config ? "`config` is allowed only in the first message"
+                                        : "neither config nor frame"));
+  }
 }
 
 TEST(ServerE2E, StreamFramesGoAheadOfQueuedBulkCalls) {
