@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/strip.h"
 #include "data/image_header.h"
 #include "data/rle.h"
 
@@ -12,7 +13,7 @@ namespace {
 
 absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::ImageView* out) {
   switch (image.data_case()) {
-    case v1::Image::kEncoded:
+    case v1::Image::kEncoded: {
       if (image.encoded().empty()) return absl::InvalidArgumentError("image.encoded is empty");
       // Checked here, not only when the frame is prepared: a stream's newer frame replaces
       // the waiting one (DROP_POLICY_LATEST_ONLY) only if it can be decoded at all.
@@ -21,10 +22,27 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
             absl::StrFormat("image.encoded: not a PNG or JPEG file (%d bytes, bad signature)",
                             image.encoded().size()));
       }
+      // The header's size too (no decoding): a frame the engine would refuse for its size
+      // or a truncated header must not replace a good waiting frame either.
+      int width = 0, height = 0;
+      if (absl::Status s = data::ReadImageHeaderSize(image.encoded(), &width, &height); !s.ok()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("image.encoded: ", absl::StripPrefix(s.message(), "image: ")));
+      }
+      if (width <= 0 || height <= 0) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "image.encoded: the file's header declares %d x %d pixels", width, height));
+      }
+      if (int64_t{width} * height > limits.max_image_pixels) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "image.encoded: %d x %d = %d pixels (from the file's header) exceeds the limit of %d",
+            width, height, int64_t{width} * height, limits.max_image_pixels));
+      }
       out->format = engine::PixelFormat::kEncoded;
       out->bytes = {reinterpret_cast<const uint8_t*>(image.encoded().data()),
                     image.encoded().size()};
       return absl::OkStatus();
+    }
     case v1::Image::kRaw: {
       const v1::RawImage& raw = image.raw();
       if (raw.width() == 0 || raw.height() == 0) {

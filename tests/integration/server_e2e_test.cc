@@ -17,6 +17,18 @@ namespace {
 using ::testing::HasSubstr;
 using Code = grpc::StatusCode;
 
+// The first bytes of a PNG: signature and an IHDR chunk declaring width x height (no
+// pixel data; the server reads only the header before queueing).
+std::string PngHeader(uint32_t width, uint32_t height) {
+  std::string png = "\x89PNG\r\n\x1a\n";
+  png += std::string("\0\0\0\x0dIHDR", 8);
+  for (uint32_t v : {width, height}) {
+    for (int shift = 24; shift >= 0; shift -= 8) png += static_cast<char>((v >> shift) & 0xff);
+  }
+  png += std::string("\x08\x02\0\0\0\0\0\0\0", 9);  // depth, colour type, ..., CRC
+  return png;
+}
+
 TEST(ServerE2E, UnaryGroundAnswersWithTimings) {
   InProcessServer s;
   grpc::ClientContext ctx;
@@ -69,6 +81,13 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        "image.raw.format"},
       {"corrupt encoded", [](auto& r) { r.mutable_image()->set_encoded("definitely not a png"); },
        "not a PNG or JPEG"},
+      {"encoded header declares too many pixels",
+       [](auto& r) { r.mutable_image()->set_encoded(PngHeader(1000, 1000)); },
+       "image.encoded: 1000 x 1000 = 1000000 pixels (from the file's header) exceeds the limit "
+       "of 10000"},
+      {"truncated PNG header",
+       [](auto& r) { r.mutable_image()->set_encoded(PngHeader(10, 10).substr(0, 20)); },
+       "image.encoded: PNG without a readable IHDR header"},
       {"empty prompt", [](auto& r) { r.set_prompt("  "); }, "prompt"},
       {"too many pixels", [](auto& r) { r = RawRequest(200, 100); }, "exceeds the limit of 10000"},
       {"dimensions whose product overflows int64",
@@ -440,9 +459,10 @@ TEST(ServerE2E, StreamBadFrameGetsItsOwnErrorAndStreamGoesOn) {
   EXPECT_EQ(answers[4].sequence(), 4u);
 }
 
-// A newer frame replaces the waiting one only if it could run: a corrupt one is answered
-// on its own and the waiting frame still runs.
-TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
+// A newer frame replaces the waiting one only if it could run: a corrupt one (a bad
+// signature, or a header declaring more pixels than allowed) is answered on its own and
+// the waiting frame still runs.
+void StreamKeepsTheWaitingFrame(const std::string& corrupt_image, const std::string& message) {
   InProcessServer s;
   s.backend().Hold();
   StreamClient c(s.stub());
@@ -451,7 +471,7 @@ TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
   s.backend().AwaitBatchesStarted(1);
   ASSERT_TRUE(c.Send(RawFrame(2)));
   v1::Frame corrupt = RawFrame(3);
-  corrupt.mutable_image()->set_encoded("garbage");
+  corrupt.mutable_image()->set_encoded(corrupt_image);
   ASSERT_TRUE(c.Send(corrupt));
   ASSERT_TRUE(WaitFor([&] {
     return MetricValue(s.Scrape(), "potamoi_stream_frames_total{code=\"INVALID_ARGUMENT\"}") == 1;
@@ -464,7 +484,18 @@ TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
   EXPECT_EQ(answers[1].status_code(), 0);
   EXPECT_FALSE(answers[1].dropped());
   EXPECT_EQ(answers[2].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
-  EXPECT_THAT(answers[2].status_message(), HasSubstr("not a PNG or JPEG"));
+  EXPECT_THAT(answers[2].status_message(), HasSubstr(message));
+}
+
+TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
+  struct Corrupt {
+    std::string encoded, message;
+  };
+  for (const Corrupt& bad : {Corrupt{"garbage", "not a PNG or JPEG"},
+                             Corrupt{PngHeader(100'000, 100'000), "exceeds the limit"}}) {
+    SCOPED_TRACE(bad.message);
+    StreamKeepsTheWaitingFrame(bad.encoded, bad.message);
+  }
 }
 
 // A frame refused as it is submitted (the preprocessing queue is full) is answered inside
