@@ -1,6 +1,5 @@
 #include "server/service/inference_service.h"
 
-#include <algorithm>
 #include <chrono>
 #include <utility>
 
@@ -19,11 +18,9 @@ using metrics::Method;
 // encoding's unit (10 ms for 1-10 s, 100 ms for 10-100 s: under 1 % of the timeout). When
 // the client's own timer fires first, its cancel reaches us just before our deadline
 // (0.3-0.5 ms early for a 150 ms deadline on a loaded loopback; a 3 s deadline arrived
-// 7.8 ms longer): a cancel within 20 ms + 1 % of the call's budget (at most 1 s, so that a
-// stream open for hours is not credited minutes) of the deadline is counted as that
-// deadline.
+// 7.8 ms longer): a cancel within 20 ms + 1 % of the call's budget of the deadline is
+// counted as that deadline.
 constexpr absl::Duration kDeadlineSkew = absl::Milliseconds(20);
-constexpr absl::Duration kMaxProportionalSkew = absl::Seconds(1);
 
 // Constant-time comparison, so the token cannot be guessed byte by byte from timings.
 bool SecureEquals(std::string_view a, std::string_view b) {
@@ -146,9 +143,8 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 absl::Status CancelStatus(const grpc::CallbackServerContext& context, absl::Time arrival,
                           absl::Time now, absl::string_view cancelled_message) {
   const absl::Time deadline = DeadlineOf(context);
-  const bool expired =
-      deadline != absl::InfiniteFuture() &&
-      now + kDeadlineSkew + std::min((deadline - arrival) / 100, kMaxProportionalSkew) >= deadline;
+  const bool expired = deadline != absl::InfiniteFuture() &&
+                       now + kDeadlineSkew + (deadline - arrival) / 100 >= deadline;
   return expired ? absl::DeadlineExceededError("deadline exceeded")
                  : absl::CancelledError(cancelled_message);
 }

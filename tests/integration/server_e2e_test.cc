@@ -366,12 +366,6 @@ class StreamClient {
   grpc::Status status_;
 };
 
-// potamoi_requests_total for GroundStream calls that ended with `code`; -1 if none did.
-double StreamsEndedWith(InProcessServer& s, const std::string& code) {
-  return MetricValue(s.Scrape(),
-                     "potamoi_requests_total{code=\"" + code + "\",method=\"GroundStream\"}");
-}
-
 TEST(ServerE2E, StreamAnswersEveryFrameInOrder) {
   InProcessServer s;
   StreamClient c(s.stub());
@@ -558,23 +552,6 @@ TEST(ServerE2E, StreamCancelledAtItsDeadlineCountsAsDeadline) {
   EXPECT_LE(  // -1: no such series
       MetricValue(s.Scrape(), "potamoi_requests_total{code=\"CANCELLED\",method=\"GroundStream\"}"),
       0);
-  s.backend().Release();
-  c.CloseAndReadAll();
-}
-
-// The slack for a cancel racing the deadline is capped: a client that gives up 10 s
-// before an hour-long stream's deadline cancelled it (1 % of the budget would be 36 s).
-TEST(ServerE2E, StreamCancelledSecondsBeforeALongDeadlineCountsAsCancelled) {
-  InProcessServer s;
-  s.backend().Hold();
-  StreamClient c(s.stub(), std::chrono::system_clock::now() + std::chrono::hours(1));
-  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 4));
-  ASSERT_TRUE(c.Send(RawFrame(1)));
-  s.backend().AwaitBatchesStarted(1);
-  s.clock().Skip(absl::Hours(1) - absl::Seconds(10));
-  c.Cancel();
-  ASSERT_TRUE(WaitFor([&] { return StreamsEndedWith(s, "CANCELLED") == 1; })) << s.Scrape();
-  EXPECT_LE(StreamsEndedWith(s, "DEADLINE_EXCEEDED"), 0);  // -1: no such series
   s.backend().Release();
   c.CloseAndReadAll();
 }
