@@ -31,10 +31,11 @@ struct EngineInput {
 };
 
 // Validates and converts. InvalidArgument naming the field for: no image, empty encoded
-// bytes, encoded bytes without a PNG/JPEG signature or readable header or declaring more
-// pixels than allowed, raw image with zero or mismatched size or unspecified format, more pixels
-// than allowed, radar floats not a multiple of 5 (6 with has_range), non-finite calibration,
-// calibration of the wrong size when radar points are given, an empty or over-long prompt.
+// bytes, encoded bytes without a PNG/JPEG signature or a readable header, raw image with
+// zero or mismatched size or unspecified format, more pixels than allowed (for encoded
+// bytes, as their header declares), radar floats not a multiple of 5 (6 with has_range),
+// non-finite calibration, calibration of the wrong size when radar points are given, an
+// empty or over-long prompt.
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out);
