@@ -26,6 +26,7 @@
 #include "server/service/pipeline.h"
 #include "server/testing/fake_backend.h"
 #include "tests/server/http_get.h"
+#include "tests/server/wait_for.h"
 
 namespace potamoi::testing {
 
@@ -33,16 +34,6 @@ namespace v1 = ::potamoi::v1;
 using server::FakeBackend;
 using server::FakeBackendOptions;
 using server::ServerConfig;
-
-// Polls `pred` every millisecond for up to `timeout`; true once it holds.
-inline bool WaitFor(const std::function<bool()>& pred, absl::Duration timeout = absl::Seconds(10)) {
-  const absl::Time end = absl::Now() + timeout;
-  while (absl::Now() < end) {
-    if (pred()) return true;
-    absl::SleepFor(absl::Milliseconds(1));
-  }
-  return pred();
-}
 
 inline v1::GroundRequest RawRequest(int w = 32, int h = 24,
                                     const std::string& prompt = "the boat") {

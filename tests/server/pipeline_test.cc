@@ -14,20 +14,13 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/testing/fake_backend.h"
+#include "tests/server/wait_for.h"
 
 namespace potamoi::server {
 namespace {
 
+using ::potamoi::testing::WaitFor;
 using ::testing::HasSubstr;
-
-bool WaitFor(const std::function<bool()>& pred, absl::Duration timeout = absl::Seconds(10)) {
-  const absl::Time end = absl::Now() + timeout;
-  while (absl::Now() < end) {
-    if (pred()) return true;
-    absl::SleepFor(absl::Milliseconds(1));
-  }
-  return pred();
-}
 
 // Every answer of every job, by the index the test gave the job.
 class Answers {
