@@ -27,23 +27,23 @@ absl::Status ValidateCalibration(const Calibration& c) {
   for (size_t i = 0; i < c.intrinsics.size(); ++i) {
     if (!std::isfinite(c.intrinsics[i])) {
       return absl::InvalidArgumentError(
-          absl::StrCat("calibration: intrinsics[", i, "] is not finite (", c.intrinsics[i], ")"));
+          absl::StrCat("calibration.intrinsics[", i, "] is not finite (", c.intrinsics[i], ")"));
     }
   }
   for (size_t i = 0; i < c.radar_to_camera.size(); ++i) {
     if (!std::isfinite(c.radar_to_camera[i])) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "calibration: radar_to_camera[", i, "] is not finite (", c.radar_to_camera[i], ")"));
+          "calibration.radar_to_camera[", i, "] is not finite (", c.radar_to_camera[i], ")"));
     }
   }
   if (Det3(c.intrinsics) == 0) {
-    return absl::InvalidArgumentError("calibration: intrinsics K (3x3) is singular");
+    return absl::InvalidArgumentError("calibration.intrinsics: K (3x3) is singular");
   }
   const auto& t = c.radar_to_camera;
   if (t[12] != 0 || t[13] != 0 || t[14] != 0 || t[15] != 1) {
     return absl::InvalidArgumentError(
-        absl::StrCat("calibration: radar_to_camera (4x4) bottom row: expected [0, 0, 0, 1], got [",
-                     t[12], ", ", t[13], ", ", t[14], ", ", t[15], "]"));
+        absl::StrCat("calibration.radar_to_camera: expected a last row [0, 0, 0, 1], got [", t[12],
+                     ", ", t[13], ", ", t[14], ", ", t[15], "]"));
   }
   return absl::OkStatus();
 }
@@ -56,18 +56,18 @@ absl::StatusOr<Calibration> MakeCalibration(std::span<const double> intrinsics,
   } else if (intrinsics.size() == 12) {
     if (intrinsics[3] != 0 || intrinsics[7] != 0 || intrinsics[11] != 0) {
       return absl::InvalidArgumentError(
-          "calibration: 3x4 projection: expected a zero fourth column ([K | 0])");
+          "calibration.intrinsics: a 3x4 projection needs a zero fourth column ([K | 0])");
     }
     for (int r = 0; r < 3; ++r) {
       for (int k = 0; k < 3; ++k) c.intrinsics[r * 3 + k] = intrinsics[r * 4 + k];
     }
   } else {
     return absl::InvalidArgumentError(absl::StrCat(
-        "calibration: intrinsics: expected 9 (3x3) or 12 (3x4) values, got ", intrinsics.size()));
+        "calibration.intrinsics: expected 9 (3x3) or 12 (3x4) values, got ", intrinsics.size()));
   }
   if (radar_to_camera.size() != 16) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "calibration: radar_to_camera: expected 16 (4x4) values, got ", radar_to_camera.size()));
+        "calibration.radar_to_camera: expected 16 (4x4) values, got ", radar_to_camera.size()));
   }
   std::copy(radar_to_camera.begin(), radar_to_camera.end(), c.radar_to_camera.begin());
   if (auto s = ValidateCalibration(c); !s.ok()) return s;

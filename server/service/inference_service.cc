@@ -1,6 +1,7 @@
 #include "server/service/inference_service.h"
 
 #include <chrono>
+#include <optional>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -52,13 +53,14 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
   void OnCancel() override {
     std::shared_ptr<JobControl> control;
+    absl::Status status =
+        CancelStatus(*context_, arrival_, service_->clock().Now(), "cancelled by the client");
     {
       absl::MutexLock lock(&mu_);
+      cancelled_ = status;
       control = control_;
     }
-    if (control == nullptr) return;
-    control->Cancel(
-        CancelStatus(*context_, arrival_, service_->clock().Now(), "cancelled by the client"));
+    if (control != nullptr) control->Cancel(status);  // else Submit cancels it once stored
   }
 
   void OnDone() override { Unref(); }
@@ -83,8 +85,13 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
     spec.prepare = [this, pipeline] { return pipeline->backend().Prepare(input_.input); };
     spec.done = [this](absl::StatusOr<JobResult> result) { Complete(std::move(result)); };
     std::shared_ptr<JobControl> control = pipeline->Submit(std::move(spec));
-    absl::MutexLock lock(&mu_);
-    control_ = std::move(control);
+    std::optional<absl::Status> cancelled;
+    {
+      absl::MutexLock lock(&mu_);
+      control_ = control;
+      cancelled = cancelled_;
+    }
+    if (cancelled.has_value()) control->Cancel(*cancelled);  // OnCancel came before control_
     return absl::OkStatus();
   }
 
@@ -92,6 +99,12 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
   void Complete(absl::StatusOr<JobResult> result) {
     const double total_ms = absl::ToDoubleMilliseconds(service_->clock().Now() - arrival_);
     absl::Status status = result.status();
+    {
+      // A job already running when the client cancelled still finishes, but the client
+      // got the cancellation, and that is what is counted.
+      absl::MutexLock lock(&mu_);
+      if (cancelled_.has_value()) status = *cancelled_;
+    }
     if (result.ok()) {
       ResponseTimings t{
           result->queue_ms, result->preprocess_ms, result->inference_ms, result->postprocess_ms,
@@ -136,6 +149,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
   absl::Mutex mu_;
   int refs_ ABSL_GUARDED_BY(mu_) = 3;  // Start, the completion, OnDone
   std::shared_ptr<JobControl> control_ ABSL_GUARDED_BY(mu_);
+  std::optional<absl::Status> cancelled_ ABSL_GUARDED_BY(mu_);  // set by OnCancel
 };
 
 }  // namespace

@@ -1,12 +1,14 @@
 #include "server/service/proto_conversion.h"
 
 #include <cmath>
+#include <span>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/strip.h"
 #include "data/image_header.h"
 #include "data/rle.h"
+#include "engine/pre/rvp_map.h"
 
 namespace potamoi::server {
 namespace {
@@ -110,32 +112,24 @@ absl::Status ToPoints(const v1::RadarPoints& radar, size_t max_points,
   return absl::OkStatus();
 }
 
-template <size_t N, typename Repeated>
-absl::Status CopyMatrix(const Repeated& values, const std::string& field,
-                        std::array<double, N>* out) {
-  if (static_cast<size_t>(values.size()) != N) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s: expected %d values, got %d", field, N, values.size()));
-  }
-  for (size_t i = 0; i < N; ++i) {
-    if (!std::isfinite(values[i])) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s[%d] is not finite", field, i));
-    }
-    (*out)[i] = values[i];
-  }
-  return absl::OkStatus();
-}
-
 bool Given(const v1::Calibration& c) {
   return c.intrinsics_size() > 0 || c.radar_to_camera_size() > 0;
 }
 
 absl::Status ToCalibration(const v1::Calibration& c, const std::string& field,
                            engine::Calibration* out) {
-  if (absl::Status s = CopyMatrix<9>(c.intrinsics(), field + ".intrinsics", &out->intrinsics);
-      !s.ok())
-    return s;
-  return CopyMatrix<16>(c.radar_to_camera(), field + ".radar_to_camera", &out->radar_to_camera);
+  // The engine's checks (lengths, finite values, a singular K, T's bottom row), so a bad
+  // calibration fails here, before queueing, and not at every frame's preprocessing.
+  absl::StatusOr<engine::Calibration> calibration = engine::pre::MakeCalibration(
+      std::span<const double>(c.intrinsics().data(), c.intrinsics_size()),
+      std::span<const double>(c.radar_to_camera().data(), c.radar_to_camera_size()));
+  if (!calibration.ok()) {
+    // The engine names the fields from "calibration"; a stream's config is "config.calibration".
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, absl::StripPrefix(calibration.status().message(), "calibration")));
+  }
+  *out = *calibration;
+  return absl::OkStatus();
 }
 
 }  // namespace

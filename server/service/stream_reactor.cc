@@ -319,7 +319,7 @@ void StreamReactor::PumpLocked(Actions& actions) {
 void StreamReactor::FinishLocked(Actions&, absl::Status status) {
   if (finished_) return;
   finished_ = true;
-  service_->metrics().Requests(Method::kGroundStream, static_cast<int>(status.code())).Increment();
+  final_status_ = status;
   if (!status.ok()) spdlog::debug("rid={} stream finished: {}", stream_id_, status.ToString());
   Finish(ToGrpcStatus(status));
 }
@@ -367,12 +367,22 @@ void StreamReactor::OnCancel() {
     const absl::Status status = CancelledCallStatus();
     actions.cancel_status = status;
     FinishLocked(actions, status);
+    // A client that cancels with nothing pending ends the reads first, so the call has
+    // already finished OK here; the client saw the cancellation, and that is what counts.
+    final_status_ = status;
   }
   Run(actions);
 }
 
 void StreamReactor::OnDone() {
   if (registered_) service_->UnregisterStream(this);
+  int code = 0;
+  {
+    absl::MutexLock lock(&mu_);
+    code = static_cast<int>(final_status_.code());
+  }
+  // Counted here, not at Finish: only now is it known whether the client got that status.
+  service_->metrics().Requests(Method::kGroundStream, code).Increment();
   service_->metrics().in_flight(Method::kGroundStream).Decrement();
   Unref();
 }

@@ -99,6 +99,7 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   absl::Status end_status_ ABSL_GUARDED_BY(mu_);  // how the call ends once read_done_ (OK)
   bool writing_ ABSL_GUARDED_BY(mu_) = false;
   bool finished_ ABSL_GUARDED_BY(mu_) = false;
+  absl::Status final_status_ ABSL_GUARDED_BY(mu_);  // what the client got; counted in OnDone
   bool shutting_down_ ABSL_GUARDED_BY(mu_) = false;
   bool registered_ = false;
   // Backpressure: with this many frames unanswered or unwritten (a client that sends but

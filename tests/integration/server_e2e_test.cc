@@ -111,6 +111,18 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
          for (int i = 0; i < 5; ++i) r.mutable_radar()->add_packed(1);
        },
        "calibration: required"},
+      {"singular intrinsics",
+       [](auto& r) {
+         for (int i = 0; i < 9; ++i) r.mutable_calibration()->add_intrinsics(0);
+         for (int i = 0; i < 16; ++i) r.mutable_calibration()->add_radar_to_camera(i % 5 == 0);
+       },
+       "calibration.intrinsics: K (3x3) is singular"},
+      {"short radar_to_camera",
+       [](auto& r) {
+         for (int i = 0; i < 9; ++i) r.mutable_calibration()->add_intrinsics(i % 4 == 0);
+         for (int i = 0; i < 12; ++i) r.mutable_calibration()->add_radar_to_camera(i % 5 == 0);
+       },
+       "calibration.radar_to_camera: expected 16 (4x4) values, got 12"},
       {"bad threshold", [](auto& r) { r.mutable_options()->set_score_threshold(1.5); },
        "options.score_threshold"},
       {"bad mask threshold", [](auto& r) { r.mutable_options()->set_mask_threshold(1); },
@@ -285,6 +297,33 @@ TEST(ServerE2E, CancelJustBeforeTheDeadlineCountsAsDeadline) {
             1);
   s.backend().Release();
   ASSERT_TRUE(blocker.Wait());
+}
+
+// A request already running when its client cancels still finishes on the server, but
+// the client got CANCELLED, and that is what the metric counts.
+TEST(ServerE2E, CancelWhileRunningCountsAsCancelled) {
+  InProcessServer s;
+  s.backend().Hold();
+  AsyncGround running, next;
+  running.request = RawRequest();
+  running.Start(s.stub());
+  s.backend().AwaitBatchesStarted(1);
+  running.context.TryCancel();
+  ASSERT_TRUE(running.Wait());
+  EXPECT_EQ(running.status.error_code(), Code::CANCELLED);
+  // Same connection: the next call's headers follow the cancel, so once it is queued the
+  // server has seen the cancel.
+  next.request = RawRequest();
+  next.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 2; }));
+  s.backend().Release();
+  ASSERT_TRUE(next.Wait());
+  EXPECT_TRUE(next.status.ok()) << next.status.error_message();
+  EXPECT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(),
+                       "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}") == 1;
+  }));
+  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_requests_total{code=\"OK\",method=\"Ground\"}"), 1);
 }
 
 TEST(ServerE2E, ShedsRequestThatCannotMeetItsDeadline) {
@@ -556,6 +595,27 @@ TEST(ServerE2E, StreamCancelledAtItsDeadlineCountsAsDeadline) {
   c.CloseAndReadAll();
 }
 
+// A vessel that is done cancels its stream with every frame answered: the reads end
+// before gRPC reports the cancel, and the stream still counts as CANCELLED, not OK.
+TEST(ServerE2E, StreamCancelledWhileIdleCountsAsCancelled) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 4));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  v1::StreamResponse answer;
+  ASSERT_TRUE(c.Read(&answer));
+  ASSERT_EQ(answer.status_code(), 0);
+  c.Cancel();
+  c.CloseAndReadAll();
+  EXPECT_EQ(c.status().error_code(), Code::CANCELLED);
+  ASSERT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(),
+                       "potamoi_requests_total{code=\"CANCELLED\",method=\"GroundStream\"}") == 1;
+  }));
+  EXPECT_LE(MetricValue(s.Scrape(), "potamoi_requests_total{code=\"OK\",method=\"GroundStream\"}"),
+            0);
+}
+
 TEST(ServerE2E, StreamMustStartWithConfig) {
   InProcessServer s;
   StreamClient c(s.stub());
@@ -599,6 +659,26 @@ TEST(ServerE2E, StreamConfigWithABlankPromptIsRefused) {
   EXPECT_TRUE(answers.empty());
   EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
   EXPECT_THAT(c.status().error_message(), HasSubstr("config.prompt: must contain some text"));
+}
+
+// A calibration the engine would refuse at every frame is refused once, in the config.
+TEST(ServerE2E, StreamConfigWithASingularCalibrationIsRefused) {
+  InProcessServer s;
+  grpc::ClientContext ctx;
+  auto rw = s.stub().GroundStream(&ctx);
+  v1::StreamRequest config;
+  config.mutable_config()->set_prompt("boat");
+  v1::Calibration* calibration = config.mutable_config()->mutable_calibration();
+  for (int i = 0; i < 9; ++i) calibration->add_intrinsics(i < 3 ? 1 : 0);  // rows 2-3 zero
+  for (int i = 0; i < 16; ++i) calibration->add_radar_to_camera(i % 5 == 0);
+  rw->Write(config);
+  rw->WritesDone();
+  v1::StreamResponse answer;
+  EXPECT_FALSE(rw->Read(&answer));
+  const grpc::Status status = rw->Finish();
+  EXPECT_EQ(status.error_code(), Code::INVALID_ARGUMENT);
+  EXPECT_THAT(status.error_message(),
+              HasSubstr("config.calibration.intrinsics: K (3x3) is singular"));
 }
 
 // A second config, or an empty message, ends the stream with INVALID_ARGUMENT, but only
@@ -762,6 +842,9 @@ TEST(ServerE2E, MetricsAgreeWithRequestsSent) {
   v1::ModelInfo info;
   ASSERT_TRUE(s.stub().GetModelInfo(&ctx, {}, &info).ok());
 
+  ASSERT_TRUE(WaitFor([&] {  // a stream is counted in OnDone, just after the client sees it end
+    return MetricValue(s.Scrape(), "potamoi_requests_in_flight{method=\"GroundStream\"}") == 0;
+  }));
   const std::string m = s.Scrape();
   EXPECT_EQ(MetricValue(m, "potamoi_requests_total{code=\"OK\",method=\"Ground\"}"), kOk);
   EXPECT_EQ(MetricValue(m, "potamoi_requests_total{code=\"INVALID_ARGUMENT\",method=\"Ground\"}"),
@@ -776,9 +859,6 @@ TEST(ServerE2E, MetricsAgreeWithRequestsSent) {
   EXPECT_EQ(MetricValue(m, "potamoi_preprocess_duration_seconds_count"), kOk + kFrames);
   EXPECT_EQ(MetricValue(m, "potamoi_inference_energy_joules_count"), kOk + kFrames);
   EXPECT_EQ(MetricValue(m, "potamoi_requests_in_flight{method=\"Ground\"}"), 0);
-  EXPECT_TRUE(WaitFor([&] {  // OnDone runs just after the client sees the status
-    return MetricValue(s.Scrape(), "potamoi_requests_in_flight{method=\"GroundStream\"}") == 0;
-  }));
   EXPECT_EQ(MetricValue(m, "potamoi_prompt_cache_misses_total"), 2) << "two distinct prompts";
   EXPECT_EQ(MetricValue(m, "potamoi_prompt_cache_hits_total"), kOk + kFrames - 2);
   EXPECT_GT(MetricValue(m, "potamoi_process_resident_memory_bytes"), -1);
