@@ -105,7 +105,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
       absl::MutexLock lock(&mu_);
       if (cancelled_.has_value()) status = *cancelled_;
     }
-    if (result.ok()) {
+    if (status.ok()) {  // a cancelled call's response is never sent: no masks to encode
       ResponseTimings t{
           result->queue_ms, result->preprocess_ms, result->inference_ms, result->postprocess_ms,
           total_ms,         result->batch_size};
