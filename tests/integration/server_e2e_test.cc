@@ -616,6 +616,50 @@ TEST(ServerE2E, StreamCancelledWhileIdleCountsAsCancelled) {
             0);
 }
 
+// The drain stops a stream's reads: the frame already queued is answered, at most the one
+// read already under way is refused, and what the client sends later is never read, so a
+// vessel that keeps sending cannot hold the call open.
+TEST(ServerE2E, StreamStopsReadingWhenTheDrainBegins) {
+  InProcessServer s;
+  s.backend().Hold();
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 1; }));
+  s.service().BeginShutdown();
+  for (uint64_t seq = 2; seq <= 6; ++seq) c.Send(RawFrame(seq));  // may fail once finished
+  s.backend().Release();
+  auto answers = c.CloseAndReadAll();
+  ASSERT_GE(answers.size(), 1u);
+  ASSERT_LE(answers.size(), 2u) << "frames sent after the drain began were read";
+  EXPECT_EQ(answers[0].sequence(), 1u);
+  EXPECT_EQ(answers[0].status_code(), 0) << answers[0].status_message();
+  if (answers.size() == 2) {
+    EXPECT_EQ(answers[1].sequence(), 2u);
+    EXPECT_EQ(answers[1].status_code(), static_cast<int>(Code::UNAVAILABLE));
+  }
+  EXPECT_EQ(c.status().error_code(), Code::UNAVAILABLE);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("shutting down"));
+}
+
+TEST(ServerE2E, IdleStreamEndsUnavailableWhenTheDrainBegins) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  v1::StreamResponse answer;
+  ASSERT_TRUE(c.Read(&answer));
+  s.service().BeginShutdown();
+  EXPECT_FALSE(c.Read(&answer)) << "no answer without a frame";
+  EXPECT_TRUE(c.CloseAndReadAll().empty());
+  EXPECT_EQ(c.status().error_code(), Code::UNAVAILABLE);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("shutting down"));
+  StreamClient late(s.stub());
+  late.Config(v1::DROP_POLICY_QUEUE);
+  EXPECT_TRUE(late.CloseAndReadAll().empty());
+  EXPECT_EQ(late.status().error_code(), Code::UNAVAILABLE) << "no new streams while draining";
+}
+
 TEST(ServerE2E, StreamMustStartWithConfig) {
   InProcessServer s;
   StreamClient c(s.stub());
