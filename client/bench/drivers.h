@@ -48,6 +48,16 @@ class Driver {
   Driver(rpc::Connection& conn, const Workload& w, const LoadOptions& o, Recorder& rec)
       : conn_(conn), workload_(w), options_(o), recorder_(rec), budget_(o.max_requests) {}
 
+  // Takes one request of the budget, counted outstanding from this moment, so that
+  // finished() cannot turn true between the take and the send. The caller decrements
+  // outstanding_ when the request is answered, or when it gives the request up unsent.
+  bool Reserve() {
+    ++outstanding_;
+    if (budget_.TryTake()) return true;
+    --outstanding_;
+    return false;
+  }
+
   rpc::Connection& conn_;
   const Workload& workload_;
   const LoadOptions& options_;

@@ -74,7 +74,11 @@ class StreamDriverBase : public Driver {
     std::erase(live_, s);
   }
   void StopAndJoin() {
-    stop_ = true;
+    {
+      // Under mu_, as SleepUntil tests stop_ under it: the notify cannot be missed.
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
     cv_.notify_all();
     const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                           std::chrono::duration<double>(options_.drain_s));
@@ -123,10 +127,9 @@ class ClosedStreamDriver : public StreamDriverBase {
       bool in_flight = false;  // `rec` was sent and not answered
       RequestRecord rec;
       uint64_t sequence = 1;
-      while (!broken && !stop_.load() && budget_.TryTake()) {
+      while (!broken && !stop_.load() && Reserve()) {
         rec = RequestRecord{};
         rec.scheduled = rec.sent = Clock::now();
-        ++outstanding_;
         ++sent_;
         in_flight = true;
         v1::StreamResponse resp;
@@ -170,7 +173,12 @@ class OpenStreamDriver : public StreamDriverBase {
       // RunLevel has validated rate and arrivals.
       auto schedule =
           ArrivalSchedule::Create(spec_.arrivals, spec_.rate / streams, options_.seed + i);
-      threads_.emplace_back([this, i, s = *std::move(schedule)]() mutable { Work(i, s); });
+      // Stream i starts i/rate later, so that constant arrivals interleave evenly across
+      // the streams instead of all streams sending at the same instants.
+      const auto phase = std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double>(i / spec_.rate));
+      threads_.emplace_back(
+          [this, i, phase, s = *std::move(schedule)]() mutable { Work(i, phase, s); });
     }
   }
   void Stop() override { StopAndJoin(); }
@@ -181,24 +189,44 @@ class OpenStreamDriver : public StreamDriverBase {
     std::map<uint64_t, RequestRecord> by_sequence ABSL_GUARDED_BY(mu);
   };
 
-  void Work(int stream, ArrivalSchedule& schedule) {
+  // Sends on one stream after another: a stream that fails (refused config, server
+  // restart) is recorded and reopened after a pause, as the closed loop does, so that a
+  // broken stream shows as errors rather than as a silent stream.
+  void Work(int stream, Clock::duration phase, ArrivalSchedule& schedule) {
+    const Clock::time_point t0 = Clock::now() + phase;
+    uint64_t frame_index = static_cast<uint64_t>(stream);
+    while (!stop_.load() && !budget_.spent()) {
+      if (RunSession(t0, schedule, frame_index)) return;
+      if (!SleepUntil(Clock::now() + std::chrono::milliseconds(100))) return;
+    }
+  }
+
+  // One stream until Stop or the budget ends it (true) or it breaks (false).
+  bool RunSession(Clock::time_point t0, ArrivalSchedule& schedule, uint64_t& frame_index) {
     StreamSession session(conn_);
     Register(&session);
     Pending pending;
     const size_t max_pending =
         static_cast<size_t>(std::max(1, options_.max_inflight / std::max(1, spec_.concurrency)));
     std::thread reader([&] { Read(session, pending); });
-    const Clock::time_point t0 = Clock::now();
-    uint64_t sequence = 1, frame_index = static_cast<uint64_t>(stream);
+    const Clock::time_point opened = Clock::now();
+    uint64_t sequence = 1;
     bool ok = session.Open(workload_.stream_config);
-    while (ok && !stop_.load()) {
+    bool ended = false;  // by Stop or the budget, not by a failure
+    while (ok) {
       const auto scheduled = t0 + std::chrono::duration_cast<Clock::duration>(
                                       std::chrono::duration<double>(schedule.Next()));
-      if (!SleepUntil(scheduled)) break;
+      if (!SleepUntil(scheduled)) {
+        ended = true;
+        break;
+      }
       while (!stop_.load() && PendingCount(pending) >= max_pending) {
         std::this_thread::sleep_for(std::chrono::microseconds(200));
       }
-      if (stop_.load() || !budget_.TryTake()) break;
+      if (stop_.load() || !Reserve()) {
+        ended = true;
+        break;
+      }
       RequestRecord rec;
       rec.scheduled = scheduled;
       rec.sent = Clock::now();
@@ -207,7 +235,6 @@ class OpenStreamDriver : public StreamDriverBase {
         std::lock_guard<std::mutex> lock(pending.mu);
         pending.by_sequence[sequence] = rec;
       }
-      ++outstanding_;
       ++sent_;
       ok = session.Send(FrameAt(frame_index++), sequence++);
     }
@@ -217,12 +244,24 @@ class OpenStreamDriver : public StreamDriverBase {
     const grpc::Status st = session.Finish();
     // Frames never answered fail with the stream's status.
     std::lock_guard<std::mutex> lock(pending.mu);
+    const bool none_pending = pending.by_sequence.empty();
     for (auto& [seq, rec] : pending.by_sequence) {
       rec.done = Clock::now();
       rec.status_code = st.ok() ? grpc::StatusCode::CANCELLED : st.error_code();
       recorder_.Add(rec);
       --outstanding_;
     }
+    if (ended) return true;
+    if (none_pending && !st.ok()) {
+      // The stream failed with no frame of ours waiting (its config was refused, say):
+      // the attempt itself is the error.
+      RequestRecord rec;
+      rec.scheduled = rec.sent = opened;
+      rec.done = Clock::now();
+      rec.status_code = st.error_code();
+      recorder_.Add(rec);
+    }
+    return false;
   }
 
   void Read(StreamSession& session, Pending& pending) {

@@ -37,9 +37,9 @@ class ClosedUnaryDriver : public Driver {
   // As the open loop: the calls still out get drain_s, then are cancelled (a blocking
   // call without a deadline would otherwise hold the level past its time bound).
   void Stop() override {
-    stop_ = true;
     {
       std::unique_lock<std::mutex> lock(mu_);
+      stop_ = true;
       const auto drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                   std::chrono::duration<double>(options_.drain_s));
       idle_.wait_until(lock, drain_until, [this] { return live_.empty(); });
@@ -50,7 +50,7 @@ class ClosedUnaryDriver : public Driver {
 
  private:
   void Work() {
-    while (!stop_.load() && budget_.TryTake()) {
+    while (!stop_.load() && Reserve()) {
       const uint64_t i = next_.fetch_add(1);
       const v1::GroundRequest& req = workload_.requests[i % workload_.requests.size()];
       grpc::ClientContext ctx;
@@ -59,12 +59,14 @@ class ClosedUnaryDriver : public Driver {
         // Under mu_, so that Stop either sees this call (and can cancel it) or this
         // worker sees the stop.
         std::lock_guard<std::mutex> lock(mu_);
-        if (stop_.load()) return;
+        if (stop_.load()) {
+          --outstanding_;
+          return;
+        }
         live_.insert(&ctx);
       }
       v1::GroundResponse resp;
       RequestRecord rec;
-      ++outstanding_;
       ++sent_;
       rec.scheduled = rec.sent = Clock::now();
       const grpc::Status s = conn_.NextStub()->Ground(&ctx, req, &resp);
@@ -100,7 +102,12 @@ class OpenUnaryDriver : public Driver {
   }
 
   void Stop() override {
-    stop_ = true;
+    {
+      // Under mu_: the dispatcher tests stop_ under it before it waits, so the notify
+      // cannot fall between its test and its wait.
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
     cv_.notify_all();
     dispatcher_.join();
     std::unique_lock<std::mutex> lock(mu_);
@@ -136,7 +143,7 @@ class OpenUnaryDriver : public Driver {
         });
         if (stop_.load()) return;
       }
-      if (!budget_.TryTake()) return;
+      if (!Reserve()) return;
       Send(workload_.requests[i++ % workload_.requests.size()], scheduled);
     }
   }
@@ -149,7 +156,6 @@ class OpenUnaryDriver : public Driver {
       std::lock_guard<std::mutex> lock(mu_);
       in_flight_.insert(call);
     }
-    ++outstanding_;
     ++sent_;
     call->rec.sent = Clock::now();
     if (call->rec.sent - scheduled > std::chrono::milliseconds(1)) ++late_;

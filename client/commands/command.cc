@@ -111,8 +111,14 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
 }
 
 absl::StatusOr<std::unique_ptr<rpc::Connection>> Connect(const GlobalOptions& global, int wait_ms) {
-  POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> c,
-                                  rpc::Connection::Create(global.connection));
+  absl::StatusOr<std::unique_ptr<rpc::Connection>> created =
+      rpc::Connection::Create(global.connection);
+  // Create refuses flag combinations (--cert without --key, --ca without --tls) with
+  // INVALID_ARGUMENT before it connects: usage errors, exit 2.
+  if (absl::IsInvalidArgument(created.status())) {
+    return UsageError(std::string(created.status().message()));
+  }
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> c, std::move(created));
   // --wait-ready-ms, when given, is the whole bound on waiting for the server (a daemon
   // still starting is not listening yet).
   if (global.wait_ready_ms > 0) wait_ms = 0;

@@ -93,6 +93,9 @@ class StreamCommand : public Command {
     cv_.notify_all();
     v1::StreamResponse resp;
     size_t answered = 0;
+    // Overlays are drawn after the stream: drawing between reads would delay the next
+    // answers and add to their measured latency.
+    std::vector<std::pair<const FrameRecord*, v1::GroundResponse>> to_draw;
     while (answered < total && rw->Read(&resp)) {
       const Clock::time_point done = Clock::now();
       if (resp.sequence() == 0 || resp.sequence() > total) continue;
@@ -100,10 +103,7 @@ class StreamCommand : public Command {
       ++answered;
       if (!quiet_) PrintFrame(r, inputs[r.input]);
       if (!overlay_dir_.empty() && r.status_code == 0 && !r.dropped) {
-        const std::string name = absl::StrCat(r.sequence, "_", inputs[r.input].id, ".png");
-        absl::Status s = WriteOverlay(std::filesystem::path(overlay_dir_) / name, inputs[r.input],
-                                      resp.result());
-        if (!s.ok()) std::cerr << "stream: overlay " << name << ": " << s << "\n";
+        to_draw.emplace_back(&r, std::move(*resp.mutable_result()));
       }
     }
     {
@@ -118,6 +118,12 @@ class StreamCommand : public Command {
     // INVALID_ARGUMENT or UNAUTHENTICATED into CANCELLED).
     const grpc::Status st = rw->Finish();
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    for (const auto& [r, result] : to_draw) {
+      const std::string name = absl::StrCat(r->sequence, "_", inputs[r->input].id, ".png");
+      absl::Status s =
+          WriteOverlay(std::filesystem::path(overlay_dir_) / name, inputs[r->input], result);
+      if (!s.ok()) std::cerr << "stream: overlay " << name << ": " << s << "\n";
+    }
     PrintSummary(seconds);
     POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
     if (!st.ok() && answered < total) return FromGrpc(st, "GroundStream");
@@ -225,6 +231,12 @@ class StreamCommand : public Command {
       }
     }
     summary_ = bench::ComputePercentiles(lat);
+    counts_ = {.answered = answered,
+               .ok = static_cast<int64_t>(lat.size()),
+               .dropped = dropped,
+               .errors = errors,
+               .unanswered = unanswered,
+               .fps_out = seconds > 0 ? lat.size() / seconds : 0};
     output::Table t({"frames", "answered", "ok", "dropped", "errors", "unanswered", "fps out",
                      "p50 ms", "p90 ms", "p99 ms", "max ms"});
     t.AddRow({std::to_string(records_.size()), std::to_string(answered), std::to_string(lat.size()),
@@ -254,6 +266,13 @@ class StreamCommand : public Command {
     nlohmann::ordered_json j = {{"fps", fps_},
                                 {"drop_policy", drop_policy_},
                                 {"seconds", seconds},
+                                {"frames_sent", records_.size()},
+                                {"answered", counts_.answered},
+                                {"ok", counts_.ok},
+                                {"dropped", counts_.dropped},
+                                {"errors", counts_.errors},
+                                {"unanswered", counts_.unanswered},
+                                {"fps_out", counts_.fps_out},
                                 {"latency_ms",
                                  {{"p50", summary_.p50},
                                   {"p90", summary_.p90},
@@ -266,7 +285,14 @@ class StreamCommand : public Command {
     return absl::OkStatus();
   }
 
+  // The summary table's counts, kept for --json.
+  struct Counts {
+    int64_t answered = 0, ok = 0, dropped = 0, errors = 0, unanswered = 0;
+    double fps_out = 0;
+  };
+
   double fps_ = 5;
+  Counts counts_;
   std::string drop_policy_ = "latest", overlay_dir_, json_, inputs_description_;
   unsigned max_queued_ = 0;
   int count_ = 0;

@@ -4,7 +4,8 @@
 //   * each sample is one COCO "image"; its detections are sorted by score (stable, so
 //     equal scores keep their input order) and cut to max_dets;
 //   * at each IoU threshold detections are matched greedily in that order, each to the
-//     unmatched ground-truth box with the highest IoU >= threshold (ties: the first one);
+//     unmatched ground-truth box with the highest IoU >= threshold (ties: the last one, as
+//     pycocotools keeps any IoU >= its running best);
 //   * detections of all samples are then merged (stable sort by score over the
 //     concatenation in sample order), precision is made monotone from the right and read
 //     at the 101 recall thresholds with searchsorted(side="left");

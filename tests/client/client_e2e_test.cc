@@ -484,7 +484,9 @@ TEST_F(ClientE2E, FlagCombinationsAreUsageErrors) {
            {"bench --dataset " + ds + " --rate 0", "--rate: "},
            {"bench --synthetic 2 --synth-width 8", "--synth-width/--synth-height"},
            {"bench --dataset " + ds + " --mode stream -r 5 --streams 4 --max-inflight 2",
-            "exceeds --max-inflight 2"}}) {
+            "exceeds --max-inflight 2"},
+           {"--ca ca.pem info", "--ca, --cert and --key need --tls"},
+           {"--tls --cert c.pem info", "--cert and --key must be given together"}}) {
     Result r = Shell(dead_client + " " + args);
     EXPECT_EQ(r.rc, 2) << args << ": " << r.err;
     EXPECT_NE(r.err.find(message), std::string::npos) << args << ": " << r.err;

@@ -89,6 +89,37 @@ TEST(RunLevel, ClosedLoopCountsErrorsAndStopsAtTheRequestBound) {
   EXPECT_FALSE(r->stable);
 }
 
+// The budget is taken and counted outstanding in one step: the level cannot end between
+// the last take and its send, one request short.
+TEST(RunLevel, ClosedLoopSendsExactlyTheRequestBound) {
+  auto conn = DeadConnection();
+  LoadOptions o = Short();
+  o.max_duration_s = 10;
+  for (int concurrency : {1, 3}) {
+    o.max_requests = 25;
+    absl::StatusOr<LevelResult> r =
+        RunLevel(*conn, OneRequest(), LevelSpec::Closed(concurrency), o);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->sent, 25) << "concurrency " << concurrency;
+  }
+}
+
+// An open-loop stream that cannot open is retried and its failures counted: it used to
+// stop silently, and every window read 0 requests, 0 errors.
+TEST(RunLevel, OpenLoopStreamsThatFailAreCountedAndReopened) {
+  auto conn = DeadConnection();
+  LoadOptions o = Short();
+  o.streaming = true;
+  absl::StatusOr<LevelResult> r =
+      RunLevel(*conn, OneRequest(), LevelSpec::Open(20, "constant", 2), o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
+  EXPECT_EQ(r->summary.ok, 0);
+  // Two streams, one attempt each per 100 ms pause, over three 0.2 s windows.
+  EXPECT_GE(r->summary.errors.count("UNAVAILABLE"), 1u);
+  EXPECT_GE(r->summary.errors.at("UNAVAILABLE"), 4);
+}
+
 // A loopback port whose kernel accepts connections that nobody ever speaks HTTP/2 on:
 // calls to it wait for the connection (gRPC's connect timeout is 20 s) until cancelled.
 class SilentListener {
