@@ -1,6 +1,7 @@
 // `potamoi-client bench`: a load test. Closed-loop concurrency sweeps or open-loop fixed
 // rates, unary or stream; warm-up, measurement windows until stable, bounded by time and
 // request count; a table on stdout and optional CSV / JSON / PNG plot files.
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 
@@ -97,7 +98,7 @@ class BenchCommand : public Command {
     const bench::Workload workload = BuildWorkload(inputs);
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn,
                                     Connect(global, global.connection.connect_timeout_ms));
-    PrintHeader(*conn);
+    POTAMOI_CLIENT_RETURN_IF_ERROR(PrintHeader(*conn));
 
     output::ProgressBar bar(!no_progress_ && output::ProgressBar().enabled());
     std::vector<bench::LevelResult> results;
@@ -145,9 +146,14 @@ class BenchCommand : public Command {
   bench::Workload BuildWorkload(const std::vector<rpc::FrameInput>& inputs) const {
     bench::Workload w;
     const v1::GroundOptions options = ToGroundOptions(flags_);
+    // Each stream starts at its own frame, so "send the prompt when it changes" has no
+    // single order: frames carry their prompt unless every input shares the config's.
+    const bool one_prompt =
+        std::all_of(inputs.begin(), inputs.end(),
+                    [&](const rpc::FrameInput& in) { return in.prompt == inputs.front().prompt; });
     for (const rpc::FrameInput& in : inputs) {
       if (load_.streaming) {
-        w.frames.push_back(rpc::BuildFrame(in, 0, 0, /*with_prompt=*/false));
+        w.frames.push_back(rpc::BuildFrame(in, 0, 0, /*with_prompt=*/!one_prompt));
       } else {
         w.requests.push_back(rpc::BuildGroundRequest(in, options));
       }
@@ -167,11 +173,19 @@ class BenchCommand : public Command {
     return w;
   }
 
-  void PrintHeader(rpc::Connection& conn) {
+  // A server that refuses our credentials would fail every request of every level: stop
+  // before the sweep. Other failures (not serving yet, overloaded) are what bench measures.
+  absl::Status PrintHeader(rpc::Connection& conn) {
     v1::ModelInfo info;
     grpc::ClientContext ctx;
     conn.ConfigureContext(&ctx, std::chrono::system_clock::now() + std::chrono::seconds(5));
-    const bool have_info = conn.stub(0)->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info).ok();
+    const grpc::Status info_status =
+        conn.stub(0)->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info);
+    if (info_status.error_code() == grpc::StatusCode::UNAUTHENTICATED ||
+        info_status.error_code() == grpc::StatusCode::PERMISSION_DENIED) {
+      return FromGrpc(info_status, "GetModelInfo");
+    }
+    const bool have_info = info_status.ok();
     model_ = have_info ? absl::StrCat(info.name(), " ", info.version()) : "unknown";
     std::cout << "bench: " << absl::StrJoin(conn.options().targets, ", ") << "  model " << model_;
     if (have_info)
@@ -185,6 +199,7 @@ class BenchCommand : public Command {
               << load_.max_windows << "), level bound " << load_.max_duration_s << " s";
     if (load_.max_requests > 0) std::cout << " / " << load_.max_requests << " requests";
     std::cout << "\n\n";
+    return absl::OkStatus();
   }
 
   absl::Status WriteFiles(const std::vector<bench::LevelResult>& results) const {

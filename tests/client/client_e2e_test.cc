@@ -580,6 +580,12 @@ TEST_F(ClientE2E, TlsAndBearerToken) {
             " --split train --fps 100 -q");
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
+  // A bench whose every request would be refused stops before its sweep.
+  r = Shell(base + " --token wrong bench --dataset " + Quote(dataset().string()) +
+            " --split train -c 1 --max-duration-s 5 --no-progress");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("level"), std::string::npos) << r.out;
   // Plaintext against a TLS port does not get through.
   r = Shell("timeout 60 " + Quote(client_.string()) + " --target localhost:" +
             std::to_string(port) + " --token s3cret --retries 1 --deadline-ms 3000 info");
