@@ -2,7 +2,7 @@
 // its own members) and runs with the global connection options once parsing is done.
 //
 // Usage (client/main.cc):
-//   std::vector<std::unique_ptr<Command>> commands = MakeCommands();
+//   std::vector<std::unique_ptr<Command>> commands;  // MakeGroundCommand(), ..., MakeInfoCommand()
 //   for (auto& c : commands) c->Register(app);
 //   ... app.parse(argc, argv); the selected command's Run(global) ...
 //
