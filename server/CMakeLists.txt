@@ -26,7 +26,8 @@ potamoi_cc_library(NAME server_config
   DEPS potamoi::data absl::status absl::statusor absl::strings CLI11::CLI11 spdlog::spdlog)
 
 # The gRPC-facing layer needs the generated API, data/ for RLE mask strings, and
-# engine_pre for the engine's own calibration checks (so a bad one fails before queueing).
+# engine_pre and engine_tokenizer for the engine's own calibration and prompt checks (so a
+# bad one fails before queueing).
 if(TARGET potamoi::proto AND TARGET potamoi::data)
   potamoi_cc_library(NAME server_service
     SRCS service/status_conversion.cc service/proto_conversion.cc service/worker_pool.cc
@@ -34,6 +35,7 @@ if(TARGET potamoi::proto AND TARGET potamoi::data)
          service/grpc_server.cc
     DEPS potamoi::server_batcher potamoi::server_metrics potamoi::server_power
          potamoi::server_config potamoi::proto potamoi::data potamoi::engine_pre
+         potamoi::engine_tokenizer
          gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::synchronization absl::time
          spdlog::spdlog)

@@ -44,6 +44,11 @@ void JobControl::Cancel(const absl::Status& status) {
   // Set the flag first: a worker that enqueues after this point sees it and cancels
   // its own request, so one of the two Cancel calls finds it queued.
   if (batcher_ != nullptr) batcher_->Cancel(id_, status);
+  // Still waiting for preprocessing: run its task here, where it sees the flag and ends
+  // the job at once, rather than leave it holding a place in the bounded queue.
+  if (prep_pool_ != nullptr) {
+    if (std::function<void()> task = prep_pool_->Take(id_)) task();
+  }
 }
 
 absl::Status JobControl::cancel_status() const {
@@ -147,6 +152,7 @@ InferencePipeline::~InferencePipeline() {
 std::shared_ptr<JobControl> InferencePipeline::Submit(JobSpec spec) {
   auto control = std::make_shared<JobControl>(next_id_.fetch_add(1));
   control->batcher_ = batcher_.get();
+  control->prep_pool_ = prep_pool_.get();
   auto job = std::make_unique<Job>(control->id(), std::move(spec), control);
   job->submitted = clock_->Now();
   if (!accepting_.load()) {
@@ -156,7 +162,8 @@ std::shared_ptr<JobControl> InferencePipeline::Submit(JobSpec spec) {
   // The task owns the job through a shared_ptr: std::function must be copyable.
   auto holder = std::make_shared<std::unique_ptr<Job>>(std::move(job));
   preparing_.fetch_add(1);
-  if (!prep_pool_->TrySubmit([this, holder] { PrepareAndEnqueue(std::move(*holder)); })) {
+  if (!prep_pool_->TrySubmit([this, holder] { PrepareAndEnqueue(std::move(*holder)); },
+                             control->id())) {
     preparing_.fetch_sub(1);
     // The pool also refuses once Stop() has stopped it.
     (*holder)->Finish(!accepting_.load()
@@ -185,6 +192,8 @@ void InferencePipeline::PrepareAndEnqueue(std::unique_ptr<Job> job) {
     sample = job->spec.prepare();
   } catch (const std::exception& e) {
     sample = absl::InternalError(absl::StrCat("preprocessing threw: ", e.what()));
+  } catch (...) {
+    sample = absl::InternalError("preprocessing threw a non-standard exception");
   }
   if (!sample.ok()) return job->Finish(sample.status());
   job->sample = std::move(*sample);
@@ -242,6 +251,8 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     outputs = backend_->Run(batch.instance, samples, run_options);
   } catch (const std::exception& e) {
     outputs = absl::InternalError(absl::StrCat("engine threw: ", e.what()));
+  } catch (...) {
+    outputs = absl::InternalError("engine threw a non-standard exception");
   }
   const absl::Time end = clock_->Now();
   const double joules = power_ != nullptr ? power_->EndBatch(token) : 0.0;

@@ -74,7 +74,9 @@ class JobControl {
   std::atomic<bool> cancelled_{false};
   mutable absl::Mutex mu_;
   absl::Status status_ ABSL_GUARDED_BY(mu_);
-  batcher::DynamicBatcher* batcher_ = nullptr;  // set before the control is handed out
+  // Set before the control is handed out.
+  batcher::DynamicBatcher* batcher_ = nullptr;
+  WorkerPool* prep_pool_ = nullptr;
 };
 
 struct PipelineOptions {

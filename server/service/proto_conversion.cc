@@ -9,6 +9,7 @@
 #include "data/image_header.h"
 #include "data/rle.h"
 #include "engine/pre/rvp_map.h"
+#include "engine/tokenizer/normalizer.h"
 
 namespace potamoi::server {
 namespace {
@@ -158,6 +159,19 @@ absl::Status CheckPrompt(const std::string& prompt, const std::string& field,
   if (chars > limits.max_prompt_chars) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: %d characters exceeds the limit of %d",
                                                       field, chars, limits.max_prompt_chars));
+  }
+  // The engine's own normalisation: a prompt of other spaces (U+3000, \v), control or
+  // combining characters is blank to the model too, and is refused here, before it can
+  // replace a stream's prompt or supersede its waiting frame.
+  std::string normalized;
+  if (!engine::tokenizer::NormalizeAlbertText(prompt, &normalized)) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": not valid UTF-8"));
+  }
+  if (normalized.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field,
+                     ": must contain some text, got only spaces, control or combining "
+                     "characters"));
   }
   return absl::OkStatus();
 }

@@ -187,18 +187,8 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         service_->metrics().stream_frames_dropped_queue_full().Increment();
         AnswerLocked(slot, absl::ResourceExhaustedError(absl::StrFormat(
                                "stream queue is full: %d frames waiting (max_queued_frames %d)",
-                               max_queued_, max_queued_)));
+                               waiting(), max_queued_)));
       } else {
-        if (policy_ == v1::DROP_POLICY_LATEST_ONLY) {
-          for (auto& s : slots_) {
-            if (s.get() == slot || s->state != Slot::State::kWaiting || s->superseded) continue;
-            s->superseded = true;
-            s->superseded_by = slot->sequence;
-            if (s->control) actions.cancel.push_back(s->control);
-          }
-          actions.cancel_status =
-              absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
-        }
         submit = true;
         ++refs_;
         spec.priority = batcher::Priority::kStream;
@@ -209,6 +199,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         spec.prepare = [pipeline, slot] { return pipeline->backend().Prepare(slot->input->input); };
         spec.on_start = [this, slot] {
           absl::MutexLock lock(&mu_);
+          slot->ran = true;
           if (slot->state == Slot::State::kWaiting) slot->state = Slot::State::kRunning;
         };
         spec.done = [this, slot](absl::StatusOr<JobResult> r) { OnFrameDone(slot, std::move(r)); };
@@ -227,13 +218,22 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
     absl::MutexLock lock(&mu_);
     slot->control = control;
     slot->submitting = false;
-    // Superseded, or the call cancelled, while the control was not yet stored.
-    if (slot->state == Slot::State::kWaiting && (slot->superseded || finished_)) {
+    const bool refused = slot->state == Slot::State::kReady && slot->answer.status_code() != 0;
+    if (slot->state == Slot::State::kWaiting && finished_) {
+      // The call was cancelled while the control was not yet stored.
       actions.cancel = {control};
+      actions.cancel_status = CancelledCallStatus();
+    } else if (policy_ == v1::DROP_POLICY_LATEST_ONLY && !refused && !finished_) {
+      // Only now that this frame is accepted do the older waiting ones make way: a frame
+      // the pipeline refuses (its queue full) must not cost the stream the frame it had.
+      for (auto& s : slots_) {
+        if (s.get() == slot || s->state != Slot::State::kWaiting || s->superseded) continue;
+        s->superseded = true;
+        s->superseded_by = slot->sequence;
+        if (s->control) actions.cancel.push_back(s->control);
+      }
       actions.cancel_status =
-          slot->superseded
-              ? absl::CancelledError(absl::StrCat("superseded by frame ", slot->superseded_by))
-              : CancelledCallStatus();
+          absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
     }
     PumpLocked(actions);
   }
@@ -260,8 +260,8 @@ void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {
     } else {
       AnswerLocked(slot, result.status());
     }
-    // A superseded frame never ran: its wait is not a latency.
-    if (!slot->superseded) {
+    // A frame that never ran (superseded, refused, cancelled in a queue) has no latency.
+    if (slot->ran) {
       service_->metrics().request_duration(Method::kGroundStream).Observe(total_ms * 1e-3);
     }
     slot->input.reset();  // release the frame's bytes early
@@ -293,6 +293,9 @@ void StreamReactor::AnswerLocked(Slot* slot, const absl::Status& status) {
 }
 
 void StreamReactor::CountFrameLocked(const v1::StreamResponse& answer) {
+  // Once the call is over no answer is sent any more (the client cancelled, say): the
+  // frames it leaves behind are not answers.
+  if (finished_) return;
   service_->metrics().StreamFrames(answer.status_code()).Increment();
 }
 

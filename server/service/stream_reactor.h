@@ -58,6 +58,7 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
     enum class State { kWaiting, kRunning, kReady } state = State::kWaiting;
     bool superseded = false;
     bool submitting = false;  // Submit has not returned: the slot must stay
+    bool ran = false;         // its batch started (a superseded frame may still have run)
     uint64_t superseded_by = 0;
     std::shared_ptr<JobControl> control;
     std::unique_ptr<v1::Frame> frame;  // owns the bytes `input` borrows

@@ -13,11 +13,24 @@ WorkerPool::WorkerPool(int threads, size_t max_queued) : max_queued_(max_queued)
 
 WorkerPool::~WorkerPool() { Stop(); }
 
-bool WorkerPool::TrySubmit(std::function<void()> task) {
+bool WorkerPool::TrySubmit(std::function<void()> task, uint64_t key) {
   absl::MutexLock lock(&mu_);
   if (stopping_ || tasks_.size() >= max_queued_) return false;
-  tasks_.push_back(std::move(task));
+  tasks_.push_back({key, std::move(task)});
   return true;
+}
+
+std::function<void()> WorkerPool::Take(uint64_t key) {
+  if (key == 0) return {};
+  absl::MutexLock lock(&mu_);
+  // A linear scan: the queue is bounded (--prep-queue-size) and small.
+  for (auto it = tasks_.begin(); it != tasks_.end(); ++it) {
+    if (it->key != key) continue;
+    std::function<void()> task = std::move(it->run);
+    tasks_.erase(it);
+    return task;
+  }
+  return {};
 }
 
 void WorkerPool::Stop() {
@@ -43,7 +56,7 @@ void WorkerPool::Worker() {
       absl::MutexLock lock(&mu_);
       mu_.Await(absl::Condition(&ready));
       if (tasks_.empty()) return;  // stopping and drained
-      task = std::move(tasks_.front());
+      task = std::move(tasks_.front().run);
       tasks_.pop_front();
     }
     try {

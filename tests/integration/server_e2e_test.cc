@@ -89,6 +89,10 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        [](auto& r) { r.mutable_image()->set_encoded(PngHeader(10, 10).substr(0, 20)); },
        "image.encoded: PNG without a readable IHDR header"},
       {"empty prompt", [](auto& r) { r.set_prompt("  "); }, "prompt"},
+      // Blank to the model's normaliser too: U+3000, vertical tab, U+00A0, U+001F.
+      {"prompt of other spaces and control characters",
+       [](auto& r) { r.set_prompt("\xe3\x80\x80\x0b\xc2\xa0\x1f"); },
+       "prompt: must contain some text, got only spaces, control or combining characters"},
       {"too many pixels", [](auto& r) { r = RawRequest(200, 100); }, "exceeds the limit of 10000"},
       {"dimensions whose product overflows int64",
        [](auto& r) {
@@ -572,6 +576,56 @@ TEST(ServerE2E, StreamFrameRefusedAtSubmitIsAnsweredAndStreamGoesOn) {
   EXPECT_EQ(answers[0].status_code(), 0);
 }
 
+// Under LATEST_ONLY a newer frame the pipeline refuses on arrival (its preprocessing queue
+// full) leaves the waiting frame in place: superseding first lost both.
+TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsRefused) {
+  HarnessOptions o;
+  o.config.prep_threads = 1;
+  o.config.prep_queue_size = 1;
+  o.backend.prep_ms = 300;
+  InProcessServer s(o);
+  AsyncGround preparing;
+  preparing.request = RawRequest();
+  preparing.Start(s.stub());
+  ASSERT_TRUE(WaitFor(
+      [&] { return s.pipeline().InFlightCount() == 1 && s.pipeline().PrepareQueueDepth() == 0; }));
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().PrepareQueueDepth() == 1; }));
+  ASSERT_TRUE(c.Send(RawFrame(2)));  // finds the queue full
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 2u);
+  EXPECT_EQ(answers[0].sequence(), 1u);
+  EXPECT_EQ(answers[0].status_code(), 0) << answers[0].status_message();
+  EXPECT_FALSE(answers[0].dropped());
+  EXPECT_EQ(answers[1].sequence(), 2u);
+  EXPECT_EQ(answers[1].status_code(), static_cast<int>(Code::RESOURCE_EXHAUSTED));
+  ASSERT_TRUE(preparing.Wait());
+}
+
+// A cancelled stream's frames that were never written are not counted as answered.
+TEST(ServerE2E, StreamFramesLeftUnsentAtCancelAreNotCounted) {
+  InProcessServer s;
+  s.backend().Hold();
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8));
+  for (uint64_t seq = 1; seq <= 4; ++seq) ASSERT_TRUE(c.Send(RawFrame(seq)));
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 4; }));
+  c.Cancel();
+  c.CloseAndReadAll();
+  ASSERT_TRUE(WaitFor([&] {
+    return MetricValue(s.Scrape(),
+                       "potamoi_requests_total{code=\"CANCELLED\",method=\"GroundStream\"}") == 1;
+  }));
+  s.backend().Release();
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 0; }));
+  const std::string scrape = s.Scrape();
+  EXPECT_LE(MetricValue(scrape, "potamoi_stream_frames_total{code=\"CANCELLED\"}"), 0) << scrape;
+  EXPECT_LE(MetricValue(scrape, "potamoi_stream_frames_total{code=\"OK\"}"), 0) << scrape;
+}
+
 // As for Ground: a stream whose client gives up at its deadline counts as
 // DEADLINE_EXCEEDED, not CANCELLED.
 TEST(ServerE2E, StreamCancelledAtItsDeadlineCountsAsDeadline) {
@@ -678,7 +732,7 @@ TEST(ServerE2E, StreamFrameWithAnInvalidPromptKeepsTheStreamsPrompt) {
   StreamClient c(s.stub());
   ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8, "the boat"));
   v1::Frame blank = RawFrame(1);
-  blank.set_prompt(" \t ");
+  blank.set_prompt(" \t\xe3\x80\x80\x0b ");  // U+3000 and a vertical tab are blank too
   v1::Frame long_prompt = RawFrame(2);
   long_prompt.set_prompt("the red boat approaching us");
   ASSERT_TRUE(c.Send(blank));
@@ -697,7 +751,7 @@ TEST(ServerE2E, StreamFrameWithAnInvalidPromptKeepsTheStreamsPrompt) {
 TEST(ServerE2E, StreamConfigWithABlankPromptIsRefused) {
   InProcessServer s;
   StreamClient c(s.stub());
-  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8, "   "));
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8, " \xe3\x80\x80\x0c"));
   c.Send(RawFrame(1));  // may fail: the server may have ended the call already
   auto answers = c.CloseAndReadAll();
   EXPECT_TRUE(answers.empty());

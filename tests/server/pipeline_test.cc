@@ -157,6 +157,48 @@ TEST_F(PipelineTest, FullPreprocessingQueueIsResourceExhausted) {
   EXPECT_TRUE(answers_.Of(1).ok());
 }
 
+// A cancelled job waiting for preprocessing is answered at once and frees its place in the
+// bounded queue: it used to hold it until a worker reached it.
+TEST_F(PipelineTest, CancelTakesAJobOutOfThePreprocessingQueue) {
+  PipelineOptions o = OneAtATime();
+  o.prep_queue_size = 1;
+  Start(o);
+  absl::Notification entered, gate;
+  JobSpec blocking = Spec(0);
+  auto prepare = blocking.prepare;
+  blocking.prepare = [&, prepare] {
+    entered.Notify();
+    gate.WaitForNotification();
+    return prepare();
+  };
+  pipeline_->Submit(std::move(blocking));
+  entered.WaitForNotification();
+  std::shared_ptr<JobControl> waiting = pipeline_->Submit(Spec(1));
+  ASSERT_EQ(pipeline_->PrepareQueueDepth(), 1u);
+  waiting->Cancel(absl::CancelledError("client went away"));
+  ASSERT_EQ(answers_.count(), 1) << "answered by Cancel itself";
+  EXPECT_EQ(answers_.Of(1), absl::CancelledError("client went away"));
+  EXPECT_EQ(pipeline_->PrepareQueueDepth(), 0u);
+  pipeline_->Submit(Spec(2));  // the freed place
+  EXPECT_EQ(answers_.count(), 1) << "job 2 was refused: " << answers_.Of(2);
+  gate.Notify();
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 3; }));
+  EXPECT_TRUE(answers_.Of(0).ok());
+  EXPECT_TRUE(answers_.Of(2).ok());
+  EXPECT_EQ(pipeline_->InFlightCount(), 0u);
+}
+
+// Something thrown that is not a std::exception is an answer too, not a lost job.
+TEST_F(PipelineTest, NonStandardThrowsAreTheJobsAnswer) {
+  Start(OneAtATime());
+  JobSpec throwing = Spec(0);
+  throwing.prepare = []() -> absl::StatusOr<engine::PreparedSample> { throw 42; };
+  pipeline_->Submit(std::move(throwing));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 1; }));
+  EXPECT_EQ(answers_.Of(0).code(), absl::StatusCode::kInternal);
+  EXPECT_THAT(answers_.Of(0).message(), HasSubstr("non-standard exception"));
+}
+
 TEST_F(PipelineTest, PrepareFailuresAreTheJobsAnswer) {
   Start(OneAtATime());
   JobSpec refused = Spec(0);
