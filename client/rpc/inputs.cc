@@ -106,6 +106,17 @@ void FillCalibration(const data::Calibration& calib, v1::Calibration* out) {
   for (double v : data::RadarToCameraForCameraMatrix(calib)) out->add_radar_to_camera(v);
 }
 
+// The server takes up to 128 printable ASCII characters without spaces as a request id
+// (docs/api.md); a file name may hold others, which become '_'.
+static std::string RequestIdFor(const std::string& input_id) {
+  std::string id = input_id.substr(0, 128);
+  for (char& c : id) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x21 || u > 0x7E) c = '_';
+  }
+  return id;
+}
+
 v1::GroundRequest BuildGroundRequest(const FrameInput& input, const v1::GroundOptions& options) {
   v1::GroundRequest req;
   req.mutable_image()->set_encoded(input.image_bytes);
@@ -113,7 +124,7 @@ v1::GroundRequest BuildGroundRequest(const FrameInput& input, const v1::GroundOp
   if (input.has_calibration) FillCalibration(input.calibration, req.mutable_calibration());
   req.set_prompt(input.prompt);
   *req.mutable_options() = options;
-  req.set_request_id(input.id);
+  req.set_request_id(RequestIdFor(input.id));
   return req;
 }
 

@@ -45,8 +45,11 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
   void Start() {
     service_->metrics().in_flight(Method::kGround).Increment();
+    // A malformed id is refused in Submit; until then the log gets a server-made one.
     request_id_ =
-        request_->request_id().empty() ? service_->NextRequestId("g") : request_->request_id();
+        request_->request_id().empty() || !CheckClientId(request_->request_id(), "request_id").ok()
+            ? service_->NextRequestId("g")
+            : request_->request_id();
     if (absl::Status s = Submit(); !s.ok()) Complete(s);
     Unref();
   }
@@ -68,6 +71,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
  private:
   absl::Status Submit() {
     if (absl::Status s = service_->Admit(*context_); !s.ok()) return s;
+    if (absl::Status s = CheckClientId(request_->request_id(), "request_id"); !s.ok()) return s;
     InferencePipeline* pipeline = service_->pipeline();
     if (absl::Status s =
             ToEngineInput(request_->image(), request_->radar(), request_->calibration(),

@@ -176,6 +176,21 @@ absl::Status CheckPrompt(const std::string& prompt, const std::string& field,
   return absl::OkStatus();
 }
 
+absl::Status CheckClientId(const std::string& id, const std::string& field) {
+  constexpr size_t kMaxIdBytes = 128;
+  if (id.size() > kMaxIdBytes) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: %d bytes, more than the %d allowed", field, id.size(), kMaxIdBytes));
+  }
+  for (unsigned char c : id) {
+    if (c < 0x21 || c > 0x7E) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s: only printable ASCII without spaces is allowed, got byte 0x%02x", field, c));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out) {

@@ -40,10 +40,16 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out);
 
-// A prompt with some text (not only whitespace) and at most max_prompt_chars characters.
+// A prompt with some text left after the model's text normalisation (not only spaces,
+// control or combining characters) and at most max_prompt_chars characters.
 // InvalidArgument naming `field` (e.g. "prompt") otherwise.
 absl::Status CheckPrompt(const std::string& prompt, const std::string& field,
                          const InputLimits& limits);
+
+// A client's request_id / stream_id: empty (the server makes one) or up to 128 printable
+// ASCII characters without spaces, so that it stays one token in the logs.
+// InvalidArgument naming `field` otherwise.
+absl::Status CheckClientId(const std::string& id, const std::string& field);
 
 // A calibration that is either empty or complete: 9 finite intrinsics and 16 finite
 // radar_to_camera values. InvalidArgument naming `field` (e.g. "calibration") otherwise.

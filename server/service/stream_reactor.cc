@@ -107,6 +107,7 @@ void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
   absl::StatusOr<engine::RunOptions> run_options = ToRunOptions(config.options());
   absl::Status status = run_options.status();
   if (status.ok()) status = CheckCalibration(config.calibration(), "config.calibration");
+  if (status.ok()) status = CheckClientId(config.stream_id(), "config.stream_id");
   // Empty: the frames carry the prompt.
   if (status.ok() && !config.prompt().empty()) {
     status = CheckPrompt(config.prompt(), "config.prompt", service_->options().limits);

@@ -89,6 +89,10 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        [](auto& r) { r.mutable_image()->set_encoded(PngHeader(10, 10).substr(0, 20)); },
        "image.encoded: PNG without a readable IHDR header"},
       {"empty prompt", [](auto& r) { r.set_prompt("  "); }, "prompt"},
+      {"request_id with a space", [](auto& r) { r.set_request_id("abc def"); },
+       "request_id: only printable ASCII without spaces is allowed, got byte 0x20"},
+      {"request_id too long", [](auto& r) { r.set_request_id(std::string(129, 'a')); },
+       "request_id: 129 bytes, more than the 128 allowed"},
       // Blank to the model's normaliser too: U+3000, vertical tab, U+00A0, U+001F.
       {"prompt of other spaces and control characters",
        [](auto& r) { r.set_prompt("\xe3\x80\x80\x0b\xc2\xa0\x1f"); },
@@ -757,6 +761,18 @@ TEST(ServerE2E, StreamConfigWithABlankPromptIsRefused) {
   EXPECT_TRUE(answers.empty());
   EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
   EXPECT_THAT(c.status().error_message(), HasSubstr("config.prompt: must contain some text"));
+}
+
+TEST(ServerE2E, StreamConfigWithAMalformedStreamIdIsRefused) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  v1::StreamRequest config;
+  config.mutable_config()->set_prompt("boat");
+  config.mutable_config()->set_stream_id("vessel 7\n");
+  ASSERT_TRUE(c.Write(config));
+  EXPECT_TRUE(c.CloseAndReadAll().empty());
+  EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("config.stream_id: only printable ASCII"));
 }
 
 // A calibration the engine would refuse at every frame is refused once, in the config.
