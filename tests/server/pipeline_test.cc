@@ -88,6 +88,18 @@ class PipelineTest : public ::testing::Test {
     return spec;
   }
 
+  // Spec(job) whose prepare signals `entered`, then waits for `gate`: it holds the only
+  // preprocessing worker.
+  JobSpec Blocking(int job, absl::Notification* entered, absl::Notification* gate) {
+    JobSpec spec = Spec(job);
+    spec.prepare = [entered, gate, prepare = spec.prepare] {
+      entered->Notify();
+      gate->WaitForNotification();
+      return prepare();
+    };
+    return spec;
+  }
+
   // Declared before the pipeline, so they outlive the answers its destructor may give.
   const std::vector<uint8_t> pixels_ = std::vector<uint8_t>(4 * 4 * 3, 128);
   Answers answers_;
@@ -137,14 +149,7 @@ TEST_F(PipelineTest, FullPreprocessingQueueIsResourceExhausted) {
   o.prep_queue_size = 1;
   Start(o);
   absl::Notification entered, gate;
-  JobSpec blocking = Spec(0);
-  auto prepare = blocking.prepare;
-  blocking.prepare = [&, prepare] {
-    entered.Notify();
-    gate.WaitForNotification();
-    return prepare();
-  };
-  pipeline_->Submit(std::move(blocking));
+  pipeline_->Submit(Blocking(0, &entered, &gate));
   entered.WaitForNotification();
   pipeline_->Submit(Spec(1));  // waits in the queue
   pipeline_->Submit(Spec(2));  // finds it full
@@ -164,14 +169,7 @@ TEST_F(PipelineTest, CancelTakesAJobOutOfThePreprocessingQueue) {
   o.prep_queue_size = 1;
   Start(o);
   absl::Notification entered, gate;
-  JobSpec blocking = Spec(0);
-  auto prepare = blocking.prepare;
-  blocking.prepare = [&, prepare] {
-    entered.Notify();
-    gate.WaitForNotification();
-    return prepare();
-  };
-  pipeline_->Submit(std::move(blocking));
+  pipeline_->Submit(Blocking(0, &entered, &gate));
   entered.WaitForNotification();
   std::shared_ptr<JobControl> waiting = pipeline_->Submit(Spec(1));
   ASSERT_EQ(pipeline_->PrepareQueueDepth(), 1u);
