@@ -100,6 +100,16 @@ class PipelineTest : public ::testing::Test {
     return spec;
   }
 
+  // One preprocessing worker, a queue of one, and job 0 holding the worker until `gate`.
+  void StartWithTheWorkerHeld(absl::Notification* gate) {
+    PipelineOptions o = OneAtATime();
+    o.prep_queue_size = 1;
+    Start(o);
+    absl::Notification entered;
+    pipeline_->Submit(Blocking(0, &entered, gate));
+    entered.WaitForNotification();
+  }
+
   // Declared before the pipeline, so they outlive the answers its destructor may give.
   const std::vector<uint8_t> pixels_ = std::vector<uint8_t>(4 * 4 * 3, 128);
   Answers answers_;
@@ -145,12 +155,8 @@ TEST_F(PipelineTest, StopRejectsQueuedJobsAndLetsTheRunningBatchFinish) {
 }
 
 TEST_F(PipelineTest, FullPreprocessingQueueIsResourceExhausted) {
-  PipelineOptions o = OneAtATime();
-  o.prep_queue_size = 1;
-  Start(o);
-  absl::Notification entered, gate;
-  pipeline_->Submit(Blocking(0, &entered, &gate));
-  entered.WaitForNotification();
+  absl::Notification gate;
+  StartWithTheWorkerHeld(&gate);
   pipeline_->Submit(Spec(1));  // waits in the queue
   pipeline_->Submit(Spec(2));  // finds it full
   ASSERT_EQ(answers_.count(), 1);
@@ -165,12 +171,8 @@ TEST_F(PipelineTest, FullPreprocessingQueueIsResourceExhausted) {
 // A cancelled job waiting for preprocessing is answered at once and frees its place in the
 // bounded queue: it used to hold it until a worker reached it.
 TEST_F(PipelineTest, CancelTakesAJobOutOfThePreprocessingQueue) {
-  PipelineOptions o = OneAtATime();
-  o.prep_queue_size = 1;
-  Start(o);
-  absl::Notification entered, gate;
-  pipeline_->Submit(Blocking(0, &entered, &gate));
-  entered.WaitForNotification();
+  absl::Notification gate;
+  StartWithTheWorkerHeld(&gate);
   std::shared_ptr<JobControl> waiting = pipeline_->Submit(Spec(1));
   ASSERT_EQ(pipeline_->PrepareQueueDepth(), 1u);
   waiting->Cancel(absl::CancelledError("client went away"));
