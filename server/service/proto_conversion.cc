@@ -151,27 +151,23 @@ size_t Utf8Length(const std::string& text) {
 
 absl::Status CheckPrompt(const std::string& prompt, const std::string& field,
                          const InputLimits& limits) {
-  if (prompt.find_first_not_of(" \t\r\n") == std::string::npos) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": must contain some text, got an empty prompt"));
-  }
   const size_t chars = Utf8Length(prompt);
   if (chars > limits.max_prompt_chars) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: %d characters exceeds the limit of %d",
                                                       field, chars, limits.max_prompt_chars));
   }
-  // The engine's own normalisation: a prompt of other spaces (U+3000, \v), control or
-  // combining characters is blank to the model too, and is refused here, before it can
-  // replace a stream's prompt or supersede its waiting frame.
+  // Blank is what the engine's own normalisation leaves empty: spaces of any kind
+  // (U+3000, \v), control and combining characters, refused here, before such a prompt
+  // can replace a stream's prompt or supersede its waiting frame.
   std::string normalized;
   if (!engine::tokenizer::NormalizeAlbertText(prompt, &normalized)) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": not valid UTF-8"));
   }
   if (normalized.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field,
-                     ": must contain some text, got only spaces, control or combining "
-                     "characters"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        field, prompt.empty() ? ": must contain some text, got an empty prompt"
+                              : ": must contain some text, got only spaces, control or "
+                                "combining characters"));
   }
   return absl::OkStatus();
 }
