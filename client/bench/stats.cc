@@ -12,16 +12,19 @@ namespace potamoi::client::bench {
 
 void Recorder::Add(const RequestRecord& r) {
   std::lock_guard<std::mutex> lock(mu_);
-  records_.push_back(r);
+  // Threads add records about in completion order, so the insertion point is almost
+  // always the end; keeping the order makes a window a binary search, not a full scan.
+  auto by_done = [](const RequestRecord& a, const RequestRecord& b) { return a.done < b.done; };
+  records_.insert(std::upper_bound(records_.begin(), records_.end(), r, by_done), r);
 }
 
 std::vector<RequestRecord> Recorder::Between(Clock::time_point from, Clock::time_point to) const {
   std::lock_guard<std::mutex> lock(mu_);
-  std::vector<RequestRecord> out;
-  for (const RequestRecord& r : records_) {
-    if (r.done >= from && r.done < to) out.push_back(r);
-  }
-  return out;
+  if (!(from < to)) return {};
+  auto before = [](const RequestRecord& a, Clock::time_point t) { return a.done < t; };
+  const auto first = std::lower_bound(records_.begin(), records_.end(), from, before);
+  const auto last = std::lower_bound(first, records_.end(), to, before);
+  return std::vector<RequestRecord>(first, last);
 }
 
 size_t Recorder::size() const {

@@ -49,13 +49,13 @@ struct RequestRecord {
 class Recorder {
  public:
   void Add(const RequestRecord& r);
-  // Records with `done` in [from, to).
+  // Records with `done` in [from, to), in completion order.
   std::vector<RequestRecord> Between(Clock::time_point from, Clock::time_point to) const;
   size_t size() const;
 
  private:
   mutable std::mutex mu_;
-  std::vector<RequestRecord> records_ ABSL_GUARDED_BY(mu_);
+  std::vector<RequestRecord> records_ ABSL_GUARDED_BY(mu_);  // ordered by `done`
 };
 
 struct Percentiles {

@@ -1,5 +1,7 @@
 // Bench bookkeeping: percentiles, summaries, the stability rule, sweep and arrival parsing.
 #include <cmath>
+#include <thread>
+#include <vector>
 
 #include "client/bench/stats.h"
 #include "gtest/gtest.h"
@@ -75,6 +77,48 @@ Summary Window(double rps, double p50) {
   s.throughput_rps = rps;
   s.latency_ms.p50 = p50;
   return s;
+}
+
+TEST(Recorder, WindowsAreHalfOpenWhateverOrderTheRecordsArrive) {
+  const Clock::time_point t0 = Clock::time_point{} + std::chrono::seconds(5);
+  auto done_at = [&](int ms, int code) {
+    RequestRecord r;
+    r.scheduled = r.sent = t0;
+    r.done = t0 + std::chrono::milliseconds(ms);
+    r.status_code = code;
+    return r;
+  };
+  Recorder rec;
+  for (int ms : {30, 10, 20, 40, 0, 20}) rec.Add(done_at(ms, ms));
+  ASSERT_EQ(rec.size(), 6u);
+  const std::vector<RequestRecord> w =
+      rec.Between(t0 + std::chrono::milliseconds(10), t0 + std::chrono::milliseconds(30));
+  ASSERT_EQ(w.size(), 3u);  // 10, 20, 20; 30 is the window's open end
+  EXPECT_EQ(w[0].status_code, 10);
+  EXPECT_EQ(w[1].status_code, 20);
+  EXPECT_EQ(w[2].status_code, 20);
+  EXPECT_EQ(rec.Between(t0, t0 + std::chrono::milliseconds(41)).size(), 6u);
+  EXPECT_TRUE(rec.Between(t0 + std::chrono::milliseconds(41), t0 + std::chrono::hours(1)).empty());
+  EXPECT_TRUE(rec.Between(t0 + std::chrono::milliseconds(30), t0).empty());  // reversed
+}
+
+TEST(Recorder, ConcurrentAddsAreAllCountedOnce) {
+  const Clock::time_point t0 = Clock::now();
+  Recorder rec;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&rec, t0, t] {
+      for (int i = 0; i < 500; ++i) {
+        RequestRecord r;
+        r.done = t0 + std::chrono::microseconds(i * 4 + t);
+        rec.Add(r);
+      }
+    });
+  }
+  for (std::thread& th : threads) th.join();
+  const std::vector<RequestRecord> all = rec.Between(t0, t0 + std::chrono::seconds(1));
+  ASSERT_EQ(all.size(), 2000u);
+  for (size_t i = 1; i < all.size(); ++i) EXPECT_LE(all[i - 1].done, all[i].done);
 }
 
 TEST(IsStable, ThreeWindowsWithinPercent) {
