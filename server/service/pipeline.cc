@@ -13,6 +13,19 @@ namespace {
 double Ms(absl::Duration d) { return absl::ToDoubleMilliseconds(d); }
 double Seconds(double ms) { return ms * 1e-3; }
 
+// Runs a caller's callback. One that throws is logged, not propagated: the thread goes on
+// to serve the batch's other jobs, and the callback's own job has no second answer to give.
+template <typename Callback>
+void CallGuarded(const char* what, uint64_t job_id, Callback&& callback) noexcept {
+  try {
+    callback();
+  } catch (const std::exception& e) {
+    spdlog::error("job {}: {} threw: {}", job_id, what, e.what());
+  } catch (...) {
+    spdlog::error("job {}: {} threw a non-standard exception", job_id, what);
+  }
+}
+
 }  // namespace
 
 PipelineOptions PipelineOptionsFrom(const ServerConfig& c) {
@@ -72,7 +85,7 @@ class InferencePipeline::Job final : public batcher::Request {
   void Finish(absl::StatusOr<JobResult> result) {
     if (finished_) return;
     finished_ = true;
-    spec.done(std::move(result));
+    CallGuarded("answering", id(), [&] { spec.done(std::move(result)); });
   }
 
   JobSpec spec;
@@ -239,7 +252,7 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
   run_options.reserve(n);
   for (auto& r : batch.requests) {
     Job* job = static_cast<Job*>(r.get());
-    if (job->spec.on_start) job->spec.on_start();
+    if (job->spec.on_start) CallGuarded("on_start", job->id(), job->spec.on_start);
     jobs.push_back(job);
     samples.push_back(std::move(job->sample));
     run_options.push_back(job->spec.run_options);

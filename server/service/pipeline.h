@@ -55,6 +55,8 @@ struct JobSpec {
   // Optional: called when the job's batch starts (it can no longer be cancelled).
   std::function<void()> on_start;
   std::function<void(absl::StatusOr<JobResult>)> done;  // required; exactly once
+  // Neither callback should throw; if one does, the pipeline logs it and goes on serving
+  // the other jobs (a `done` that threw is not called again).
 };
 
 // The caller's handle on a submitted job.

@@ -199,6 +199,24 @@ TEST_F(PipelineTest, NonStandardThrowsAreTheJobsAnswer) {
   EXPECT_THAT(answers_.Of(0).message(), HasSubstr("non-standard exception"));
 }
 
+TEST_F(PipelineTest, CallbacksThatThrowDoNotStopTheInstanceThread) {
+  Start(OneAtATime());
+  JobSpec throws_after_answering = Spec(0);
+  throws_after_answering.done = [record = answers_.For(0)](absl::StatusOr<JobResult> r) {
+    record(std::move(r));
+    throw std::runtime_error("the caller's answer path broke");
+  };
+  JobSpec throwing_start = Spec(1);
+  throwing_start.on_start = [] { throw 7; };
+  pipeline_->Submit(std::move(throws_after_answering));
+  pipeline_->Submit(std::move(throwing_start));
+  pipeline_->Submit(Spec(2));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 3; }));
+  EXPECT_TRUE(answers_.Of(0).ok()) << answers_.Of(0);
+  EXPECT_TRUE(answers_.Of(1).ok()) << "a throwing on_start still runs the job: " << answers_.Of(1);
+  EXPECT_TRUE(answers_.Of(2).ok()) << answers_.Of(2);
+}
+
 TEST_F(PipelineTest, PrepareFailuresAreTheJobsAnswer) {
   Start(OneAtATime());
   JobSpec refused = Spec(0);
