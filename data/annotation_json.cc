@@ -51,6 +51,15 @@ absl::StatusOr<int> AsDimension(const Json& v, std::string_view path) {
   return static_cast<int>(n);
 }
 
+// An int field ("instance", "count"); a value beyond int is refused, not wrapped.
+absl::StatusOr<int> AsInt32(const Json& v, std::string_view path) {
+  POTAMOI_DATA_ASSIGN_OR_RETURN(int64_t n, AsInt(v, path));
+  if (n < std::numeric_limits<int>::min() || n > std::numeric_limits<int>::max()) {
+    return FieldError(path, internal::Cat("expected a 32-bit int, got ", n));
+  }
+  return static_cast<int>(n);
+}
+
 // [height, width].
 absl::StatusOr<std::pair<int, int>> AsSize(const Json& v, std::string_view path) {
   if (!v.is_array() || v.size() != 2) {
@@ -87,7 +96,7 @@ absl::StatusOr<std::vector<uint32_t>> AsCounts(const Json& v, std::string_view p
 absl::StatusOr<Target> ReadTarget(const Json& v, const std::string& path) {
   if (!v.is_object()) return FieldError(path, "expected an object");
   Target t;
-  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "instance", AsInt, &t.instance));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "instance", AsInt32, &t.instance));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "category", AsEnum<Category>, &t.category));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "box", AsBox, &t.box));
   POTAMOI_DATA_ASSIGN_OR_RETURN(const Json* mask, RequireField(v, path, "mask"));
@@ -98,7 +107,7 @@ absl::StatusOr<Target> ReadTarget(const Json& v, const std::string& path) {
 absl::StatusOr<SceneObject> ReadObject(const Json& v, const std::string& path) {
   if (!v.is_object()) return FieldError(path, "expected an object");
   SceneObject o;
-  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "instance", AsInt, &o.instance));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "instance", AsInt32, &o.instance));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadRequired(v, path, "category", AsEnum<Category>, &o.category));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, path, "color", AsString, &o.color));
   POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, path, "size", AsEnum<SizeClass>, &o.size));
@@ -139,7 +148,7 @@ absl::StatusOr<Query> ReadQuery(const Json& v) {
   POTAMOI_DATA_RETURN_IF_ERROR(ReadFilter(v, "min_speed_mps", AsFloat, &q.min_speed_mps));
   POTAMOI_DATA_RETURN_IF_ERROR(
       ReadOptional(v, "query", "superlative", AsEnum<Superlative>, &q.superlative));
-  POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, "query", "count", AsInt, &q.count));
+  POTAMOI_DATA_RETURN_IF_ERROR(ReadOptional(v, "query", "count", AsInt32, &q.count));
   if (q.count < 0) return FieldError("query.count", "must be >= 0");
   return q;
 }

@@ -78,6 +78,10 @@ struct RunOptions {
   float mask_threshold = 0;
 };
 
+// Longest image side accepted, whatever the pixel cap: masks are decoded back at the
+// original size, and a 1 x 20M-pixel frame would cost seconds there for one pixel column.
+inline constexpr int kMaxImageSide = 16384;
+
 struct LoadOptions {
   int64_t max_image_pixels = 40'000'000;  // larger inputs are InvalidArgument
   size_t max_prompt_chars = 4096;         // longer prompts are InvalidArgument
@@ -167,8 +171,9 @@ const ModelInfo& GetModelInfo(const Model& model);
 
 // Builds a Calibration from flat row-major arrays as they arrive over the wire:
 // intrinsics of 9 (K, 3x3) or 12 values (a 3x4 projection [K | 0]), radar_to_camera of 16
-// (4x4). InvalidArgument for any other length, non-finite values, a singular K, or a T
-// whose bottom row is not [0, 0, 0, 1] (Prepare applies the same value checks).
+// (4x4). InvalidArgument for any other length, non-finite values, a singular K or one
+// whose bottom row is not [0, 0, k > 0], or a T whose bottom row is not [0, 0, 0, 1] (Prepare
+// applies the same value checks).
 absl::StatusOr<Calibration> MakeCalibration(std::span<const double> intrinsics,
                                             std::span<const double> radar_to_camera);
 

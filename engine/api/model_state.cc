@@ -90,6 +90,13 @@ absl::StatusOr<std::shared_ptr<ModelState>> CreateModelState(std::shared_ptr<con
       std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
       {.max_tokens = model->max_tokens()});
   if (!tok.ok()) return tok.status();
+  // A piece without an embedding row would pass loading and fail every batch it joins.
+  if ((*tok)->vocab_size() > model->vocab_size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model: the tokenizer has ", (*tok)->vocab_size(),
+                     " pieces but text_encoder.vocab_size is ", model->vocab_size(),
+                     " (every piece needs an embedding row)"));
+  }
   state->tokenizer = std::move(*tok);
   state->cache = std::make_unique<PromptCache>(options.prompt_cache_entries);
   state->model = std::move(model);

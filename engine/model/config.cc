@@ -257,8 +257,8 @@ absl::Status CheckConsistency(const ModelConfig& c) {
     POTAMOI_RETURN_IF_ERROR(Need(k > 0 && k % 2 == 1, "image_encoder kernel sizes must be odd"));
   POTAMOI_RETURN_IF_ERROR(
       Need(ie.down_patch_size >= 3, "config key 'image_encoder.down_patch_size' must be >= 3"));
-  POTAMOI_RETURN_IF_ERROR(
-      Need(ie.mlp_ratio > 0, "config key 'image_encoder.mlp_ratio' must be positive"));
+  POTAMOI_RETURN_IF_ERROR(Need(ie.mlp_ratio > 0 && ie.mlp_ratio <= 16,
+                               "config key 'image_encoder.mlp_ratio' must be in (0, 16]"));
   {  // checked even for vision_only models, as the reference does
     POTAMOI_RETURN_IF_ERROR(Need(c.radar.stem_dims.size() == 2,
                                  "config key 'radar_encoder.stem_dims': expected 2 entries"));

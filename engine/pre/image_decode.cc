@@ -15,6 +15,11 @@ absl::Status CheckPixels(int64_t width, int64_t height, int64_t max_pixels) {
     return absl::InvalidArgumentError(
         absl::StrCat("image: expected a positive size, got ", width, "x", height));
   }
+  if (width > kMaxImageSide || height > kMaxImageSide) {
+    return absl::InvalidArgumentError(absl::StrCat("image: ", width, "x", height,
+                                                   " has a side longer than the ", kMaxImageSide,
+                                                   " pixels allowed"));
+  }
   if (width * height > max_pixels) {
     return absl::InvalidArgumentError(absl::StrCat("image: ", width, "x", height, " = ",
                                                    width * height, " pixels, more than the ",

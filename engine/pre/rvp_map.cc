@@ -39,6 +39,13 @@ absl::Status ValidateCalibration(const Calibration& c) {
   if (Det3(c.intrinsics) == 0) {
     return absl::InvalidArgumentError("calibration.intrinsics: K (3x3) is singular");
   }
+  // Points are kept by their camera depth; any other last row would mirror or shear them.
+  const auto& k = c.intrinsics;
+  if (k[6] != 0 || k[7] != 0 || !(k[8] > 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("calibration.intrinsics: expected K's last row [0, 0, k] with k > 0, got [",
+                     k[6], ", ", k[7], ", ", k[8], "]"));
+  }
   const auto& t = c.radar_to_camera;
   if (t[12] != 0 || t[13] != 0 || t[14] != 0 || t[15] != 1) {
     return absl::InvalidArgumentError(

@@ -30,8 +30,8 @@
 
 namespace potamoi::engine::pre {
 
-// InvalidArgument when K or T has a non-finite entry, K is singular, or T's bottom row
-// is not [0, 0, 0, 1].
+// InvalidArgument when K or T has a non-finite entry, K is singular or its bottom row is
+// not [0, 0, k > 0], or T's bottom row is not [0, 0, 0, 1].
 absl::Status ValidateCalibration(const Calibration& calibration);
 
 // Builds a Calibration from flat row-major arrays: intrinsics of 9 values (K) or 12 values

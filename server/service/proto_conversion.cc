@@ -36,6 +36,11 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
         return absl::InvalidArgumentError(absl::StrFormat(
             "image.encoded: the file's header declares %d x %d pixels", width, height));
       }
+      if (width > engine::kMaxImageSide || height > engine::kMaxImageSide) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "image.encoded: %d x %d (from the file's header) has a side longer than %d pixels",
+            width, height, engine::kMaxImageSide));
+      }
       if (int64_t{width} * height > limits.max_image_pixels) {
         return absl::InvalidArgumentError(absl::StrFormat(
             "image.encoded: %d x %d = %d pixels (from the file's header) exceeds the limit of %d",
@@ -51,6 +56,11 @@ absl::Status ToImage(const v1::Image& image, const InputLimits& limits, engine::
       if (raw.width() == 0 || raw.height() == 0) {
         return absl::InvalidArgumentError(absl::StrFormat(
             "image.raw: width and height must be > 0, got %d x %d", raw.width(), raw.height()));
+      }
+      if (raw.width() > engine::kMaxImageSide || raw.height() > engine::kMaxImageSide) {
+        return absl::InvalidArgumentError(
+            absl::StrFormat("image.raw: %d x %d has a side longer than %d pixels", raw.width(),
+                            raw.height(), engine::kMaxImageSide));
       }
       // Unsigned: (2^32 - 1)^2 fits in 64 bits but not in a signed int64.
       const uint64_t pixels = uint64_t{raw.width()} * raw.height();

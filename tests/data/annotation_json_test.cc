@@ -126,6 +126,11 @@ TEST(AnnotationJson, ValidationErrorsNameTheField) {
   ExpectFieldError([](Json& j) { j["query"]["size"] = "huge"; },
                    "query.size: unknown value 'huge'");
   ExpectFieldError([](Json& j) { j["query"]["count"] = -1; }, "query.count: must be >= 0");
+  // Beyond int: refused, not wrapped (2^32 used to read as 0, "every match").
+  ExpectFieldError([](Json& j) { j["query"]["count"] = int64_t{1} << 32; },
+                   "query.count: expected a 32-bit int, got 4294967296");
+  ExpectFieldError([](Json& j) { j["objects"][0]["instance"] = (int64_t{1} << 32) + 5; },
+                   "objects[0].instance: expected a 32-bit int, got 4294967301");
 }
 
 TEST(AnnotationJson, ParseReportsSyntaxErrors) {

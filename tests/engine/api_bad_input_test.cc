@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "engine/api/engine.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
 #include "tests/engine/api_test_util.h"
@@ -254,6 +255,12 @@ TEST_F(ApiBadInput, Calibration) {
   in.calibration.intrinsics = {};  // all zero (a default Calibration): singular
   EXPECT_EQ(PrepareCode(in), kInvalid);
   in = Good();
+  in.calibration.intrinsics[8] = -1;  // invertible, but it would mirror the points
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in = Good();
+  in.calibration.intrinsics[6] = 0.01f;
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in = Good();
   in.calibration.radar_to_camera[15] = 0;  // not a 4x4 rigid transform
   EXPECT_EQ(PrepareCode(in), kInvalid);
   // Without points the calibration is not used, so it is not checked.
@@ -280,6 +287,12 @@ TEST_F(ApiBadInput, Images) {
   cv::imencode(".png", cv::Mat(1001, 1000, CV_8UC3, cv::Scalar(1, 2, 3)), big);
   in.image.bytes = big;
   EXPECT_EQ(PrepareCode(in), kInvalid);  // over max_image_pixels (1,000,000)
+  // A side over kMaxImageSide is refused even within the pixel cap; the longest is fine.
+  const std::vector<uint8_t> column((kMaxImageSide + 1) * 3, 9);
+  in.image = {PixelFormat::kRgb8, column, 1, kMaxImageSide + 1};
+  EXPECT_EQ(PrepareCode(in), kInvalid);
+  in.image = {PixelFormat::kRgb8, {column.data(), column.size() - 3}, 1, kMaxImageSide};
+  EXPECT_TRUE(engine_->Prepare(in).ok());
   std::vector<uint8_t> raw(30 * 20 * 3, 9);
   in.image = {PixelFormat::kRgb8, raw, 30, 20};
   EXPECT_TRUE(engine_->Prepare(in).ok());
@@ -330,6 +343,31 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
   auto out = engine_->Run({&good, 1}, RunOptions{.max_targets = 0});
   ASSERT_TRUE(out.ok());
   EXPECT_TRUE((*out)[0].targets.empty());
+}
+
+TEST_F(ApiBadInput, TokenizerLargerThanTheEmbeddingIsALoadError) {
+  // Consistent tensors for a 10-piece vocabulary, but the fixture's larger tokenizer.
+  constexpr int kVocab = 10;
+  TempDir dir("small_vocab");
+  const std::string path = dir.path() + "/model.safetensors";
+  ASSERT_TRUE(testing::RewriteModel(fx_->path("model.safetensors"), path,
+                                    [&](WeightWriter& w, const WeightFile& src) {
+                                      auto j = nlohmann::json::parse(src.metadata().at("config"));
+                                      j["text_encoder"]["vocab_size"] = kVocab;
+                                      w.SetMetadata("config", j.dump());
+                                      const auto& embd = src.entries().at("txt.tok_embd.weight");
+                                      const int64_t width = embd.dims.at(1);
+                                      w.AddF32(
+                                          "txt.tok_embd.weight", {kVocab, width},
+                                          std::vector<float>(embd.f32.begin(),
+                                                             embd.f32.begin() + kVocab * width));
+                                    })
+                  .ok());
+  auto m = LoadModel(path, {});
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.status().code(), kInvalid);
+  EXPECT_THAT(std::string(m.status().message()),
+              ::testing::HasSubstr("text_encoder.vocab_size is 10"));
 }
 
 TEST(ApiModel, LoadErrorsAndNullModel) {

@@ -351,6 +351,18 @@ TEST_F(ModelTest, UnknownConfigKeyIsInvalidArgument) {
   EXPECT_THAT(std::string(s.message()), HasSubstr("'rec_head.anchors'"));
 }
 
+TEST_F(ModelTest, OutOfRangeMlpRatioIsInvalidArgument) {
+  // 1e10 used to pass (> 0) and overflow int when the hidden width was computed.
+  const std::string path = Rewrite("mlpratio", [](WeightWriter& w, const WeightFile& src) {
+    auto j = nlohmann::json::parse(src.metadata().at("config"));
+    j["image_encoder"]["mlp_ratio"] = 1e10;
+    w.SetMetadata("config", j.dump());
+  });
+  const auto s = Model::Load(path).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(s.message()), HasSubstr("'image_encoder.mlp_ratio' must be in (0, 16]"));
+}
+
 TEST_F(ModelTest, ConfigDisagreeingWithTensorsIsInvalidArgument) {
   const std::string path = Rewrite("cfgwidth", [](WeightWriter& w, const WeightFile& src) {
     auto j = nlohmann::json::parse(src.metadata().at("config"));

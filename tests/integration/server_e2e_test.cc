@@ -103,7 +103,16 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
          r.mutable_image()->mutable_raw()->set_width(4294967295u);
          r.mutable_image()->mutable_raw()->set_height(4294967295u);
        },
-       "18446744065119617025 pixels exceeds the limit"},
+       "image.raw: 4294967295 x 4294967295 has a side longer than 16384 pixels"},
+      {"one long side within the pixel limit",
+       [](auto& r) {
+         r.mutable_image()->mutable_raw()->set_width(1);
+         r.mutable_image()->mutable_raw()->set_height(16385);
+       },
+       "image.raw: 1 x 16385 has a side longer than 16384 pixels"},
+      {"encoded header with one long side",
+       [](auto& r) { r.mutable_image()->set_encoded(PngHeader(16385, 1)); },
+       "image.encoded: 16385 x 1 (from the file's header) has a side longer than 16384 pixels"},
       {"radar stride",
        [](auto& r) {
          for (int i = 0; i < 7; ++i) r.mutable_radar()->add_packed(1);
@@ -539,7 +548,8 @@ TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
     std::string encoded, message;
   };
   for (const Corrupt& bad : {Corrupt{"garbage", "not a PNG or JPEG"},
-                             Corrupt{PngHeader(100'000, 100'000), "exceeds the limit"}}) {
+                             Corrupt{PngHeader(10'000, 10'000), "exceeds the limit"},
+                             Corrupt{PngHeader(20'000, 10), "has a side longer than"}}) {
     SCOPED_TRACE(bad.message);
     StreamKeepsTheWaitingFrame(bad.encoded, bad.message);
   }
