@@ -1,6 +1,7 @@
 #include "client/eval/evaluator.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -66,10 +67,15 @@ GroupMetrics Aggregate(std::string name, const std::vector<const Scored*>& membe
   g.num_samples = static_cast<int>(members.size());
   std::vector<SampleBoxes> boxes;
   boxes.reserve(members.size());
+  double iou_sum = 0;
   for (const Scored* s : members) {
     boxes.push_back(s->boxes);
     g.masks.Add(s->masks);
+    const double iou = s->masks.ForegroundIou();  // NaN: nothing to find, nothing found
+    iou_sum += std::isnan(iou) ? 1.0 : iou;
   }
+  g.mean_sample_iou = members.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                      : iou_sum / static_cast<double>(members.size());
   g.boxes = EvaluateBoxes(boxes, params);
   return g;
 }
@@ -109,6 +115,7 @@ Json GroupToJson(const GroupMetrics& g) {
   j["miou"] = Number(g.miou(), false);
   j["iou_background"] = Number(g.masks.BackgroundIou(), false);
   j["iou_foreground"] = Number(g.masks.ForegroundIou(), false);
+  j["mean_sample_iou"] = Number(g.mean_sample_iou, false);
   const MaskConfusion& c = g.masks;
   j["confusion"] = {{c.true_negative, c.false_positive}, {c.false_negative, c.true_positive}};
   return j;
@@ -120,11 +127,12 @@ std::string Percent(double v, bool negative_is_undefined) {
 }
 
 std::string GroupTable(const std::string& title, const std::vector<GroupMetrics>& groups) {
-  output::Table t({title, "samples", "targets", "AP50", "AP50-95", "AR50-95", "mIoU"});
+  output::Table t(
+      {title, "samples", "targets", "AP50", "AP50-95", "AR50-95", "mIoU", "IoU/sample"});
   for (const GroupMetrics& g : groups) {
     t.AddRow({g.name, std::to_string(g.num_samples), std::to_string(g.boxes.num_ground_truth),
               Percent(g.boxes.ap50, true), Percent(g.boxes.ap, true), Percent(g.boxes.ar, true),
-              Percent(g.miou(), false)});
+              Percent(g.miou(), false), Percent(g.mean_sample_iou, false)});
   }
   return t.ToMarkdown();
 }

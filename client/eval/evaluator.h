@@ -1,5 +1,6 @@
 // Scores predictions against WaterVG annotations: REC (COCO box AP50, AP50-95, AR50-95
-// via coco_eval.h) and RES (dataset-level mIoU via mask_iou.h), for the whole set and per
+// via coco_eval.h) and RES (dataset-level mIoU via mask_iou.h, and the mean per-sample
+// foreground IoU), for the whole set and per
 // sentence pattern, query type and waterway; and the per-target radar answers of the
 // whole set against the annotated objects (radar_accuracy.h). The figures and JSON keys are those
 // of the Python reference (tools/reference/potamoi_ref/metrics.py), which tests/client checks
@@ -36,6 +37,10 @@ struct GroupMetrics {
   int num_samples = 0;
   CocoResult boxes;
   MaskConfusion masks;
+  // Mean over the samples of each one's foreground IoU (the RefCOCO-style per-prompt
+  // figure); a sample whose ground truth and prediction are both empty counts 1, as in
+  // gRefCOCO. NaN without samples.
+  double mean_sample_iou = 0;
   double miou() const { return masks.MeanIou(); }
 };
 
@@ -63,7 +68,8 @@ std::string FormatReportText(const EvalReport& report);
 //  "waterway": {...}, "radar": {...}, "missing_predictions": n, "extra_predictions": n};
 // metrics as fractions in [0, 1], null when undefined. Each group: samples, ground_truth,
 // detections, ap50, ap50_95, ap75, ar50_95, ap_per_iou, recall_per_iou, miou,
-// iou_background, iou_foreground, confusion ([[tn, fp], [fn, tp]], rows = ground truth).
+// iou_background, iou_foreground, mean_sample_iou, confusion ([[tn, fp], [fn, tp]], rows = ground
+// truth).
 nlohmann::ordered_json ReportToJson(const EvalReport& report);
 
 }  // namespace potamoi::client::eval

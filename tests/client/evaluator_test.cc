@@ -98,6 +98,29 @@ TEST(Evaluate, PerfectAndMissingPredictionsPerGroup) {
   EXPECT_NE(text.find("75.25"), std::string::npos) << text;  // 76/101 in percent
 }
 
+// The per-sample foreground IoU weighs every prompt alike, unlike the pooled mIoU; a
+// prompt with nothing to find counts 1 when nothing is predicted and 0 otherwise.
+TEST(Evaluate, MeanSampleIouAveragesPromptsAlike) {
+  using SP = data::SentencePattern;
+  using QT = data::QueryType;
+  std::vector<data::Annotation> anns = {
+      Sample("big", SP::kQuestion, QT::kCategory, {{0, 0, 20, 20}}),    // 400 px
+      Sample("small", SP::kQuestion, QT::kCategory, {{30, 0, 32, 2}}),  // 4 px
+      Sample("none", SP::kQuestion, QT::kCategory, {}),
+      Sample("none-hit", SP::kQuestion, QT::kCategory, {}),
+  };
+  std::vector<Prediction> preds;
+  for (const data::Annotation& a : anns) preds.push_back(Perfect(a));
+  preds[1].mask = BoxMask(20, 40, 30, 0, 32, 1);  // half of the small target: IoU 0.5
+  preds[3].mask = BoxMask(20, 40, 0, 0, 1, 1);    // a pixel where there is nothing: IoU 0
+  absl::StatusOr<EvalReport> r = Evaluate(anns, preds);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NEAR(r->overall.mean_sample_iou, (1 + 0.5 + 1 + 0) / 4, kTol);
+  EXPECT_NEAR(r->overall.masks.ForegroundIou(), 402.0 / 405, kTol);  // pooled: 402 / (402 + 1 + 2)
+  EXPECT_NEAR(ReportToJson(*r)["overall"]["mean_sample_iou"].get<double>(), 0.625, kTol);
+  EXPECT_NE(FormatReportText(*r).find("IoU/sample"), std::string::npos);
+}
+
 // Targets with scene objects are scored on the best box (score >= 0.25, IoU >= 0.5) that
 // carried radar; a box below the score, one that does not overlap, or one without radar
 // points counts as found (or not) but gives no range.

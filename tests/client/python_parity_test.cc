@@ -143,8 +143,8 @@ void ExpectGroup(const Json& cpp, const Json& py, const std::string& where) {
   for (const char* k : {"samples", "ground_truth", "detections"}) {
     EXPECT_EQ(cpp[k], py[k]) << where << "." << k;
   }
-  for (const char* k :
-       {"ap50", "ap50_95", "ap75", "ar50_95", "miou", "iou_background", "iou_foreground"}) {
+  for (const char* k : {"ap50", "ap50_95", "ap75", "ar50_95", "miou", "iou_background",
+                        "iou_foreground", "mean_sample_iou"}) {
     ExpectNumber(cpp[k], py[k], where + "." + k);
   }
   ASSERT_EQ(cpp["ap_per_iou"].size(), py["ap_per_iou"].size()) << where;

@@ -7,7 +7,7 @@ and maxDets 100, treating every (image, prompt) sample as one COCO "image":
     each to the not-yet-matched GT of highest IoU with IoU >= t (on equal IoU the later
     GT in annotation order wins, as in COCOeval's `<` test);
   * all samples' kept detections are pooled and sorted by score (stable, samples in
-    sorted-id order), cumulative TP/FP give recall = TP/nGT and precision = TP/(TP+FP+eps),
+    split-file order), cumulative TP/FP give recall = TP/nGT and precision = TP/(TP+FP+eps),
     precision is made non-increasing from the right and sampled at the 101 recall points
     0:0.01:1 (first index with recall >= r; 0 past the last recall);
   * AP = mean over thresholds and recall points, AP50 = that at t = 0.5,
@@ -17,6 +17,8 @@ and maxDets 100, treating every (image, prompt) sample as one COCO "image":
 RES: a 2x2 confusion matrix accumulated over all pixels of all samples (at the original
 image resolution); IoU_c = cm[c,c] / (sum_row_c + sum_col_c - cm[c,c]); mIoU = mean of
 the background and foreground IoU (classes with an empty union are left out: nanmean).
+Also mean_sample_iou: the mean over samples of each one's foreground IoU (RefCOCO's
+per-prompt mIoU; 1 for a sample whose ground truth and prediction are both empty).
 
 Predictions file (JSON lines, docs/training.md; the C++ client's client/eval/predictions.h
 reads and writes the same): one record per sample, no header:
@@ -181,6 +183,19 @@ def miou_from_confusion(cm):
             "iou_foreground": None if math.isnan(ious[1]) else ious[1]}
 
 
+def mean_sample_iou(cms):
+    """Mean over samples of each one's foreground IoU (RefCOCO's per-prompt figure); a
+    sample with an empty ground truth and an empty prediction counts 1 (gRefCOCO)."""
+    if not cms:
+        return None
+    ious = []
+    for cm in cms:
+        cm = np.asarray(cm, np.int64)
+        union = int(cm[1, 1] + cm[0, 1] + cm[1, 0])
+        ious.append(float(cm[1, 1]) / union if union > 0 else 1.0)
+    return float(np.mean(ious))
+
+
 # ---------------------------------------------------------------------------------------
 # Predictions files and scoring
 # ---------------------------------------------------------------------------------------
@@ -240,6 +255,7 @@ def _metrics_for(evals, cms):
            "ar50_95": box["ar50_95"], "ap_per_iou": box["ap_per_iou"]}
     cm = sum(cms) if cms else np.zeros((2, 2), np.int64)
     out.update(miou_from_confusion(cm))
+    out["mean_sample_iou"] = mean_sample_iou(cms)
     out["confusion"] = np.asarray(cm).tolist()
     return out
 
@@ -313,15 +329,15 @@ def _pct(v):
 
 def format_tables(res):
     """Plain-text tables in percent: overall, then one table per group key."""
-    cols = ("ap50", "ap50_95", "ar50_95", "miou")
-    heads = ("samples", "targets", "AP50", "AP50-95", "AR50-95", "mIoU")
+    cols = ("ap50", "ap50_95", "ar50_95", "miou", "mean_sample_iou")
+    heads = ("samples", "targets", "AP50", "AP50-95", "AR50-95", "mIoU", "IoU/sample")
     lines = []
 
     def table(title, rows):
-        lines.append(f"{title:<24}" + "".join(f"{h:>9}" for h in heads))
+        lines.append(f"{title:<24}" + "".join(f"{h:>11}" for h in heads))
         for name, m in rows:
             vals = [str(m["samples"]), str(m["ground_truth"])] + [_pct(m[c]) for c in cols]
-            lines.append(f"{name:<24}" + "".join(f"{v:>9}" for v in vals))
+            lines.append(f"{name:<24}" + "".join(f"{v:>11}" for v in vals))
         lines.append("")
     table("set", [("all", res["overall"])])
     for key in GROUPS:

@@ -106,6 +106,14 @@ class MIoUTest(unittest.TestCase):
         self.assertEqual(r["miou"], 1.0)
         self.assertIsNone(r["iou_foreground"])
 
+    def test_mean_sample_iou_weighs_samples_alike(self):
+        cms = [M.confusion(np.ones((2, 2)), np.ones((2, 2))),            # 1
+               M.confusion(np.array([[1, 1], [0, 0]]), np.array([[1, 0], [0, 0]])),  # 0.5
+               M.confusion(np.zeros((2, 2)), np.zeros((2, 2))),          # nothing, none: 1
+               M.confusion(np.zeros((2, 2)), np.array([[0, 1], [0, 0]]))]  # a false pixel: 0
+        self.assertAlmostEqual(M.mean_sample_iou(cms), 2.5 / 4)
+        self.assertIsNone(M.mean_sample_iou([]))
+
 
 def write_tiny_gt(root, samples):
     """Writes just the files the scorer reads: dataset.json, splits, annotations."""
