@@ -122,6 +122,8 @@ class HostileInputTest(unittest.TestCase):
         self._expect_invalid(self._request(image=pb.Image(raw=raw(width=2, height=2, pixels=b"\0" * 12))),
                              "image.raw.format")
         self._expect_invalid(self._request(image=pb.Image(raw=raw(width=4294967295, height=4294967295, format=1,
+                                                                  pixels=b"\0" * 12))), "side longer than 16384")
+        self._expect_invalid(self._request(image=pb.Image(raw=raw(width=16000, height=16000, format=1,
                                                                   pixels=b"\0" * 12))), "exceeds the limit")
 
     def test_bad_prompts_and_options(self):
