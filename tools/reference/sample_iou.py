@@ -35,8 +35,7 @@ def sample_ious(root, split, preds):
         rec = preds.get(sid)
         pred = (D.rle_decode(rec["mask"]).astype(bool) if rec and rec.get("mask") is not None
                 else np.zeros_like(gt))
-        union = int(np.count_nonzero(gt | pred))
-        ious.append(np.count_nonzero(gt & pred) / union if union else 1.0)
+        ious.append(M.sample_foreground_iou(M.confusion(gt, pred)))
         areas.append(int(np.count_nonzero(gt)))
         counts.append(len(D.gt_boxes(ann)))
     return np.array(ious, np.float64), np.array(areas), np.array(counts)

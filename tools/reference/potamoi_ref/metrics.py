@@ -183,17 +183,17 @@ def miou_from_confusion(cm):
             "iou_foreground": None if math.isnan(ious[1]) else ious[1]}
 
 
+def sample_foreground_iou(cm):
+    """One sample's foreground IoU from its confusion matrix; 1 when its ground truth and
+    prediction are both empty (gRefCOCO)."""
+    cm = np.asarray(cm, np.int64)
+    union = int(cm[1, 1] + cm[0, 1] + cm[1, 0])
+    return float(cm[1, 1]) / union if union > 0 else 1.0
+
+
 def mean_sample_iou(cms):
-    """Mean over samples of each one's foreground IoU (RefCOCO's per-prompt figure); a
-    sample with an empty ground truth and an empty prediction counts 1 (gRefCOCO)."""
-    if not cms:
-        return None
-    ious = []
-    for cm in cms:
-        cm = np.asarray(cm, np.int64)
-        union = int(cm[1, 1] + cm[0, 1] + cm[1, 0])
-        ious.append(float(cm[1, 1]) / union if union > 0 else 1.0)
-    return float(np.mean(ious))
+    """Mean over samples of each one's foreground IoU (RefCOCO's per-prompt figure)."""
+    return float(np.mean([sample_foreground_iou(cm) for cm in cms])) if cms else None
 
 
 # ---------------------------------------------------------------------------------------
