@@ -11,8 +11,8 @@
 //
 // Errors (all InvalidArgument, with what was expected and what was got): empty buffer,
 // unknown format (neither JPEG nor PNG), a zero-size or unreadable header, more pixels
-// than max_pixels or a side longer than kMaxImageSide, a corrupt file that OpenCV cannot decode, raw buffers of the wrong
-// size or with non-positive dimensions. Thread-safe.
+// than max_pixels or a side longer than kMaxImageSide, a corrupt file that OpenCV cannot
+// decode, raw buffers of the wrong size or with non-positive dimensions. Thread-safe.
 #pragma once
 
 #include <cstdint>
