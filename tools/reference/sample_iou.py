@@ -48,14 +48,14 @@ def _bucket_label(lo, hi, unit):
 
 
 def summarize(ious, areas, counts):
-    def share(mask):
-        return float(100 * np.mean(mask)) if len(mask) else None
+    def percent_mean(values):  # mean IoU, or share of a condition, in percent
+        return float(100 * np.mean(values)) if len(values) else None
 
     def mean(m):
-        return {"samples": int(m.sum()), "mean_iou": float(100 * ious[m].mean()) if m.any() else None}
+        return {"samples": int(m.sum()), "mean_iou": percent_mean(ious[m])}
 
-    out = {"samples": len(ious), "mean_iou": share(ious) if len(ious) else None,
-           "iou_zero": share(ious == 0), "iou_ge_50": share(ious >= 0.5), "iou_ge_75": share(ious >= 0.75),
+    out = {"samples": len(ious), "mean_iou": percent_mean(ious), "iou_zero": percent_mean(ious == 0),
+           "iou_ge_50": percent_mean(ious >= 0.5), "iou_ge_75": percent_mean(ious >= 0.75),
            "by_area": {}, "by_targets": {}}
     for lo, hi in AREA_BUCKETS:
         m = (areas >= lo) & (areas < hi) if hi is not None else areas >= lo
