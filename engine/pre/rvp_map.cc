@@ -16,6 +16,9 @@ struct Hit {
   float range_f, velocity, power;
 };
 
+// False for NaN and infinities too.
+bool Plausible(float value) { return std::abs(value) <= kMaxRadarMagnitude; }
+
 double Det3(const std::array<double, 9>& k) {
   return k[0] * (k[4] * k[8] - k[5] * k[7]) - k[1] * (k[3] * k[8] - k[5] * k[6]) +
          k[2] * (k[3] * k[7] - k[4] * k[6]);
@@ -96,8 +99,8 @@ void RvpBuilder::Build(std::span<const RadarPoint> points, const Calibration& ca
   const auto& k = calib.intrinsics;
   for (size_t i = 0; i < points.size(); ++i) {
     const RadarPoint& p = points[i];
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) ||
-        !std::isfinite(p.velocity) || !std::isfinite(p.power) || !std::isfinite(p.range)) {
+    if (!Plausible(p.x) || !Plausible(p.y) || !Plausible(p.z) || !Plausible(p.velocity) ||
+        !Plausible(p.power) || !Plausible(p.range)) {
       ++result->points_dropped;
       continue;
     }

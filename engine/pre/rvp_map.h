@@ -16,8 +16,9 @@
 //     geometry);
 //   - collisions: the smallest range wins, the first point on ties;
 //   - rvp_norm "nonempty_standardize": (value - mean) / std in float32 on filled pixels.
-// Engine-only rule: points with any non-finite field (x, y, z, velocity, power, range)
-// are dropped and counted, where the reference would propagate the NaN.
+// Engine-only rule: points with any non-finite field (x, y, z, velocity, power, range), or
+// one beyond kMaxRadarMagnitude, are dropped and counted, where the reference would
+// propagate the NaN (or overflow float32 in the radar encoder's convolutions).
 #pragma once
 
 #include <span>
@@ -29,6 +30,10 @@
 #include "engine/pre/preprocess_config.h"
 
 namespace potamoi::engine::pre {
+
+// No radar reports metres, m/s or dB near this; a finite value like 1e38 would overflow the
+// radar encoder to inf/NaN and blank the answer, so such points are dropped as junk.
+inline constexpr double kMaxRadarMagnitude = 1e6;
 
 // InvalidArgument when K or T has a non-finite entry, K is singular or its bottom row is
 // not [0, 0, k > 0], or T's bottom row is not [0, 0, 0, 1].
@@ -42,7 +47,7 @@ absl::StatusOr<Calibration> MakeCalibration(std::span<const double> intrinsics,
 
 struct RvpResult {
   std::vector<PreparedSample::ProjectedPoint> projected;  // kept points, original pixels
-  int points_dropped = 0;  // non-finite, behind the camera or outside the image
+  int points_dropped = 0;  // non-finite, absurd, behind the camera or outside the image
 };
 
 class RvpBuilder {

@@ -244,6 +244,41 @@ TEST_F(ApiBadInput, NonFinitePointsAreDroppedAndCounted) {
   EXPECT_EQ((*out)[0].points_dropped, 6);
 }
 
+// Finite but absurd values (one radar point at 1e38 m/s) once overflowed the radar
+// encoder and blanked the answer; such points are dropped, so the answer is unchanged.
+TEST_F(ApiBadInput, AbsurdPointsAreDroppedAndLeaveTheAnswerUnchanged) {
+  const RunOptions options{.score_threshold = 1e-6f, .mask_mode = MaskMode::kPerTarget};
+  auto clean = engine_->Prepare(Good());
+  ASSERT_TRUE(clean.ok()) << clean.status();
+  auto want = engine_->Run({&*clean, 1}, options);
+  ASSERT_TRUE(want.ok()) << want.status();
+  ASSERT_FALSE((*want)[0].targets.empty()) << "the threshold should keep some boxes";
+
+  GroundInput in = Good();
+  std::vector<RadarPoint> pts = points_;
+  // Each in the image at its own pixel, so a kept one would change the map.
+  pts.push_back({25, 3, 0, 1e38f, 10, -1});
+  pts.push_back({25, -4, 0, 1, -3e30f, -1});
+  pts.push_back({25, 6, 0, 1, 10, 5e20f});
+  pts.push_back({2e7f, 0, 0, 0, 0, -1});
+  in.points = pts;
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->points_dropped, 4);
+  EXPECT_EQ(s->rvp, clean->rvp);
+  auto got = engine_->Run({&*s, 1}, options);
+  ASSERT_TRUE(got.ok()) << got.status();
+  const auto& a = (*got)[0];
+  const auto& b = (*want)[0];
+  EXPECT_EQ(a.points_dropped, 4);
+  ASSERT_EQ(a.targets.size(), b.targets.size());
+  for (size_t i = 0; i < a.targets.size(); ++i) {
+    EXPECT_EQ(a.targets[i].box, b.targets[i].box) << i;
+    EXPECT_EQ(a.targets[i].score, b.targets[i].score) << i;
+    EXPECT_EQ(a.targets[i].range_m, b.targets[i].range_m) << i;
+  }
+}
+
 TEST_F(ApiBadInput, Calibration) {
   GroundInput in = Good();
   in.calibration.intrinsics[0] = std::numeric_limits<double>::quiet_NaN();

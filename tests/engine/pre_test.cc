@@ -131,7 +131,7 @@ TEST_F(PreFixture, RvpMapIsBitIdentical) {
   }
 }
 
-TEST(Rvp, DropsAndCountsNonFinitePoints) {
+TEST(Rvp, DropsAndCountsNonFiniteAndAbsurdPoints) {
   PreprocessConfig config;
   config.input_h = config.input_w = 64;
   Calibration c;
@@ -140,15 +140,16 @@ TEST(Rvp, DropsAndCountsNonFinitePoints) {
   ASSERT_TRUE(ValidateCalibration(c).ok());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
-  std::vector<RadarPoint> pts = {{0, 0, 10, 1, 2, -1},   {nan, 0, 10, 1, 2, -1},
-                                 {0, inf, 10, 1, 2, -1}, {0, 0, 10, nan, 2, -1},
-                                 {0, 0, 10, 1, inf, -1}, {0, 0, 10, 1, 2, nan},
-                                 {0, 0, -5, 1, 2, -1},   {100, 0, 1, 1, 2, -1}};
+  std::vector<RadarPoint> pts = {
+      {0, 0, 10, 1, 2, -1},   {nan, 0, 10, 1, 2, -1},  {0, inf, 10, 1, 2, -1},
+      {0, 0, 10, nan, 2, -1}, {0, 0, 10, 1, inf, -1},  {0, 0, 10, 1, 2, nan},
+      {0, 0, -5, 1, 2, -1},   {100, 0, 1, 1, 2, -1},   {0, 0, 10, 1e38f, 2, -1},
+      {0, 0, 2e6f, 1, 2, -1}, {0, 0, 10, 1, -1e7f, -1}};
   std::vector<float> out(3 * 64 * 64);
   RvpResult r;
   RvpBuilder(config).Build(pts, c, ComputeGeometry(config, 64, 64), out.data(), &r);
   EXPECT_EQ(r.projected.size(), 1u);
-  EXPECT_EQ(r.points_dropped, 7);
+  EXPECT_EQ(r.points_dropped, 10);
   EXPECT_FLOAT_EQ(out[32 * 64 + 32], 10.0f);  // range channel at the principal point
   EXPECT_FLOAT_EQ(out[64 * 64 + 32 * 64 + 32], 1.0f);
   EXPECT_FLOAT_EQ(out[2 * 64 * 64 + 32 * 64 + 32], 2.0f);
