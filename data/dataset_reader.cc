@@ -3,6 +3,7 @@
 #include "data/calibration.h"
 #include "data/dataset_io.h"
 #include "data/file_io.h"
+#include "data/image_read.h"
 #include "data/internal/layout.h"
 #include "data/internal/status_macros.h"
 #include "data/internal/text.h"
@@ -103,7 +104,7 @@ absl::StatusOr<cv::Mat> DatasetReader::ReadImage(std::string_view frame) const {
   cv::Mat image;
   try {
     const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data());
-    image = cv::imdecode(buf, cv::IMREAD_COLOR);
+    image = cv::imdecode(buf, kImageReadFlags);
   } catch (const cv::Exception& e) {
     image.release();
   }

@@ -5,6 +5,7 @@
 #include "data/calibration.h"
 #include "data/dataset_io.h"
 #include "data/file_io.h"
+#include "data/image_read.h"
 #include "data/internal/layout.h"
 #include "data/internal/status_macros.h"
 #include "data/internal/text.h"
@@ -86,7 +87,7 @@ absl::Status DatasetWriter::WriteFrameJpeg(std::string_view frame_id, std::strin
   try {
     const cv::Mat buf(1, static_cast<int>(jpeg_bytes.size()), CV_8UC1,
                       const_cast<char*>(jpeg_bytes.data()));
-    decoded = cv::imdecode(buf, cv::IMREAD_COLOR);
+    decoded = cv::imdecode(buf, kImageReadFlags);
   } catch (const cv::Exception& e) {
     decoded.release();
   }

@@ -7,6 +7,7 @@
 #include "data/calibration.h"
 #include "data/file_io.h"
 #include "data/image_header.h"
+#include "data/image_read.h"
 #include "data/radar_csv.h"
 #include "opencv2/imgcodecs.hpp"
 
@@ -16,7 +17,7 @@ absl::StatusOr<cv::Mat> DecodeImage(const std::string& bytes) {
   // OpenCV asserts (an exception, not a status) on an empty buffer.
   if (bytes.empty()) return absl::InvalidArgumentError("empty file, not a JPEG or PNG image");
   std::vector<uint8_t> buf(bytes.begin(), bytes.end());
-  cv::Mat img = cv::imdecode(buf, cv::IMREAD_COLOR);
+  cv::Mat img = cv::imdecode(buf, data::kImageReadFlags);
   if (img.empty()) return absl::InvalidArgumentError("image does not decode (JPEG or PNG)");
   return img;
 }

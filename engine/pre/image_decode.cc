@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "data/image_header.h"
+#include "data/image_read.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
@@ -44,12 +45,12 @@ absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb
       // The Mat header borrows the caller's bytes; imdecode only reads them.
       const cv::Mat buf(1, static_cast<int>(view.bytes.size()), CV_8UC1,
                         const_cast<uint8_t*>(view.bytes.data()));
-      bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
+      bgr = cv::imdecode(buf, data::kImageReadFlags);
       if (bgr.empty()) {
         return absl::InvalidArgumentError("image: corrupt JPEG/PNG data (decoding failed)");
       }
-      // EXIF orientation may swap the axes; the pixel count is what the cap checked.
-      if (int64_t{bgr.cols} * bgr.rows != int64_t{w} * h) {
+      // EXIF orientation is ignored, so the decoded size is the header's.
+      if (bgr.cols != w || bgr.rows != h) {
         return absl::InvalidArgumentError(
             absl::StrCat("image: header says ", w, "x", h, ", decoded ", bgr.cols, "x", bgr.rows));
       }

@@ -3,7 +3,8 @@
 //   cv::Mat rgb;
 //   POTAMOI_RETURN_IF_ERROR(DecodeImage(view, /*max_pixels=*/40'000'000, &rgb));
 //
-// JPEG and PNG files are decoded with cv::imdecode(IMREAD_COLOR) and converted to RGB,
+// JPEG and PNG files are decoded with cv::imdecode(data::kImageReadFlags: colour, EXIF
+// orientation ignored, so the pixels stay in the calibration's grid) and converted to RGB,
 // exactly as the reference's data.load_image_rgb (cv2.imread + BGR2RGB) does, so both
 // sides see the same pixels. Raw kRgb8 / kBgr8 buffers must be exactly width*height*3
 // bytes. The image size is read from the file header and checked against the cap BEFORE

@@ -1,7 +1,10 @@
 // engine/pre against the reference's preprocess.py (fixtures written at test time), plus
 // the error paths of image decoding and calibration.
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "engine/pre/image_decode.h"
 #include "engine/pre/image_tensor.h"
@@ -251,6 +254,47 @@ TEST(ImageDecode, BgrIsSwappedToRgb) {
   cv::Mat out;
   ASSERT_TRUE(DecodeImage({PixelFormat::kBgr8, bgr, 1, 1}, 10, &out).ok());
   EXPECT_EQ(out.at<cv::Vec3b>(0, 0), cv::Vec3b(3, 2, 1));
+}
+
+// `jpeg` with an EXIF APP1 segment right after SOI whose only tag is Orientation.
+std::string WithExifOrientation(const std::vector<uchar>& jpeg, uint16_t orientation) {
+  std::string tiff = "II*";  // little-endian TIFF header
+  const auto put = [&tiff](uint32_t value, int bytes) {
+    for (int b = 0; b < bytes; ++b) tiff.push_back(static_cast<char>((value >> (8 * b)) & 0xff));
+  };
+  tiff.push_back('\0');
+  put(8, 4);            // the IFD follows the header
+  put(1, 2);            // one entry:
+  put(0x0112, 2);       //   Orientation,
+  put(3, 2);            //   SHORT,
+  put(1, 4);            //   one value,
+  put(orientation, 4);  //   stored in place
+  put(0, 4);            // no next IFD
+  const size_t length = 2 + 6 + tiff.size();
+  std::string out(jpeg.begin(), jpeg.begin() + 2);
+  out += {'\xff', '\xe1', static_cast<char>(length >> 8), static_cast<char>(length & 0xff)};
+  out.append("Exif\0\0", 6);
+  out += tiff;
+  out.append(jpeg.begin() + 2, jpeg.end());
+  return out;
+}
+
+// The calibration is in the stored pixel grid, so a rotation tag must not turn the frame.
+TEST(ImageDecode, IgnoresExifOrientation) {
+  cv::Mat img(20, 40, CV_8UC3, cv::Scalar(0, 0, 0));
+  img(cv::Rect(0, 0, 10, 20)).setTo(cv::Scalar(255, 255, 255));
+  std::vector<uchar> jpg;
+  ASSERT_TRUE(cv::imencode(".jpg", img, jpg));
+  const std::string tagged = WithExifOrientation(jpg, 6);  // "rotate 90° clockwise"
+  ASSERT_EQ(cv::imdecode(std::vector<uchar>(tagged.begin(), tagged.end()), cv::IMREAD_COLOR).cols,
+            20)
+      << "OpenCV should honour the tag by default, or this test proves nothing";
+  cv::Mat plain, decoded;
+  ASSERT_TRUE(DecodeImage({PixelFormat::kEncoded, {jpg.data(), jpg.size()}}, 1 << 20, &plain).ok());
+  ASSERT_TRUE(DecodeImage({PixelFormat::kEncoded, Bytes(tagged)}, 1 << 20, &decoded).ok());
+  EXPECT_EQ(decoded.cols, 40);
+  EXPECT_EQ(decoded.rows, 20);
+  EXPECT_EQ(cv::norm(plain, decoded, cv::NORM_INF), 0);
 }
 
 TEST(Geometry, LetterboxMatchesReferenceRounding) {

@@ -207,7 +207,9 @@ def group_keys(ann):
 
 def load_image_rgb(path):
     import cv2
-    img = cv2.imread(path, cv2.IMREAD_COLOR)
+    # EXIF orientation ignored: the calibration and the annotations refer to the stored
+    # pixel grid (data/image_read.h says why; the engine decodes the same way).
+    img = cv2.imread(path, cv2.IMREAD_COLOR | cv2.IMREAD_IGNORE_ORIENTATION)
     if img is None:
         raise DatasetError(f"{path}: cannot read image")
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)

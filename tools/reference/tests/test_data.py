@@ -2,6 +2,7 @@
 directly in the documented format (docs/dataset.md)."""
 import json
 import os
+import struct
 import sys
 import tempfile
 import unittest
@@ -197,6 +198,34 @@ class TinyDatasetTest(unittest.TestCase):
         self.assertEqual(b["id"], [ds.ids[0], ds.ids[1], ds.ids[2]])
         self.assertEqual(len(b["sentence_pattern"]), 3)
         self.assertEqual(b["mask"].dtype, torch.int64)
+
+
+def with_exif_orientation(jpeg, orientation):
+    """`jpeg` bytes with an EXIF APP1 segment after SOI whose only tag is Orientation."""
+    ifd = struct.pack("<H", 1) + struct.pack("<HHIHH", 0x0112, 3, 1, orientation, 0)
+    tiff = b"II*\x00" + struct.pack("<I", 8) + ifd + struct.pack("<I", 0)
+    app1 = b"\xff\xe1" + struct.pack(">H", 2 + 6 + len(tiff)) + b"Exif\x00\x00" + tiff
+    return jpeg[:2] + app1 + jpeg[2:]
+
+
+class LoadImageTest(unittest.TestCase):
+    def test_exif_orientation_is_ignored(self):
+        # The calibration is in the stored pixel grid (data/image_read.h): no rotation.
+        img = np.zeros((20, 40, 3), np.uint8)
+        img[:, :10] = 255
+        jpeg = cv2.imencode(".jpg", img)[1].tobytes()
+        tagged = with_exif_orientation(jpeg, 6)
+        self.assertEqual(cv2.imdecode(np.frombuffer(tagged, np.uint8), cv2.IMREAD_COLOR).shape[:2],
+                         (40, 20), "OpenCV should honour the tag by default")
+        with tempfile.TemporaryDirectory() as d:
+            plain_path, tagged_path = os.path.join(d, "plain.jpg"), os.path.join(d, "tagged.jpg")
+            with open(plain_path, "wb") as f:
+                f.write(jpeg)
+            with open(tagged_path, "wb") as f:
+                f.write(tagged)
+            plain, got = D.load_image_rgb(plain_path), D.load_image_rgb(tagged_path)
+        self.assertEqual(got.shape, (20, 40, 3))
+        np.testing.assert_array_equal(got, plain)
 
 
 if __name__ == "__main__":
