@@ -33,19 +33,26 @@ absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path) {
 }
 
 absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes) {
+  std::error_code ec;
+  const auto existing = std::filesystem::symlink_status(path, ec).type();
+  // A link, FIFO or device (`--json /dev/stdout`) is written through: renaming over it
+  // would replace the link or the device node instead of writing to what it names.
+  const bool in_place = existing != std::filesystem::file_type::not_found &&
+                        existing != std::filesystem::file_type::none &&
+                        existing != std::filesystem::file_type::regular;
   std::filesystem::path tmp = path;
-  tmp += ".tmp";
+  if (!in_place) tmp += ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {
     return absl::InternalError(internal::Cat(tmp.string(), ": ", std::strerror(errno)));
   }
   const bool wrote = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
   const bool closed = std::fclose(f) == 0;
-  std::error_code ec;
   if (!wrote || !closed) {
-    std::filesystem::remove(tmp, ec);
+    if (!in_place) std::filesystem::remove(tmp, ec);
     return absl::InternalError(internal::Cat(tmp.string(), ": write failed"));
   }
+  if (in_place) return absl::OkStatus();
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);

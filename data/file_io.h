@@ -15,7 +15,9 @@ namespace potamoi::data {
 // InvalidArgument for a directory (an fopen of one succeeds and reads as empty), Internal
 // on another read error; the message names the path.
 absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path);
-// Writes `<path>.tmp` and renames it over `path`; Internal on failure (tmp removed).
+// Writes `<path>.tmp` and renames it over `path`, so a reader never sees half a file;
+// Internal on failure (tmp removed). An existing `path` that is a symlink, FIFO or device
+// (/dev/stdout) is written through in place instead.
 absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes);
 
 }  // namespace potamoi::data

@@ -144,8 +144,10 @@ class ClosedStreamDriver : public StreamDriverBase {
         --outstanding_;
       }
       if (!broken) session.WritesDone();
-      Unregister(&session);
+      // Finish waits for the server to close the stream: still registered, so that Stop
+      // can cancel a server that never does.
       const grpc::Status st = session.Finish();
+      Unregister(&session);
       if (!broken) continue;
       // The frame in flight (or, when none, the stream itself) failed with the stream's
       // status; retry with a new stream after a pause.
@@ -187,6 +189,7 @@ class OpenStreamDriver : public StreamDriverBase {
   struct Pending {
     std::mutex mu;
     std::map<uint64_t, RequestRecord> by_sequence ABSL_GUARDED_BY(mu);
+    bool reader_done ABSL_GUARDED_BY(mu) = false;  // the stream is over: nothing more comes
   };
 
   // Sends on one stream after another: a stream that fails (refused config, server
@@ -212,7 +215,8 @@ class OpenStreamDriver : public StreamDriverBase {
     const Clock::time_point opened = Clock::now();
     uint64_t sequence = 1;
     bool ok = session.Open(workload_.stream_config);
-    bool ended = false;  // by Stop or the budget, not by a failure
+    bool ended = false;   // by Stop or the budget, not by a failure
+    bool broken = false;  // the reader saw the stream end while we were sending
     while (ok) {
       const auto scheduled = t0 + std::chrono::duration_cast<Clock::duration>(
                                       std::chrono::duration<double>(schedule.Next()));
@@ -220,10 +224,17 @@ class OpenStreamDriver : public StreamDriverBase {
         ended = true;
         break;
       }
-      while (!stop_.load() && PendingCount(pending) >= max_pending) {
-        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      if (!WaitForRoom(pending, max_pending)) {
+        // A stream that broke with frames pending is recorded and reopened below; waiting
+        // for room on it would stall this stream until the level ends.
+        if (stop_.load()) {
+          ended = true;
+        } else {
+          broken = true;
+        }
+        break;
       }
-      if (stop_.load() || !Reserve()) {
+      if (!Reserve()) {
         ended = true;
         break;
       }
@@ -238,7 +249,7 @@ class OpenStreamDriver : public StreamDriverBase {
       ++sent_;
       ok = session.Send(FrameAt(frame_index++), sequence++);
     }
-    if (ok) session.WritesDone();
+    if (ok && !broken) session.WritesDone();
     reader.join();  // ends when the server closes the stream or Stop cancels it
     Unregister(&session);
     const grpc::Status st = session.Finish();
@@ -278,11 +289,22 @@ class OpenStreamDriver : public StreamDriverBase {
       recorder_.Add(rec);
       --outstanding_;
     }
+    std::lock_guard<std::mutex> lock(pending.mu);
+    pending.reader_done = true;
   }
 
-  static size_t PendingCount(Pending& p) {
-    std::lock_guard<std::mutex> lock(p.mu);
-    return p.by_sequence.size();
+  // Waits until fewer than max_pending frames await answers: true then; false on Stop or
+  // when the reader has ended (the stream broke).
+  bool WaitForRoom(Pending& p, size_t max_pending) {
+    while (!stop_.load()) {
+      {
+        std::lock_guard<std::mutex> lock(p.mu);
+        if (p.reader_done) return false;
+        if (p.by_sequence.size() < max_pending) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    return false;
   }
 
   const LevelSpec spec_;

@@ -2,7 +2,6 @@
 // rates, unary or stream; warm-up, measurement windows until stable, bounded by time and
 // request count; a table on stdout and optional CSV / JSON / PNG plot files.
 #include <algorithm>
-#include <fstream>
 #include <iostream>
 
 #include "absl/strings/str_cat.h"
@@ -15,6 +14,7 @@
 #include "client/output/overlay.h"
 #include "client/output/progress.h"
 #include "client/rpc/inputs.h"
+#include "data/file_io.h"
 
 namespace potamoi::client {
 namespace {
@@ -95,6 +95,7 @@ class BenchCommand : public Command {
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(LoadedInputs loaded, LoadInputs(inputs_, load_.streaming));
     const std::vector<rpc::FrameInput>& inputs = loaded.frames;
     inputs_description_ = loaded.description;
+    if (load_.streaming) POTAMOI_CLIENT_RETURN_IF_ERROR(CheckOneCalibration(inputs));
     const bench::Workload workload = BuildWorkload(inputs);
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn,
                                     Connect(global, global.connection.connect_timeout_ms));
@@ -204,9 +205,8 @@ class BenchCommand : public Command {
 
   absl::Status WriteFiles(const std::vector<bench::LevelResult>& results) const {
     if (!csv_.empty()) {
-      std::ofstream out(csv_);
-      out << bench::FullTable(results).ToCsv();
-      if (!out) return absl::InternalError(absl::StrCat(csv_, ": cannot write"));
+      POTAMOI_CLIENT_RETURN_IF_ERROR(
+          data::WriteFileAtomically(csv_, bench::FullTable(results).ToCsv()));
     }
     if (!json_.empty()) {
       nlohmann::ordered_json config = {{"model", model_},
@@ -220,9 +220,8 @@ class BenchCommand : public Command {
                                        {"max_duration_s", load_.max_duration_s},
                                        {"max_requests", load_.max_requests},
                                        {"slo_ms", load_.slo_ms}};
-      std::ofstream out(json_);
-      out << bench::ResultsToJson(results, config).dump(2) << "\n";
-      if (!out) return absl::InternalError(absl::StrCat(json_, ": cannot write"));
+      POTAMOI_CLIENT_RETURN_IF_ERROR(
+          data::WriteFileAtomically(json_, bench::ResultsToJson(results, config).dump(2) + "\n"));
     }
     if (!plot_.empty()) {
       POTAMOI_CLIENT_RETURN_IF_ERROR(output::WritePng(

@@ -2,7 +2,6 @@
 // predictions file) and reports AP50, AP50-95, AR50-95 and mIoU, overall and per sentence
 // pattern and query type.
 #include <atomic>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -18,6 +17,7 @@
 #include "client/rpc/inputs.h"
 #include "client/rpc/response.h"
 #include "data/dataset_io.h"
+#include "data/file_io.h"
 
 namespace potamoi::client {
 namespace {
@@ -103,9 +103,7 @@ class EvalCommand : public Command {
       j["split"] = split_;
       j["source"] = predictions_in_.empty() ? "server" : predictions_in_;
       j["report"] = eval::ReportToJson(report);
-      std::ofstream out(json_out_);
-      out << j.dump(2) << "\n";
-      if (!out) return absl::InternalError(absl::StrCat(json_out_, ": cannot write"));
+      POTAMOI_CLIENT_RETURN_IF_ERROR(data::WriteFileAtomically(json_out_, j.dump(2) + "\n"));
     }
     return request_errors;
   }

@@ -120,6 +120,27 @@ void AddInputFlags(CLI::App* app, InputFlags* f) {
       ->capture_default_str();
 }
 
+absl::Status CheckOneCalibration(const std::vector<rpc::FrameInput>& inputs) {
+  if (inputs.empty()) return absl::OkStatus();
+  const rpc::FrameInput& first = inputs.front();
+  for (const rpc::FrameInput& in : inputs) {
+    if (!first.has_calibration && !in.radar.empty()) {
+      return UsageError(absl::StrCat("stream: frame '", in.id,
+                                     "' has radar points, but the first frame (whose calibration "
+                                     "the stream carries) has no calibration"));
+    }
+    if (first.has_calibration && in.has_calibration &&
+        (in.calibration.t_camera_radar != first.calibration.t_camera_radar ||
+         in.calibration.projection != first.calibration.projection)) {
+      return UsageError(absl::StrCat("stream: frame '", in.id, "' has another calibration than '",
+                                     first.id,
+                                     "'; a stream carries one (its config's): stream the frames "
+                                     "of each camera and radar separately"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<LoadedInputs> LoadInputs(const InputFlags& f, bool per_frame) {
   const int sources =
       !f.dataset.empty() + !f.frames_dir.empty() + !f.image.empty() + (f.synthetic > 0);

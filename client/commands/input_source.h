@@ -42,4 +42,9 @@ struct LoadedInputs {
 // source yields nothing; errors of the loaders otherwise.
 absl::StatusOr<LoadedInputs> LoadInputs(const InputFlags& flags, bool per_frame);
 
+// A stream carries one calibration, its config's (the first input's; Frame has none), so a
+// usage error when an input has another calibration, or radar points while the first input
+// has no calibration: their points would be projected wrongly, or refused, frame by frame.
+absl::Status CheckOneCalibration(const std::vector<rpc::FrameInput>& inputs);
+
 }  // namespace potamoi::client

@@ -1,7 +1,6 @@
 // `potamoi-client stream`: sends frames over GroundStream at --fps and prints, per frame,
 // the latency (from the frame's send time) and whether it was dropped; optional overlays.
 #include <condition_variable>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -15,6 +14,7 @@
 #include "client/internal/status_macros.h"
 #include "client/output/table.h"
 #include "client/rpc/inputs.h"
+#include "data/file_io.h"
 #include "nlohmann/json.hpp"
 
 namespace potamoi::client {
@@ -55,6 +55,12 @@ class StreamCommand : public Command {
     cmd->add_option("--max-queued", max_queued_, "queue policy bound (0 = server default)");
     cmd->add_option("--count", count_, "frames to send, cycling over the inputs (0 = one pass)")
         ->check(CLI::Range(0, 1000000));
+    cmd->add_option("--drain-s", drain_s_,
+                    "after the last frame, wait at most this long for the other answers, then "
+                    "cancel and count them unanswered")
+        ->check(kFiniteNumber)
+        ->check(CLI::Range(0.1, 3600.0))
+        ->capture_default_str();
     cmd->add_option("--overlay-dir", overlay_dir_, "write each answered frame drawn as PNG here");
     cmd->add_option("--json", json_, "write per-frame records and the summary as JSON");
     cmd->add_flag("--quiet,-q", quiet_, "summary only, no per-frame lines");
@@ -72,6 +78,7 @@ class StreamCommand : public Command {
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(LoadedInputs loaded, LoadInputs(inputs_, true));
     const std::vector<rpc::FrameInput>& inputs = loaded.frames;
     inputs_description_ = loaded.description;
+    POTAMOI_CLIENT_RETURN_IF_ERROR(CheckOneCalibration(inputs));
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn, Connect(global, 0));
     const size_t total = count_ > 0 ? static_cast<size_t>(count_) : inputs.size();
     records_.assign(total, FrameRecord{});
@@ -83,7 +90,10 @@ class StreamCommand : public Command {
     *first.mutable_config() = Config(inputs.front());
     if (!quiet_) PrintHeader(total);
     const Clock::time_point start = Clock::now();
-    std::thread writer([&] { Write(*rw, inputs, total, start); });
+    std::thread writer([&] {
+      Write(*rw, inputs, total, start);
+      AwaitAnswers(ctx);
+    });
     const bool config_ok = rw->Write(first);
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -126,9 +136,20 @@ class StreamCommand : public Command {
     }
     PrintSummary(seconds);
     POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
+    if (drain_expired_) {
+      return absl::DeadlineExceededError(absl::StrCat(
+          "GroundStream: ", total - answered, " of ", total, " frames unanswered --drain-s ",
+          drain_s_, " s after the last was sent; the stream was cancelled"));
+    }
     if (!st.ok() && answered < total) return FromGrpc(st, "GroundStream");
     if (!config_ok)
       return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
+    if (answered < total) {
+      return absl::InternalError(
+          absl::StrCat("GroundStream: the server ended the stream with OK "
+                       "but left ",
+                       total - answered, " of ", total, " frames unanswered"));
+    }
     return absl::OkStatus();
   }
 
@@ -181,6 +202,17 @@ class StreamCommand : public Command {
     rw.WritesDone();
   }
 
+  // After the writer is done: gives the answers still due --drain-s, then cancels the
+  // stream, so that a server that stops answering cannot hang the command.
+  void AwaitAnswers(grpc::ClientContext& ctx) {
+    std::unique_lock<std::mutex> lock(mu_);
+    const auto limit =
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(drain_s_));
+    if (cv_.wait_for(lock, limit, [&] { return stop_; })) return;
+    drain_expired_ = true;
+    ctx.TryCancel();
+  }
+
   FrameRecord& Record(const v1::StreamResponse& resp, Clock::time_point done) {
     std::lock_guard<std::mutex> lock(mu_);
     FrameRecord& r = records_[resp.sequence() - 1];
@@ -215,8 +247,10 @@ class StreamCommand : public Command {
 
   void PrintSummary(double seconds) {
     std::vector<double> lat;
-    int64_t answered = 0, dropped = 0, errors = 0, unanswered = 0;
+    int64_t sent = 0, answered = 0, dropped = 0, errors = 0, unanswered = 0;
     for (const FrameRecord& r : records_) {
+      if (r.sequence == 0) continue;  // never sent: the stream ended first
+      ++sent;
       if (!r.answered) {
         ++unanswered;
         continue;
@@ -231,7 +265,8 @@ class StreamCommand : public Command {
       }
     }
     summary_ = bench::ComputePercentiles(lat);
-    counts_ = {.answered = answered,
+    counts_ = {.sent = sent,
+               .answered = answered,
                .ok = static_cast<int64_t>(lat.size()),
                .dropped = dropped,
                .errors = errors,
@@ -239,7 +274,7 @@ class StreamCommand : public Command {
                .fps_out = seconds > 0 ? lat.size() / seconds : 0};
     output::Table t({"frames", "answered", "ok", "dropped", "errors", "unanswered", "fps out",
                      "p50 ms", "p90 ms", "p99 ms", "max ms"});
-    t.AddRow({std::to_string(records_.size()), std::to_string(answered), std::to_string(lat.size()),
+    t.AddRow({std::to_string(sent), std::to_string(answered), std::to_string(lat.size()),
               std::to_string(dropped), std::to_string(errors), std::to_string(unanswered),
               output::FormatFixed(seconds > 0 ? lat.size() / seconds : 0, 2),
               output::FormatFixed(summary_.p50, 1), output::FormatFixed(summary_.p90, 1),
@@ -251,6 +286,7 @@ class StreamCommand : public Command {
     if (json_.empty()) return absl::OkStatus();
     nlohmann::ordered_json frames = nlohmann::ordered_json::array();
     for (const FrameRecord& r : records_) {
+      if (r.sequence == 0) continue;
       frames.push_back({{"sequence", r.sequence},
                         {"frame", inputs[r.input].id},
                         {"answered", r.answered},
@@ -266,7 +302,7 @@ class StreamCommand : public Command {
     nlohmann::ordered_json j = {{"fps", fps_},
                                 {"drop_policy", drop_policy_},
                                 {"seconds", seconds},
-                                {"frames_sent", records_.size()},
+                                {"frames_sent", counts_.sent},
                                 {"answered", counts_.answered},
                                 {"ok", counts_.ok},
                                 {"dropped", counts_.dropped},
@@ -279,19 +315,16 @@ class StreamCommand : public Command {
                                   {"p99", summary_.p99},
                                   {"max", summary_.max}}},
                                 {"frames", std::move(frames)}};
-    std::ofstream out(json_);
-    out << j.dump(2) << "\n";
-    if (!out) return absl::InternalError(absl::StrCat(json_, ": cannot write"));
-    return absl::OkStatus();
+    return data::WriteFileAtomically(json_, j.dump(2) + "\n");
   }
 
   // The summary table's counts, kept for --json.
   struct Counts {
-    int64_t answered = 0, ok = 0, dropped = 0, errors = 0, unanswered = 0;
+    int64_t sent = 0, answered = 0, ok = 0, dropped = 0, errors = 0, unanswered = 0;
     double fps_out = 0;
   };
 
-  double fps_ = 5;
+  double fps_ = 5, drain_s_ = 10;
   Counts counts_;
   std::string drop_policy_ = "latest", overlay_dir_, json_, inputs_description_;
   unsigned max_queued_ = 0;
@@ -302,7 +335,7 @@ class StreamCommand : public Command {
 
   std::mutex mu_;
   std::condition_variable cv_;
-  bool config_sent_ = false, ready_ = false, stop_ = false;
+  bool config_sent_ = false, ready_ = false, stop_ = false, drain_expired_ = false;
   std::vector<FrameRecord> records_;
   bench::Percentiles summary_;
 };

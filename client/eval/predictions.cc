@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/internal/status_macros.h"
 #include "data/annotation_json.h"
+#include "data/file_io.h"
 #include "nlohmann/json.hpp"
 
 namespace potamoi::client::eval {
@@ -129,12 +130,9 @@ absl::StatusOr<std::vector<Prediction>> ReadPredictions(const std::filesystem::p
 
 absl::Status WritePredictions(const std::filesystem::path& path,
                               const std::vector<Prediction>& predictions) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) return absl::InternalError(absl::StrCat(path.string(), ": cannot write"));
-  for (const Prediction& p : predictions) out << FormatPrediction(p) << '\n';
-  out.close();
-  if (!out) return absl::InternalError(absl::StrCat(path.string(), ": write failed"));
-  return absl::OkStatus();
+  std::string text;
+  for (const Prediction& p : predictions) absl::StrAppend(&text, FormatPrediction(p), "\n");
+  return data::WriteFileAtomically(path, text);
 }
 
 }  // namespace potamoi::client::eval

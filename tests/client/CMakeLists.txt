@@ -29,7 +29,7 @@ endif()
 if(TARGET potamoi-client)
   potamoi_cc_test(NAME client_e2e_test
     SRCS client_e2e_test.cc
-    DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs
+    DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs potamoi::proto gRPC::grpc++
     LABELS client
     TIMEOUT 900)
   # Only the client is a build dependency: the server and potamoi-synth are others' targets

@@ -23,6 +23,7 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/imgcodecs.hpp"
+#include "tests/client/misbehaving_stream_server.h"
 
 namespace {
 
@@ -423,6 +424,42 @@ TEST_F(ClientE2E, StreamLatestAndQueueWithOverlays) {
   Json j = Json::parse(ReadFile(json));
   ASSERT_EQ(j["frames"].size(), 12u);
   for (const Json& f : j["frames"]) EXPECT_TRUE(f["answered"].get<bool>()) << f.dump();
+}
+
+// A server that takes the frames and never answers: `stream` waits --drain-s after the
+// last one, then cancels and fails, counting them unanswered (it used to wait forever).
+TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsAnswering) {
+  using Server = potamoi::client::testing::MisbehavingStreamServer;
+  Server silent(Server::Behaviour::kNeverAnswer);
+  const fs::path json = dir_ / "stream_silent.json";
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + silent.target() +
+                   " stream --dataset " + Quote(dataset().string()) +
+                   " --split train --count 3 --fps 50 --drain-s 0.5 --quiet --json " +
+                   Quote(json.string()));
+  EXPECT_EQ(r.rc, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("3 of 3 frames unanswered"), std::string::npos) << r.err;
+  const Json j = Json::parse(ReadFile(json));
+  EXPECT_EQ(j["frames_sent"], 3);
+  EXPECT_EQ(j["unanswered"], 3);
+}
+
+// A stream carries one calibration (its config's): frames with another are refused up
+// front instead of having their radar projected with the first frame's.
+TEST_F(ClientE2E, StreamRefusesFramesWithDifferentCalibrations) {
+  const std::string frame = FirstSample().substr(0, FirstSample().find('_'));
+  const fs::path frames = dir_ / "two_rigs";
+  fs::create_directories(frames);
+  for (const char* stem : {"a", "b"}) {
+    fs::copy_file(dataset() / "image" / (frame + ".jpg"), frames / (std::string(stem) + ".jpg"),
+                  fs::copy_options::overwrite_existing);
+  }
+  fs::copy_file(dataset() / "calib" / (frame + ".txt"), frames / "a.txt",
+                fs::copy_options::overwrite_existing);
+  std::ofstream(frames / "b.txt") << "t_camera_radar: 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n"
+                                     "camera_projection: 100 0 160 0 0 100 90 0 0 0 1 0\n";
+  Result r = Client("stream --frames-dir " + Quote(frames.string()) + " --prompt boats --quiet");
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("frame 'b' has another calibration than 'a'"), std::string::npos) << r.err;
 }
 
 TEST_F(ClientE2E, RoundRobinOverTwoTargetsAndDnsName) {

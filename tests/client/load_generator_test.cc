@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/bench/report.h"
 #include "gtest/gtest.h"
+#include "tests/client/misbehaving_stream_server.h"
 
 namespace potamoi::client::bench {
 namespace {
@@ -175,6 +176,44 @@ TEST(RunLevel, StreamModeAgainstNothingIsBounded) {
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
   EXPECT_EQ(r->summary.ok, 0);
+}
+
+std::unique_ptr<rpc::Connection> ConnectionTo(const std::string& target) {
+  rpc::ConnectionOptions o;
+  o.targets = {target};
+  return *rpc::Connection::Create(o);
+}
+
+// An open-loop stream that breaks with as many frames pending as it may have is reopened:
+// its writer used to wait for room that never came, silent for the rest of the level.
+TEST(RunLevel, OpenLoopStreamThatBreaksWithFramesPendingIsReopened) {
+  using Server = testing::MisbehavingStreamServer;
+  Server server(Server::Behaviour::kBreakWithFramesPending, /*break_after=*/4);
+  auto conn = ConnectionTo(server.target());
+  LoadOptions o = Short();
+  o.streaming = true;
+  o.max_inflight = 4;  // one stream: at most 4 frames pending
+  absl::StatusOr<LevelResult> r =
+      RunLevel(*conn, OneRequest(), LevelSpec::Open(100, "constant", 1), o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  // 4 frames at 100/s, then a 100 ms pause per stream: several streams in the 1 s level.
+  EXPECT_GE(server.streams(), 3);
+  EXPECT_GE(r->summary.errors.count("UNAVAILABLE"), 1u);
+  EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
+}
+
+// A closed-loop stream that the server keeps open after the client's half-close is
+// cancelled at the end: Finish waited for it out of Stop's reach, and the level hung.
+TEST(RunLevel, ClosedLoopStreamHeldOpenByTheServerIsCancelledAtTheEnd) {
+  using Server = testing::MisbehavingStreamServer;
+  Server server(Server::Behaviour::kAnswerButNeverClose);
+  auto conn = ConnectionTo(server.target());
+  LoadOptions o = Short();
+  o.streaming = true;
+  absl::StatusOr<LevelResult> r = RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_GT(r->summary.ok, 0);
+  EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
 }
 
 }  // namespace

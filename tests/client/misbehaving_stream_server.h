@@ -1,0 +1,77 @@
+// An in-process GroundStream server on loopback that misbehaves on purpose, to test the
+// client's bounds:
+//   kBreakWithFramesPending  reads `break_after` frames without answering, then ends the
+//                            stream with UNAVAILABLE;
+//   kAnswerButNeverClose     answers every frame at once, but after the client half-closes
+//                            holds the stream open until the client cancels;
+//   kNeverAnswer             reads every frame, answers none, and holds the stream open
+//                            after the half-close until the client cancels.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "grpcpp/grpcpp.h"
+#include "potamoi/v1/grounding.grpc.pb.h"
+
+namespace potamoi::client::testing {
+
+class MisbehavingStreamServer {
+ public:
+  enum class Behaviour { kBreakWithFramesPending, kAnswerButNeverClose, kNeverAnswer };
+
+  explicit MisbehavingStreamServer(Behaviour behaviour, int break_after = 0)
+      : service_(behaviour, break_after) {
+    grpc::ServerBuilder builder;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port_);
+    builder.RegisterService(&service_);
+    server_ = builder.BuildAndStart();
+  }
+  ~MisbehavingStreamServer() {
+    service_.stopping = true;
+    server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  }
+  std::string target() const { return "127.0.0.1:" + std::to_string(port_); }
+  int streams() const { return service_.streams.load(); }
+
+ private:
+  struct Service final : v1::Grounding::Service {
+    Service(Behaviour b, int n) : behaviour(b), break_after(n) {}
+    grpc::Status GroundStream(
+        grpc::ServerContext* ctx,
+        grpc::ServerReaderWriter<v1::StreamResponse, v1::StreamRequest>* rw) override {
+      ++streams;
+      v1::StreamRequest request;
+      int frames = 0;
+      while (rw->Read(&request)) {
+        if (!request.has_frame()) continue;
+        ++frames;
+        if (behaviour == Behaviour::kBreakWithFramesPending && frames == break_after) {
+          return grpc::Status(grpc::StatusCode::UNAVAILABLE, "breaking the stream on purpose");
+        }
+        if (behaviour == Behaviour::kAnswerButNeverClose) {
+          v1::StreamResponse answer;
+          answer.set_sequence(request.frame().sequence());
+          rw->Write(answer);
+        }
+      }
+      while (!ctx->IsCancelled() && !stopping.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+      return grpc::Status(grpc::StatusCode::CANCELLED, "held open until cancelled");
+    }
+    const Behaviour behaviour;
+    const int break_after;
+    std::atomic<int> streams{0};
+    std::atomic<bool> stopping{false};
+  };
+
+  Service service_;
+  int port_ = 0;
+  std::unique_ptr<grpc::Server> server_;
+};
+
+}  // namespace potamoi::client::testing
