@@ -60,8 +60,10 @@ void AddProcessSampler(metrics::Metrics& m) {
 }
 
 absl::StatusOr<std::unique_ptr<power::PowerMonitor>> StartPower(const ServerConfig& c,
-                                                                metrics::Metrics& m) {
+                                                                metrics::Metrics& m,
+                                                                const batcher::Clock& clock) {
   power::PowerOptions o;
+  o.now = [&clock] { return clock.Now(); };
   o.mode = c.power_source;
   o.sysfs_root = c.power_sysfs_root;
   o.watts_per_busy_core = c.power_watts_per_core;
@@ -97,14 +99,15 @@ int RunServer(const ServerConfig& config) {
     exposer->RegisterCollectable(metrics);
     spdlog::info("metrics listening on port {} (/metrics)", exposer->GetListeningPorts().at(0));
   }
-  auto power = StartPower(config, *metrics);
+  // One monotonic clock for the power integration, the batcher and the deadlines.
+  batcher::MonotonicClock clock;
+  auto power = StartPower(config, *metrics, clock);
   if (!power.ok()) {
     spdlog::critical("power: {}", std::string(power.status().message()));
     return 1;
   }
 
   // The endpoint answers health checks (NOT_SERVING) while the model loads.
-  batcher::SystemClock clock;
   GroundingService service(ServiceOptionsFrom(config), metrics.get(), &clock);
   auto grpc = StartGrpcServer(config, {&service});
   if (!grpc.ok()) {

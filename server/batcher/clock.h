@@ -1,14 +1,16 @@
-// Time source for the batcher, injected so tests can drive time by hand.
+// Time source for the batcher and the service, injected so tests can drive time by hand.
 //
-//   SystemClock clock;                 // production: absl::Now()
+//   MonotonicClock clock;              // production: real elapsed time, never steps
 //   FakeClock fake(absl::UnixEpoch()); // tests: fake.Advance(absl::Milliseconds(2));
 //
 // The batcher reads the time only through Clock::Now(). In its threaded mode it also
-// waits on a condition variable with the deadline it computed from Now(), so a threaded
-// batcher needs a clock that tracks real time (SystemClock); a FakeClock goes with the
-// manual mode (BatcherOptions::start_thread = false) where the test calls Pump().
+// waits on a condition variable for the interval up to the wake-up it computed from
+// Now(), so a threaded batcher needs a clock that tracks real time (MonotonicClock); a
+// FakeClock goes with the manual mode (BatcherOptions::start_thread = false) where the
+// test calls Pump().
 #pragma once
 
+#include <chrono>
 #include <mutex>
 
 #include "absl/base/thread_annotations.h"
@@ -24,9 +26,19 @@ class Clock {
   virtual absl::Time Now() const = 0;
 };
 
-class SystemClock final : public Clock {
+// Steady time shown as absl::Time, anchored at the wall clock when the clock was made.
+// The wall clock itself can step (NTP, a vessel's first GPS fix after boot): a step back
+// would hold queued requests' batch delay open, a step forward expire their deadlines.
+class MonotonicClock final : public Clock {
  public:
-  absl::Time Now() const override { return absl::Now(); }
+  MonotonicClock() : wall_origin_(absl::Now()), steady_origin_(std::chrono::steady_clock::now()) {}
+  absl::Time Now() const override {
+    return wall_origin_ + absl::FromChrono(std::chrono::steady_clock::now() - steady_origin_);
+  }
+
+ private:
+  const absl::Time wall_origin_;
+  const std::chrono::steady_clock::time_point steady_origin_;
 };
 
 // A clock that moves only when told to. Thread-safe.

@@ -230,7 +230,10 @@ void DynamicBatcher::BatcherThread() {
     // Sleep until the computed wake-up or until Enqueue/Cancel/OnBatchDone/Stop notify.
     const auto woken = [this]() ABSL_NO_THREAD_SAFETY_ANALYSIS { return wake_ || stopping_; };
     if (pass.next_wakeup) {
-      cv_.wait_until(lock, absl::ToChronoTime(*pass.next_wakeup), woken);
+      // An interval (waited on the steady clock), not a wall-clock instant; capped, since
+      // a far-off wake-up would overflow the wait (a spurious wake only re-runs the pass).
+      const absl::Duration wait = std::min(*pass.next_wakeup - clock_->Now(), absl::Hours(1));
+      cv_.wait_for(lock, absl::ToChronoNanoseconds(wait), woken);
     } else {
       cv_.wait(lock, woken);
     }

@@ -2,7 +2,7 @@
 // priority class, a single batcher thread closes batches and hands them to an executor
 // that runs them on one of `n_instances` engine instances.
 //
-//   FakeClock clock;                      // or SystemClock
+//   FakeClock clock;                      // or MonotonicClock
 //   MyExecutor executor;                  // implements Executor
 //   auto batcher = DynamicBatcher::Create({.policy = policy, .clock = &clock,
 //                                          .executor = &executor});

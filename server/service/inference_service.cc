@@ -41,7 +41,8 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
         context_(context),
         request_(request),
         response_(response),
-        arrival_(service->clock().Now()) {}
+        arrival_(service->clock().Now()),
+        deadline_(DeadlineOf(*context, service->clock())) {}
 
   void Start() {
     service_->metrics().in_flight(Method::kGround).Increment();
@@ -57,7 +58,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
   void OnCancel() override {
     std::shared_ptr<JobControl> control;
     absl::Status status =
-        CancelStatus(*context_, arrival_, service_->clock().Now(), "cancelled by the client");
+        CancelStatus(arrival_, deadline_, service_->clock().Now(), "cancelled by the client");
     {
       absl::MutexLock lock(&mu_);
       cancelled_ = status;
@@ -83,7 +84,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
     JobSpec spec;
     spec.priority = batcher::Priority::kBulk;
-    spec.deadline = DeadlineOf(*context_);
+    spec.deadline = deadline_;
     spec.request_id = request_id_;
     spec.run_options = *run_options;
     spec.prepare = [this, pipeline] { return pipeline->backend().Prepare(input_.input); };
@@ -148,6 +149,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
   const v1::GroundRequest* const request_;
   v1::GroundResponse* const response_;
   const absl::Time arrival_;
+  const absl::Time deadline_;  // on the service's clock
   std::string request_id_;
   EngineInput input_;
   absl::Mutex mu_;
@@ -158,21 +160,20 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
 }  // namespace
 
-absl::Status CancelStatus(const grpc::CallbackServerContext& context, absl::Time arrival,
-                          absl::Time now, absl::string_view cancelled_message) {
-  const absl::Time deadline = DeadlineOf(context);
+absl::Status CancelStatus(absl::Time arrival, absl::Time deadline, absl::Time now,
+                          absl::string_view cancelled_message) {
   const bool expired = deadline != absl::InfiniteFuture() &&
                        now + kDeadlineSkew + (deadline - arrival) / 100 >= deadline;
   return expired ? absl::DeadlineExceededError("deadline exceeded")
                  : absl::CancelledError(cancelled_message);
 }
 
-absl::Time DeadlineOf(const grpc::CallbackServerContext& context) {
+absl::Time DeadlineOf(const grpc::CallbackServerContext& context, const batcher::Clock& clock) {
   const auto deadline = context.deadline();
   if (deadline >= std::chrono::system_clock::time_point::max() - std::chrono::hours(24 * 365)) {
     return absl::InfiniteFuture();
   }
-  return absl::FromChrono(deadline);
+  return clock.Now() + (absl::FromChrono(deadline) - absl::Now());
 }
 
 ServiceOptions ServiceOptionsFrom(const ServerConfig& c) {

@@ -94,13 +94,15 @@ class GroundingService final : public v1::Grounding::CallbackService {
   std::set<StreamReactor*> streams_ ABSL_GUARDED_BY(streams_mu_);
 };
 
-// gRPC deadline -> absl::Time (InfiniteFuture when the client set none).
-absl::Time DeadlineOf(const grpc::CallbackServerContext& context);
+// gRPC deadline -> the time on `clock` (InfiniteFuture when the client set none): the time
+// left now, added to clock.Now(), so a later step of the wall clock does not move it. Taken
+// once, when the call arrives.
+absl::Time DeadlineOf(const grpc::CallbackServerContext& context, const batcher::Clock& clock);
 
-// The status a call cancelled at `now` ends with: DEADLINE_EXCEEDED when the cancel is the
-// client's deadline timer (it fires a little before ours), else CANCELLED with
-// `cancelled_message`.
-absl::Status CancelStatus(const grpc::CallbackServerContext& context, absl::Time arrival,
-                          absl::Time now, absl::string_view cancelled_message);
+// The status a call (its arrival and DeadlineOf on the service's clock) cancelled at `now`
+// ends with: DEADLINE_EXCEEDED when the cancel is the client's deadline timer (it fires a
+// little before ours), else CANCELLED with `cancelled_message`.
+absl::Status CancelStatus(absl::Time arrival, absl::Time deadline, absl::Time now,
+                          absl::string_view cancelled_message);
 
 }  // namespace potamoi::server

@@ -17,7 +17,10 @@ using metrics::Method;
 }  // namespace
 
 StreamReactor::StreamReactor(GroundingService* service, grpc::CallbackServerContext* context)
-    : service_(service), context_(context), arrival_(service->clock().Now()) {}
+    : service_(service),
+      context_(context),
+      arrival_(service->clock().Now()),
+      deadline_(DeadlineOf(*context, service->clock())) {}
 
 StreamReactor::~StreamReactor() = default;
 
@@ -49,6 +52,10 @@ void StreamReactor::OnReadDone(bool ok) {
     {
       absl::MutexLock lock(&mu_);
       read_done_ = true;
+      if (!configured_ && end_status_.ok()) {
+        end_status_ = absl::InvalidArgumentError(
+            "GroundStream: the stream ended before its first message (`config`)");
+      }
       PumpLocked(actions);
     }
     Run(actions);
@@ -193,7 +200,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         submit = true;
         ++refs_;
         spec.priority = batcher::Priority::kStream;
-        spec.deadline = DeadlineOf(*context_);
+        spec.deadline = deadline_;
         spec.request_id = absl::StrCat(stream_id_, "/", slot->sequence);
         spec.run_options = run_options_;
         InferencePipeline* pipeline = service_->pipeline();
@@ -392,7 +399,7 @@ void StreamReactor::OnDone() {
 }
 
 absl::Status StreamReactor::CancelledCallStatus() const {
-  return CancelStatus(*context_, arrival_, service_->clock().Now(),
+  return CancelStatus(arrival_, deadline_, service_->clock().Now(),
                       "stream cancelled by the client");
 }
 

@@ -89,6 +89,7 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   GroundingService* const service_;
   grpc::CallbackServerContext* const context_;
   const absl::Time arrival_;
+  const absl::Time deadline_;  // the call's, on the service's clock
   std::string stream_id_;
   v1::StreamRequest incoming_;   // the read buffer; only touched between reads
   v1::StreamResponse outgoing_;  // the write buffer; only touched while writing_

@@ -738,6 +738,14 @@ TEST(ServerE2E, StreamMustStartWithConfig) {
   EXPECT_THAT(c.status().error_message(), HasSubstr("first message must carry `config`"));
 }
 
+TEST(ServerE2E, StreamClosedWithoutAnyMessageIsInvalid) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  EXPECT_TRUE(c.CloseAndReadAll().empty());
+  EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("ended before its first message"));
+}
+
 // A frame's invalid prompt fails that frame only: the stream's prompt stays in force.
 TEST(ServerE2E, StreamFrameWithAnInvalidPromptKeepsTheStreamsPrompt) {
   HarnessOptions o;

@@ -364,7 +364,7 @@ TEST_F(DynamicBatcherTest, BatchCompositionUnderSteadyLoad) {
 TEST(DynamicBatcherThreaded, EveryRequestEndsExactlyOnce) {
   constexpr int kProducers = 4, kPerProducer = 150;
   constexpr int kTotal = kProducers * kPerProducer;
-  SystemClock clock;
+  MonotonicClock clock;
   std::mutex mu;
   std::condition_variable all_ended;
   int ended = 0;
@@ -460,6 +460,22 @@ TEST(DynamicBatcherThreaded, EveryRequestEndsExactlyOnce) {
   std::lock_guard<std::mutex> lock(mu);
   for (int id = 1; id <= kTotal; ++id) EXPECT_EQ(ends[id], 1) << "request " << id;
   EXPECT_EQ(batcher->InFlightCount(), 0u);
+}
+
+// The production clock: starts at the wall clock, then only moves forward, with real time.
+TEST(MonotonicClock, StartsAtTheWallClockAndNeverGoesBack) {
+  const absl::Time before = absl::Now();
+  MonotonicClock clock;
+  absl::Time last = clock.Now();
+  EXPECT_GE(last, before);
+  EXPECT_LE(last - before, absl::Seconds(1));
+  for (int i = 0; i < 10000; ++i) {
+    const absl::Time t = clock.Now();
+    ASSERT_GE(t, last);
+    last = t;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_GE(clock.Now() - last, absl::Milliseconds(20));
 }
 
 }  // namespace

@@ -113,7 +113,7 @@ class PipelineTest : public ::testing::Test {
   // Declared before the pipeline, so they outlive the answers its destructor may give.
   const std::vector<uint8_t> pixels_ = std::vector<uint8_t>(4 * 4 * 3, 128);
   Answers answers_;
-  batcher::SystemClock clock_;
+  batcher::MonotonicClock clock_;
   metrics::Metrics metrics_;
   std::unique_ptr<FakeBackend> backend_;
   std::unique_ptr<InferencePipeline> pipeline_;
