@@ -79,7 +79,8 @@ def build_parser():
     p.add_argument("--rec-boost", type=float, default=1.0, metavar="K",
                    help="fixed task weights: REC's uncertainty weight e^-s_rec times K at the start, "
                    "and both weights frozen for the run (learned ones would absorb the boost again); "
-                   "1 = learned weights")
+                   "1 = learned weights. With --init from a boosted run's checkpoint, K replaces "
+                   "that run's boost")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -381,6 +382,13 @@ def train(args, log=print):
             log(f"--init: fresh initialisation kept for {', '.join(args.reinit)}")
         if init["loss"] is not None:
             loss_fn.load_state_dict(init["loss"])
+            # A boosted source's weights carry its boost: undo it, so that --rec-boost K is
+            # K times the learned weighting here too, not K times the source's K.
+            source_boost = float((init.get("args") or {}).get("rec_boost", 1.0))
+            if source_boost != 1.0:
+                with torch.no_grad():
+                    loss_fn.weighting.log_vars[0] += math.log(source_boost)
+                log(f"--init: the source's --rec-boost {source_boost:g} taken out of its task weights")
         log(f"initialised from {args.init} ({init['origin']}, "
             f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
     if args.zero_init and not ck:

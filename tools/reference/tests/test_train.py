@@ -264,6 +264,12 @@ class SmokeTrainTest(unittest.TestCase):
         T.train(args_for(self.data, out, "--max-iters", "2", "--resume", *boosted), log=quiet)
         s_resumed = torch.load(os.path.join(out, "last.pt"))["loss"]["weighting.log_vars"]
         self.assertTrue(torch.equal(s_resumed, s_run))
+        # A run initialised from the boosted one gets the boost once, not the source's on top.
+        again = os.path.join(self.tmp.name, "boost-again")
+        T.train(args_for(self.data, again, "--max-iters", "1", *boosted, "--init",
+                         os.path.join(out, "last.pt")), log=quiet)
+        s_again = torch.load(os.path.join(again, "last.pt"))["loss"]["weighting.log_vars"]
+        self.assertTrue(torch.allclose(s_again, expected), (s_again, expected))
         with self.assertRaisesRegex(ValueError, "--rec-boost must be a positive number"):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "boost-bad"), "--max-iters", "1",
                              "--rec-boost", "0"), log=quiet)
