@@ -136,7 +136,7 @@ class StreamCommand : public Command {
     }
     PrintSummary(seconds);
     POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
-    if (drain_expired_) {
+    if (drain_expired_ && answered < total) {
       return absl::DeadlineExceededError(absl::StrCat(
           "GroundStream: ", total - answered, " of ", total, " frames unanswered --drain-s ",
           drain_s_, " s after the last was sent; the stream was cancelled"));
@@ -146,8 +146,7 @@ class StreamCommand : public Command {
       return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
     if (answered < total) {
       return absl::InternalError(
-          absl::StrCat("GroundStream: the server ended the stream with OK "
-                       "but left ",
+          absl::StrCat("GroundStream: the server ended the stream with OK but left ",
                        total - answered, " of ", total, " frames unanswered"));
     }
     return absl::OkStatus();
