@@ -15,11 +15,13 @@
 namespace potamoi::client::bench {
 namespace {
 
-std::unique_ptr<rpc::Connection> DeadConnection() {
+std::unique_ptr<rpc::Connection> ConnectionTo(const std::string& target) {
   rpc::ConnectionOptions o;
-  o.targets = {"127.0.0.1:1"};
+  o.targets = {target};
   return *rpc::Connection::Create(o);
 }
+
+std::unique_ptr<rpc::Connection> DeadConnection() { return ConnectionTo("127.0.0.1:1"); }
 
 Workload OneRequest() {
   Workload w;
@@ -148,9 +150,7 @@ class SilentListener {
 TEST(RunLevel, ClosedLoopCancelsTheCallsLeftAtTheEnd) {
   SilentListener silent;
   ASSERT_GT(silent.port(), 0);
-  rpc::ConnectionOptions co;
-  co.targets = {"127.0.0.1:" + std::to_string(silent.port())};
-  auto conn = *rpc::Connection::Create(co);
+  auto conn = ConnectionTo("127.0.0.1:" + std::to_string(silent.port()));
   absl::StatusOr<LevelResult> r = RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), Short());
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
@@ -176,12 +176,6 @@ TEST(RunLevel, StreamModeAgainstNothingIsBounded) {
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
   EXPECT_EQ(r->summary.ok, 0);
-}
-
-std::unique_ptr<rpc::Connection> ConnectionTo(const std::string& target) {
-  rpc::ConnectionOptions o;
-  o.targets = {target};
-  return *rpc::Connection::Create(o);
 }
 
 // An open-loop stream that breaks with as many frames pending as it may have is reopened:
