@@ -69,6 +69,17 @@ absl::Status JobControl::cancel_status() const {
   return status_;
 }
 
+void JobControl::SetHookRunning(bool running) {
+  absl::MutexLock lock(&mu_);
+  hook_running_ = running;
+}
+
+void JobControl::AwaitHook() const {
+  absl::MutexLock lock(&mu_);
+  mu_.Await(absl::Condition(
+      +[](const bool* running) { return !*running; }, &hook_running_));
+}
+
 // ---------------------------------------------------------------------------------------
 // A job on its way through the pipeline: first owned by a preprocessing task, then by the
 // batcher, then by a batch.
@@ -85,6 +96,7 @@ class InferencePipeline::Job final : public batcher::Request {
   void Finish(absl::StatusOr<JobResult> result) {
     if (finished_) return;
     finished_ = true;
+    control->AwaitHook();
     CallGuarded("answering", id(), [&] { spec.done(std::move(result)); });
   }
 
@@ -216,10 +228,18 @@ void InferencePipeline::PrepareAndEnqueue(std::unique_ptr<Job> job) {
 
   const uint64_t id = job->id();
   std::shared_ptr<JobControl> control = job->control;
+  // A copy: once queued, the job (and its spec) may be answered and gone at any moment.
+  const std::function<void()> on_enqueued = job->spec.on_enqueued;
+  if (on_enqueued) control->SetHookRunning(true);
   std::unique_ptr<batcher::Request> request = std::move(job);
   if (absl::Status s = batcher_->Enqueue(request); !s.ok()) {
+    control->SetHookRunning(false);
     static_cast<Job*>(request.get())->Finish(s);
     return;
+  }
+  if (on_enqueued) {
+    CallGuarded("on_enqueued", id, on_enqueued);
+    control->SetHookRunning(false);
   }
   if (control->cancelled()) batcher_->Cancel(id, control->cancel_status());
 }

@@ -52,6 +52,11 @@ struct JobSpec {
   // Runs on a preprocessing worker; what it reads must stay valid until `done`.
   std::function<absl::StatusOr<engine::PreparedSample>()> prepare;
   engine::RunOptions run_options;
+  // Optional: called once the job is in the batch queue (prepared and accepted there), on
+  // the preprocessing worker, before `done` can be called; not called for a job that ends
+  // before that. What a newer job may displace is safe to displace from here on. It must
+  // not cancel its own job (its answer waits for the hook).
+  std::function<void()> on_enqueued;
   // Optional: called when the job's batch starts (it can no longer be cancelled).
   std::function<void()> on_start;
   std::function<void(absl::StatusOr<JobResult>)> done;  // required; exactly once
@@ -72,10 +77,16 @@ class JobControl {
 
  private:
   friend class InferencePipeline;
+  // While the job's on_enqueued runs, its answer waits: a queued job can be batched, run
+  // and answered on another thread at once, and `done` must not overtake the hook.
+  void SetHookRunning(bool running);
+  void AwaitHook() const;
+
   const uint64_t id_;
   std::atomic<bool> cancelled_{false};
   mutable absl::Mutex mu_;
   absl::Status status_ ABSL_GUARDED_BY(mu_);
+  bool hook_running_ ABSL_GUARDED_BY(mu_) = false;
   // Set before the control is handed out.
   batcher::DynamicBatcher* batcher_ = nullptr;
   WorkerPool* prep_pool_ = nullptr;

@@ -205,6 +205,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         spec.run_options = run_options_;
         InferencePipeline* pipeline = service_->pipeline();
         spec.prepare = [pipeline, slot] { return pipeline->backend().Prepare(slot->input->input); };
+        spec.on_enqueued = [this, slot] { SupersedeOlderFrames(slot); };
         spec.on_start = [this, slot] {
           absl::MutexLock lock(&mu_);
           slot->ran = true;
@@ -226,24 +227,32 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
     absl::MutexLock lock(&mu_);
     slot->control = control;
     slot->submitting = false;
-    const bool refused = slot->state == Slot::State::kReady && slot->answer.status_code() != 0;
     if (slot->state == Slot::State::kWaiting && finished_) {
       // The call was cancelled while the control was not yet stored.
       actions.cancel = {control};
       actions.cancel_status = CancelledCallStatus();
-    } else if (policy_ == v1::DROP_POLICY_LATEST_ONLY && !refused && !finished_) {
-      // Only now that this frame is accepted do the older waiting ones make way: a frame
-      // the pipeline refuses (its queue full) must not cost the stream the frame it had.
-      for (auto& s : slots_) {
-        if (s.get() == slot || s->state != Slot::State::kWaiting || s->superseded) continue;
-        s->superseded = true;
-        s->superseded_by = slot->sequence;
-        if (s->control) actions.cancel.push_back(s->control);
-      }
-      actions.cancel_status =
-          absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
     }
     PumpLocked(actions);
+  }
+  Run(actions);
+}
+
+void StreamReactor::SupersedeOlderFrames(Slot* slot) {
+  Actions actions;
+  {
+    absl::MutexLock lock(&mu_);
+    // Superseded itself already (a still newer frame was queued first): that one has
+    // displaced the older frames too.
+    if (policy_ != v1::DROP_POLICY_LATEST_ONLY || finished_ || slot->superseded) return;
+    for (auto& s : slots_) {
+      if (s.get() == slot) break;  // only frames that came before this one
+      if (s->state != Slot::State::kWaiting || s->superseded) continue;
+      s->superseded = true;
+      s->superseded_by = slot->sequence;
+      if (s->control) actions.cancel.push_back(s->control);
+    }
+    actions.cancel_status =
+        absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
   }
   Run(actions);
 }

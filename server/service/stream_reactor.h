@@ -6,8 +6,9 @@
 //   streaming    each Frame becomes a Slot at the back of slots_:
 //                  bad frame (sequence not increasing, bad image, ...) -> answered at once
 //                  with its own status; the stream goes on;
-//                  LATEST_ONLY: a newer frame supersedes the frame still waiting (not yet
-//                  in a running batch); that one is answered dropped = true;
+//                  LATEST_ONLY: a newer frame, once it is in the batch queue, supersedes
+//                  the frames still waiting (not yet in a running batch); those are
+//                  answered dropped = true;
 //                  QUEUE: beyond max_queued_frames waiting, RESOURCE_EXHAUSTED for it;
 //                Answers leave from the front of slots_ only, one write at a time, so they
 //                come in order even when batches finish out of order;
@@ -74,6 +75,10 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
 
   void HandleConfig(const v1::StreamConfig& config);
   void HandleFrame(std::unique_ptr<v1::Frame> frame);
+  // LATEST_ONLY: once `slot`'s frame is in the batch queue, the frames before it still
+  // waiting make way. Not earlier: a frame that fails before it is queued (refused, or
+  // found corrupt when decoded) must not cost the stream the frame it had.
+  void SupersedeOlderFrames(Slot* slot) ABSL_LOCKS_EXCLUDED(mu_);
   void OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result);
   // Starts the next write, or Finishes when nothing is left. 'mu_' must be held.
   void PumpLocked(Actions& actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);

@@ -1,5 +1,7 @@
 #include "server/testing/fake_backend.h"
 
+#include <algorithm>
+#include <iterator>
 #include <thread>
 
 #include "absl/strings/numbers.h"
@@ -17,6 +19,17 @@ void SleepMs(double ms) {
 
 bool LooksLikeImage(std::span<const uint8_t> b) {
   return data::HasPngOrJpegSignature({reinterpret_cast<const char*>(b.data()), b.size()});
+}
+
+// libpng, behind the engine's decoder, fails on a PNG cut short of its IEND chunk, after
+// the header checks have passed: the fake fails it in Prepare too.
+bool IsPngCutShort(std::span<const uint8_t> b) {
+  static constexpr uint8_t kPngSignature[] = {0x89, 'P', 'N', 'G'};
+  static constexpr uint8_t kIend[] = {'I', 'E', 'N', 'D'};
+  if (b.size() < 4 || !std::equal(std::begin(kPngSignature), std::end(kPngSignature), b.begin())) {
+    return false;
+  }
+  return b.size() < 12 || !std::equal(std::begin(kIend), std::end(kIend), b.end() - 8);
 }
 
 }  // namespace
@@ -70,6 +83,9 @@ absl::StatusOr<engine::PreparedSample> FakeBackend::Prepare(const engine::Ground
     if (!LooksLikeImage(in.image.bytes)) {
       return absl::InvalidArgumentError(absl::StrCat(
           "image: not a PNG or JPEG file (", in.image.bytes.size(), " bytes, bad signature)"));
+    }
+    if (IsPngCutShort(in.image.bytes)) {
+      return absl::InvalidArgumentError("image: corrupt JPEG/PNG data (decoding failed)");
     }
     s.original_width = 640;
     s.original_height = 480;

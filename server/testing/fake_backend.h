@@ -4,7 +4,8 @@
 //   batch_ms=20   time per batch        sample_ms=2   extra time per sample
 //   prep_ms=0     time per Prepare      instances=N   overrides --instances
 // Prepare validates like the engine: encoded bytes must start with a PNG or JPEG
-// signature ("image: not a PNG or JPEG file" otherwise), raw buffers are taken as given
+// signature ("image: not a PNG or JPEG file" otherwise) and a PNG must end with its IEND
+// chunk (a PNG cut short fails decoding, as in the engine), raw buffers are taken as given
 // (the service already checked their size). Run answers one target per sample, a box in
 // the middle quarter of the image with score 0.9, and all-background masks. Its ModelInfo
 // carries score_threshold 0.3.

@@ -440,7 +440,11 @@ TEST(ServerE2E, StreamAnswersEveryFrameInOrder) {
 }
 
 TEST(ServerE2E, StreamLatestOnlyDropsStaleFramesAndSaysWhich) {
-  InProcessServer s;
+  // One preprocessing worker queues the frames in order; with more, frame 4 may be queued
+  // before frame 3 and replace both 2 and 3.
+  HarnessOptions o;
+  o.config.prep_threads = 1;
+  InProcessServer s(o);
   s.backend().Hold();
   StreamClient c(s.stub());
   ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
@@ -515,8 +519,9 @@ TEST(ServerE2E, StreamBadFrameGetsItsOwnErrorAndStreamGoesOn) {
   EXPECT_EQ(answers[4].sequence(), 4u);
 }
 
-// A newer frame replaces the waiting one only if it could run: a corrupt one (a bad
-// signature, or a header declaring more pixels than allowed) is answered on its own and
+// A newer frame replaces the waiting one only once it is queued to run: a corrupt one (a
+// bad signature, a header declaring more pixels than allowed, found on arrival; or a body
+// that fails decoding, found later by the preprocessing worker) is answered on its own and
 // the waiting frame still runs.
 void StreamKeepsTheWaitingFrame(const std::string& corrupt_image, const std::string& message) {
   InProcessServer s;
@@ -549,7 +554,8 @@ TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsCorrupt) {
   };
   for (const Corrupt& bad : {Corrupt{"garbage", "not a PNG or JPEG"},
                              Corrupt{PngHeader(10'000, 10'000), "exceeds the limit"},
-                             Corrupt{PngHeader(20'000, 10), "has a side longer than"}}) {
+                             Corrupt{PngHeader(20'000, 10), "has a side longer than"},
+                             Corrupt{PngHeader(8, 8), "decoding failed"}}) {
     SCOPED_TRACE(bad.message);
     StreamKeepsTheWaitingFrame(bad.encoded, bad.message);
   }

@@ -7,10 +7,12 @@
 #include <map>
 #include <memory>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
 #include "absl/synchronization/notification.h"
+#include "absl/time/clock.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/testing/fake_backend.h"
@@ -233,6 +235,37 @@ TEST_F(PipelineTest, PrepareFailuresAreTheJobsAnswer) {
   EXPECT_EQ(answers_.Of(1).code(), absl::StatusCode::kInternal);
   EXPECT_THAT(answers_.Of(1).message(), HasSubstr("preprocessing threw: decoder exploded"));
   EXPECT_TRUE(answers_.Of(2).ok()) << answers_.Of(2);
+}
+
+// on_enqueued comes before the answer even when the batch runs at once (the answer
+// waits for it), and not at all for a job that never reached the batch queue.
+TEST_F(PipelineTest, OnEnqueuedRunsBeforeTheAnswerAndOnlyForQueuedJobs) {
+  Start(OneAtATime());
+  absl::Mutex mu;
+  std::vector<std::string> events;
+  auto record = [&](std::string e) {
+    absl::MutexLock lock(&mu);
+    events.push_back(std::move(e));
+  };
+  JobSpec queued = Spec(0);
+  queued.on_enqueued = [&] {
+    absl::SleepFor(absl::Milliseconds(100));  // the 1 ms batch has long finished
+    record("queued: on_enqueued");
+  };
+  queued.done = [&, done = queued.done](absl::StatusOr<JobResult> r) {
+    record("queued: done");
+    done(std::move(r));
+  };
+  JobSpec refused = Spec(1);
+  refused.prepare = [] { return absl::InvalidArgumentError("image: corrupt"); };
+  refused.on_enqueued = [&] { record("refused: on_enqueued"); };
+  pipeline_->Submit(std::move(queued));
+  pipeline_->Submit(std::move(refused));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 2; }));
+  EXPECT_TRUE(answers_.Of(0).ok()) << answers_.Of(0);
+  EXPECT_EQ(answers_.Of(1).code(), absl::StatusCode::kInvalidArgument);
+  absl::MutexLock lock(&mu);
+  EXPECT_THAT(events, ::testing::ElementsAre("queued: on_enqueued", "queued: done"));
 }
 
 TEST_F(PipelineTest, CancelEndsAQueuedJobButNotARunningOne) {
