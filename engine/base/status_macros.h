@@ -2,7 +2,7 @@
 //
 //   absl::Status Load() {
 //     POTAMOI_RETURN_IF_ERROR(CheckHeader());
-//     POTAMOI_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
+//     POTAMOI_ASSIGN_OR_RETURN(auto file, WeightFile::Open(path));
 //     POTAMOI_ASSIGN_OR_RETURN(header_, ParseHeader(file));   // assigns to an lvalue
 //     ...
 //   }

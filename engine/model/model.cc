@@ -61,8 +61,8 @@ Model::~Model() = default;
 absl::StatusOr<std::shared_ptr<const Model>> Model::Load(const std::string& path) {
   std::shared_ptr<Model> m(new Model());
   m->path_ = path;
-  POTAMOI_ASSIGN_OR_RETURN(m->weights_, WeightFile::Open(path));
-  const auto& meta = m->weights_->metadata();
+  POTAMOI_ASSIGN_OR_RETURN(const std::unique_ptr<WeightFile> file, WeightFile::Open(path));
+  const auto& meta = file->metadata();
   auto get = [&](const char* key) -> std::string {
     auto it = meta.find(key);
     return it == meta.end() ? std::string() : it->second;
@@ -81,14 +81,16 @@ absl::StatusOr<std::shared_ptr<const Model>> Model::Load(const std::string& path
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", cfg.status().message()));
   m->cfg_ = *std::move(cfg);
   if (m->name_.empty()) m->name_ = m->cfg_.name;
-  auto net = Network::Build(m->cfg_, *m->weights_);
+  auto net = Network::Build(m->cfg_, *file);
   if (!net.ok())
     return absl::Status(net.status().code(), absl::StrCat(path, ": ", net.status().message()));
   m->network_ = *std::move(net);
-  if (m->weights_->Has(weights::kTokenizerTensor)) {
-    POTAMOI_ASSIGN_OR_RETURN(m->tokenizer_model_, m->weights_->Bytes(weights::kTokenizerTensor));
+  if (file->Has(weights::kTokenizerTensor)) {
+    POTAMOI_ASSIGN_OR_RETURN(std::span<const uint8_t> tokenizer,
+                             file->Bytes(weights::kTokenizerTensor));
+    m->tokenizer_model_.assign(tokenizer.begin(), tokenizer.end());
   }
-  const absl::Status unused = m->weights_->CheckAllUsed();
+  const absl::Status unused = file->CheckAllUsed();
   if (!unused.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", unused.message()));
 
   // Costs at the model's input size, batch 1, max_tokens tokens (the reference counter).
@@ -96,7 +98,7 @@ absl::StatusOr<std::shared_ptr<const Model>> Model::Load(const std::string& path
   const ModelConfig& c = m->cfg_;
   const int h = c.input_h, w = c.input_w, l = c.max_tokens;
   auto add = [&](const std::string& name, uint64_t macs) {
-    m->module_stats_.push_back({name, PrefixParams(*m->weights_, name), macs});
+    m->module_stats_.push_back({name, PrefixParams(*file, name), macs});
   };
   add("img", n.image.Macs(h, w));
   if (n.radar) {

@@ -97,7 +97,7 @@ class Model {
   std::array<int, 4> level_strides() const { return {8, 16, 32, 64}; }
 
   // The bytes of the embedded SentencePiece model (tensor "tokenizer.model", U8). Empty
-  // if the file has none. Points into the mapping: valid while the Model lives.
+  // if the file has none. Valid while the Model lives.
   std::span<const uint8_t> tokenizer_model() const { return tokenizer_model_; }
 
   // Per-module parameters and MACs (one sample at input_height x input_width, text of
@@ -113,8 +113,9 @@ class Model {
   std::string path_, name_, version_;
   nlohmann::json config_json_;
   ModelConfig cfg_;
-  std::unique_ptr<WeightFile> weights_;
-  std::span<const uint8_t> tokenizer_model_;
+  // The weight file itself is not kept: the network holds its own copies of the tensors
+  // (repacked at build), so the file's bytes are freed once Load returns.
+  std::vector<uint8_t> tokenizer_model_;
   std::unique_ptr<Network> network_;
   std::vector<ModuleStats> module_stats_;
 };

@@ -8,6 +8,7 @@
 #include "absl/strings/str_join.h"
 #include "engine/base/json_excerpt.h"
 #include "engine/base/status_macros.h"
+#include "engine/weights/file_bytes.h"
 #include "nlohmann/json.hpp"
 
 namespace potamoi::engine {
@@ -33,8 +34,8 @@ WeightFile::~WeightFile() = default;
 
 absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::Open(const std::string& path) {
   auto wf = std::unique_ptr<WeightFile>(new WeightFile());
-  POTAMOI_ASSIGN_OR_RETURN(wf->mapping_, MappedFile::Open(path));
-  wf->file_ = wf->mapping_->bytes();
+  POTAMOI_ASSIGN_OR_RETURN(wf->owned_bytes_, ReadFileBytes(path));
+  wf->file_ = wf->owned_bytes_;
   POTAMOI_RETURN_IF_ERROR(wf->Parse(path));
   return wf;
 }

@@ -1,4 +1,4 @@
-// WeightFile: a validated, memory-mapped Potamoi .safetensors file (format: format.h).
+// WeightFile: a validated Potamoi .safetensors file, read into memory (format: format.h).
 //
 //   POTAMOI_ASSIGN_OR_RETURN(auto file, WeightFile::Open(path));
 //   const std::string& config = file->metadata().at("config");
@@ -24,7 +24,6 @@
 #include "absl/status/statusor.h"
 #include "engine/tensor/shape.h"
 #include "engine/weights/format.h"
-#include "engine/weights/mapped_file.h"
 
 namespace potamoi::engine {
 
@@ -40,7 +39,7 @@ class WeightFile {
     weights::DType dtype = weights::DType::kF32;
     std::vector<int64_t> dims;
     uint64_t begin = 0, end = 0;  // offsets in the data blob
-    std::span<const float> f32;   // F32 view (mapped or converted); empty for U8
+    std::span<const float> f32;   // F32 view (of the file's bytes, or converted); empty for U8
   };
 
   static absl::StatusOr<std::unique_ptr<WeightFile>> Open(const std::string& path);
@@ -68,8 +67,7 @@ class WeightFile {
   WeightFile() = default;
   absl::Status Parse(const std::string& label);
 
-  std::unique_ptr<MappedFile> mapping_;
-  std::vector<uint8_t> owned_bytes_;  // FromBytes
+  std::vector<uint8_t> owned_bytes_;  // the file, read whole (file_bytes.h)
   std::span<const uint8_t> file_;     // the whole file
   std::span<const uint8_t> blob_;     // the data blob
   std::map<std::string, std::string> metadata_;

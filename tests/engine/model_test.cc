@@ -3,6 +3,7 @@
 // reference's counter. Uses a `tiny` model written by tests/engine/engine_fixtures.py.
 #include "engine/model/model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -417,6 +418,26 @@ TEST_F(ModelTest, F16ModelMatchesF32) {
   }
   EXPECT_GT(max_diff, 0.0);  // really converted
   EXPECT_LT(max_diff, 2e-2 * max_ref);
+}
+
+// A deployment that copies a new model over the file in place (cp new model.safetensors)
+// must not change, or kill, a model already loaded from it: the file is read, not mapped.
+TEST_F(ModelTest, ModelFileOverwrittenInPlaceDoesNotAffectTheLoadedModel) {
+  const std::string path = Root() + "/overwritten.safetensors";
+  fs::copy_file(ModelPath(), path, fs::copy_options::overwrite_existing);
+  auto loaded = Model::Load(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  auto pristine = Model::Load(ModelPath());
+  ASSERT_TRUE(pristine.ok()) << pristine.status();
+  {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);  // same inode, cut to 0 bytes
+    f << "not a model any more";
+  }
+  const std::span<const uint8_t> tokenizer = (*loaded)->tokenizer_model();
+  const std::span<const uint8_t> expected = (*pristine)->tokenizer_model();
+  ASSERT_EQ(tokenizer.size(), expected.size());
+  EXPECT_TRUE(std::equal(tokenizer.begin(), tokenizer.end(), expected.begin()));
+  EXPECT_EQ(RunOnce(**loaded, 1), RunOnce(**pristine, 1));
 }
 
 TEST_F(ModelTest, ThreadCountDoesNotChangeResults) {

@@ -1,10 +1,10 @@
-#include "engine/weights/mapped_file.h"
+#include "engine/weights/file_bytes.h"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -29,7 +29,7 @@ absl::Status ErrnoStatus(int err, const std::string& what) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<MappedFile>> MappedFile::Open(const std::string& path) {
+absl::StatusOr<std::vector<uint8_t>> ReadFileBytes(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return ErrnoStatus(errno, absl::StrCat("cannot open '", path, "'"));
   struct stat st;
@@ -42,24 +42,23 @@ absl::StatusOr<std::unique_ptr<MappedFile>> MappedFile::Open(const std::string& 
     ::close(fd);
     return absl::FailedPreconditionError(absl::StrCat("'", path, "' is a directory"));
   }
-  auto file = std::unique_ptr<MappedFile>(new MappedFile());
-  file->path_ = path;
-  file->size_ = static_cast<size_t>(st.st_size);
-  if (file->size_ > 0) {
-    void* p = ::mmap(nullptr, file->size_, PROT_READ, MAP_PRIVATE, fd, 0);
-    if (p == MAP_FAILED) {
+  std::vector<uint8_t> bytes(static_cast<size_t>(std::max<off_t>(st.st_size, 0)));
+  size_t filled = 0;
+  while (true) {
+    if (filled == bytes.size()) bytes.resize(std::max<size_t>(bytes.size() * 2, 1 << 16));
+    const ssize_t n = ::read(fd, bytes.data() + filled, bytes.size() - filled);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
       const int err = errno;
       ::close(fd);
-      return ErrnoStatus(err, absl::StrCat("cannot mmap '", path, "'"));
+      return ErrnoStatus(err, absl::StrCat("cannot read '", path, "'"));
     }
-    file->data_ = static_cast<const uint8_t*>(p);
+    if (n == 0) break;
+    filled += static_cast<size_t>(n);
   }
-  ::close(fd);  // the mapping keeps the file alive
-  return file;
-}
-
-MappedFile::~MappedFile() {
-  if (data_ != nullptr) ::munmap(const_cast<uint8_t*>(data_), size_);
+  ::close(fd);
+  bytes.resize(filled);
+  return bytes;
 }
 
 }  // namespace potamoi::engine
