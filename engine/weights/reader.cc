@@ -6,9 +6,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "data/file_io.h"
 #include "engine/base/json_excerpt.h"
 #include "engine/base/status_macros.h"
-#include "engine/weights/file_bytes.h"
 #include "nlohmann/json.hpp"
 
 namespace potamoi::engine {
@@ -34,8 +34,11 @@ WeightFile::~WeightFile() = default;
 
 absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::Open(const std::string& path) {
   auto wf = std::unique_ptr<WeightFile>(new WeightFile());
-  POTAMOI_ASSIGN_OR_RETURN(wf->owned_bytes_, ReadFileBytes(path));
-  wf->file_ = wf->owned_bytes_;
+  // Read, not memory-mapped: a mapping ties the engine to the file, so a model file
+  // overwritten in place (`cp new.safetensors model.safetensors`) would change the weights
+  // under a serving daemon or, truncated first, kill it with SIGBUS.
+  POTAMOI_ASSIGN_OR_RETURN(wf->owned_bytes_, data::ReadFile(path));
+  wf->file_ = {reinterpret_cast<const uint8_t*>(wf->owned_bytes_.data()), wf->owned_bytes_.size()};
   POTAMOI_RETURN_IF_ERROR(wf->Parse(path));
   return wf;
 }
@@ -43,8 +46,8 @@ absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::Open(const std::string& 
 absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::FromBytes(std::span<const uint8_t> bytes,
                                                                   const std::string& label) {
   auto wf = std::unique_ptr<WeightFile>(new WeightFile());
-  wf->owned_bytes_.assign(bytes.begin(), bytes.end());
-  wf->file_ = wf->owned_bytes_;
+  wf->owned_bytes_.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  wf->file_ = {reinterpret_cast<const uint8_t*>(wf->owned_bytes_.data()), wf->owned_bytes_.size()};
   POTAMOI_RETURN_IF_ERROR(wf->Parse(label));
   return wf;
 }

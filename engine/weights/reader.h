@@ -67,9 +67,9 @@ class WeightFile {
   WeightFile() = default;
   absl::Status Parse(const std::string& label);
 
-  std::vector<uint8_t> owned_bytes_;  // the file, read whole (file_bytes.h)
-  std::span<const uint8_t> file_;     // the whole file
-  std::span<const uint8_t> blob_;     // the data blob
+  std::string owned_bytes_;  // the file, read whole (data::ReadFile); freed with the WeightFile
+  std::span<const uint8_t> file_;  // the whole file
+  std::span<const uint8_t> blob_;  // the data blob
   std::map<std::string, std::string> metadata_;
   std::map<std::string, Entry> entries_;
   std::vector<std::vector<float>> converted_;  // storage of converted tensors
