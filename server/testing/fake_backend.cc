@@ -1,7 +1,6 @@
 #include "server/testing/fake_backend.h"
 
-#include <algorithm>
-#include <iterator>
+#include <string_view>
 #include <thread>
 
 #include "absl/strings/numbers.h"
@@ -24,12 +23,9 @@ bool LooksLikeImage(std::span<const uint8_t> b) {
 // libpng, behind the engine's decoder, fails on a PNG cut short of its IEND chunk, after
 // the header checks have passed: the fake fails it in Prepare too.
 bool IsPngCutShort(std::span<const uint8_t> b) {
-  static constexpr uint8_t kPngSignature[] = {0x89, 'P', 'N', 'G'};
-  static constexpr uint8_t kIend[] = {'I', 'E', 'N', 'D'};
-  if (b.size() < 4 || !std::equal(std::begin(kPngSignature), std::end(kPngSignature), b.begin())) {
-    return false;
-  }
-  return b.size() < 12 || !std::equal(std::begin(kIend), std::end(kIend), b.end() - 8);
+  const std::string_view s(reinterpret_cast<const char*>(b.data()), b.size());
+  // A PNG ends with its IEND chunk: length 0, "IEND", CRC.
+  return s.starts_with("\x89PNG") && (s.size() < 12 || s.substr(s.size() - 8, 4) != "IEND");
 }
 
 }  // namespace
