@@ -205,7 +205,9 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         spec.run_options = run_options_;
         InferencePipeline* pipeline = service_->pipeline();
         spec.prepare = [pipeline, slot] { return pipeline->backend().Prepare(slot->input->input); };
-        spec.on_enqueued = [this, slot] { SupersedeOlderFrames(slot); };
+        if (policy_ == v1::DROP_POLICY_LATEST_ONLY) {
+          spec.on_enqueued = [this, slot] { SupersedeOlderFrames(slot); };
+        }
         spec.on_start = [this, slot] {
           absl::MutexLock lock(&mu_);
           slot->ran = true;
@@ -243,7 +245,7 @@ void StreamReactor::SupersedeOlderFrames(Slot* slot) {
     absl::MutexLock lock(&mu_);
     // Superseded itself already (a still newer frame was queued first): that one has
     // displaced the older frames too.
-    if (policy_ != v1::DROP_POLICY_LATEST_ONLY || finished_ || slot->superseded) return;
+    if (finished_ || slot->superseded) return;
     for (auto& s : slots_) {
       if (s.get() == slot) break;  // only frames that came before this one
       if (s->state != Slot::State::kWaiting || s->superseded) continue;
