@@ -38,7 +38,6 @@ absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::Open(const std::string& 
   // overwritten in place (`cp new.safetensors model.safetensors`) would change the weights
   // under a serving daemon or, truncated first, kill it with SIGBUS.
   POTAMOI_ASSIGN_OR_RETURN(wf->owned_bytes_, data::ReadFile(path));
-  wf->file_ = {reinterpret_cast<const uint8_t*>(wf->owned_bytes_.data()), wf->owned_bytes_.size()};
   POTAMOI_RETURN_IF_ERROR(wf->Parse(path));
   return wf;
 }
@@ -47,29 +46,30 @@ absl::StatusOr<std::unique_ptr<WeightFile>> WeightFile::FromBytes(std::span<cons
                                                                   const std::string& label) {
   auto wf = std::unique_ptr<WeightFile>(new WeightFile());
   wf->owned_bytes_.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
-  wf->file_ = {reinterpret_cast<const uint8_t*>(wf->owned_bytes_.data()), wf->owned_bytes_.size()};
   POTAMOI_RETURN_IF_ERROR(wf->Parse(label));
   return wf;
 }
 
 absl::Status WeightFile::Parse(const std::string& label) {
+  const std::span<const uint8_t> file(reinterpret_cast<const uint8_t*>(owned_bytes_.data()),
+                                      owned_bytes_.size());
   auto loss = [&](auto&&... parts) {
     return absl::DataLossError(absl::StrCat(label, ": ", parts...));
   };
-  if (file_.size() < 8)
-    return loss("file too short for a safetensors header: ", file_.size(), " bytes, expected >= 8");
+  if (file.size() < 8)
+    return loss("file too short for a safetensors header: ", file.size(), " bytes, expected >= 8");
   uint64_t n = 0;
-  for (int i = 7; i >= 0; --i) n = (n << 8) | file_[i];
+  for (int i = 7; i >= 0; --i) n = (n << 8) | file[i];
   if (n > weights::kMaxHeaderBytes)
     return loss("header size ", n, " exceeds the limit of ", weights::kMaxHeaderBytes);
-  if (n > file_.size() - 8)
-    return loss("truncated header: header size ", n, " but only ", file_.size() - 8,
+  if (n > file.size() - 8)
+    return loss("truncated header: header size ", n, " but only ", file.size() - 8,
                 " bytes follow");
-  const char* hdr = reinterpret_cast<const char*>(file_.data() + 8);
+  const char* hdr = reinterpret_cast<const char*>(file.data() + 8);
   json j = json::parse(hdr, hdr + n, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return loss("header is not valid JSON");
   if (!j.is_object()) return loss("header is not a JSON object");
-  blob_ = file_.subspan(8 + n);
+  blob_ = file.subspan(8 + n);
 
   std::vector<std::pair<uint64_t, uint64_t>> ranges;
   std::vector<const std::string*> range_names;

@@ -68,7 +68,6 @@ class WeightFile {
   absl::Status Parse(const std::string& label);
 
   std::string owned_bytes_;  // the file, read whole (data::ReadFile); freed with the WeightFile
-  std::span<const uint8_t> file_;  // the whole file
   std::span<const uint8_t> blob_;  // the data blob
   std::map<std::string, std::string> metadata_;
   std::map<std::string, Entry> entries_;
