@@ -43,21 +43,23 @@ absl::Status ReadRequired(const Json& obj, std::string_view parent, std::string_
   return absl::OkStatus();
 }
 
-absl::StatusOr<int> AsDimension(const Json& v, std::string_view path) {
+// An int field that must fit int (never wrapped); `lowest` is the smallest value allowed.
+absl::StatusOr<int> AsIntFrom(const Json& v, std::string_view path, int lowest,
+                              std::string_view expected) {
   POTAMOI_DATA_ASSIGN_OR_RETURN(int64_t n, AsInt(v, path));
-  if (n < 0 || n > std::numeric_limits<int>::max()) {
-    return FieldError(path, internal::Cat("expected a non-negative int, got ", n));
+  if (n < lowest || n > std::numeric_limits<int>::max()) {
+    return FieldError(path, internal::Cat("expected ", expected, ", got ", n));
   }
   return static_cast<int>(n);
 }
 
-// An int field ("instance", "count"); a value beyond int is refused, not wrapped.
+absl::StatusOr<int> AsDimension(const Json& v, std::string_view path) {
+  return AsIntFrom(v, path, 0, "a non-negative int");
+}
+
+// "instance", "count".
 absl::StatusOr<int> AsInt32(const Json& v, std::string_view path) {
-  POTAMOI_DATA_ASSIGN_OR_RETURN(int64_t n, AsInt(v, path));
-  if (n < std::numeric_limits<int>::min() || n > std::numeric_limits<int>::max()) {
-    return FieldError(path, internal::Cat("expected a 32-bit int, got ", n));
-  }
-  return static_cast<int>(n);
+  return AsIntFrom(v, path, std::numeric_limits<int>::min(), "a 32-bit int");
 }
 
 // [height, width].
