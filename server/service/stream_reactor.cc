@@ -149,6 +149,12 @@ void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
 }
 
 void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
+  {
+    // A read that completed as the call ended (a cancel, a failed write): no answer can
+    // be sent any more, so the frame is not decoded nor run.
+    absl::MutexLock lock(&mu_);
+    if (finished_) return;
+  }
   auto owned = std::make_unique<Slot>();
   Slot* slot = owned.get();
   slot->sequence = frame->sequence();
