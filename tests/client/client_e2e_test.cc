@@ -1,10 +1,11 @@
 // Every potamoi-client subcommand against a real server process on loopback.
 //
 // The suite starts `potamoi-server` with a tiny random-weights model exported by
-// tools/reference/export.py (or, when that binary or the export is not available,
-// `potamoi-server-fake`; POTAMOI_CLIENT_E2E_SERVER=real|fake forces one), on free ports,
-// with a 6-sample dataset from `potamoi-synth generate`. Each client run is bounded by
-// coreutils `timeout`. Skips when no server binary or no potamoi-synth is built.
+// tools/reference/export.py (or, where that binary is not built, `potamoi-server-fake`;
+// POTAMOI_CLIENT_E2E_SERVER=real|fake forces one), on free ports, with a 6-sample dataset
+// from `potamoi-synth generate`. Each client run is bounded by coreutils `timeout`. Skips
+// when no server binary or no potamoi-synth is built; a failed export, dataset or server
+// start fails the suite.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
@@ -128,16 +129,20 @@ class ClientE2E : public ::testing::Test {
     if (Shell(Quote(synth) + " generate --out " + Quote(dataset().string()) +
               " --num 6 --width 320 --height 180 --seed 3")
             .rc != 0) {
-      return Skip("potamoi-synth generate failed");
+      failed_setup_ = "potamoi-synth generate failed";
+      return;
     }
     std::vector<std::string> server = ServerCommand(bin, src);
-    if (server.empty()) return Skip(skip_reason_);
+    if (server.empty()) return;  // skip_reason_ or failed_setup_ says why
     server_cmd_ = server;
     port_ = FreePort();
     server.push_back("--listen=127.0.0.1:" + std::to_string(port_));
     server.push_back("--metrics-listen=127.0.0.1:0");
     server_ = new Process;
-    if (!server_->Start(server, dir_ / "server.log")) return Skip("cannot start the server");
+    if (!server_->Start(server, dir_ / "server.log")) {
+      failed_setup_ = "cannot start the server; log:\n" + ReadFile(dir_ / "server.log");
+      return;
+    }
     // Ready when `info` answers (bounded: 60 s).
     for (int i = 0; i < 120; ++i) {
       if (!server_->Running()) break;
@@ -158,7 +163,9 @@ class ClientE2E : public ::testing::Test {
     ASSERT_TRUE(failed_setup_.empty()) << failed_setup_;
   }
 
-  // Prefers the real daemon with an exported tiny model.
+  // The real daemon with an exported tiny model where it is built; the fake one only where
+  // it is not, or when asked for. A failed export fails the suite instead of quietly
+  // testing the fake daemon.
   static std::vector<std::string> ServerCommand(const fs::path& bin, const fs::path& src) {
     const std::string want = Env("POTAMOI_CLIENT_E2E_SERVER");
     const fs::path real = bin / "server/potamoi-server", fake = bin / "server/potamoi-server-fake";
@@ -177,10 +184,8 @@ class ClientE2E : public ::testing::Test {
                 "--instances=1",      "--threads-per-instance=1",
                 "--max-batch-size=4", "--max-queue-delay-us=2000"};
       }
-      if (want == "real") {
-        skip_reason_ = "export.py failed: " + r.err;
-        return {};
-      }
+      failed_setup_ = "tools/reference/export.py failed: " + r.err;
+      return {};
     }
     if (want != "real" && fs::exists(fake)) {
       server_kind_ = "fake";

@@ -192,9 +192,6 @@ TEST(PythonParity, SameFiguresOnTheSamePredictionsFile) {
     std::ifstream err(dir / "py.err");
     std::stringstream ss;
     ss << err.rdbuf();
-    if (ss.str().find("ModuleNotFoundError") != std::string::npos) {
-      GTEST_SKIP() << "Python reference not importable: " << ss.str();
-    }
     FAIL() << "python failed (" << rc << "): " << ss.str();
   }
   std::ifstream in(dir / "py.json");

@@ -59,7 +59,7 @@ class ModelTest : public ::testing::Test {
     }
   }
   void SetUp() override {
-    if (!ok_) GTEST_SKIP() << "fixture generation failed, see " << Root() << ".log";
+    ASSERT_TRUE(ok_) << "tests/engine/engine_fixtures.py failed, see " << Root() << ".log";
   }
   std::string ModelPath(const std::string& v = "tiny") const {
     return Root() + "/" + v + "/model.safetensors";

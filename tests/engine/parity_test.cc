@@ -216,17 +216,19 @@ void ExpectParity(const std::string& dir, const std::string& label) {
   }
 }
 
+// A fixture script that fails is a failure, not a skip: the scripts are ours, and their
+// Python packages are installed by scripts/setup.
 TEST(Parity, ReferenceFixturesTiny) {
-  if (!FixtureEnvironment::reference_ok_)
-    GTEST_SKIP() << "tools/reference/fixtures.py failed (see reference.log)";
+  ASSERT_TRUE(FixtureEnvironment::reference_ok_)
+      << "tools/reference/fixtures.py failed, see " << FixtureRoot() << "/reference.log";
   ExpectParity(FixtureRoot() + "/reference", "ref-tiny");
 }
 
 class EngineFixtures : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EngineFixtures, MatchesReference) {
-  if (!FixtureEnvironment::engine_ok_)
-    GTEST_SKIP() << "tests/engine/engine_fixtures.py failed (see engine.log)";
+  ASSERT_TRUE(FixtureEnvironment::engine_ok_)
+      << "tests/engine/engine_fixtures.py failed, see " << FixtureRoot() << "/engine.log";
   ExpectParity(FixtureRoot() + "/engine/" + GetParam(), GetParam());
 }
 
@@ -236,7 +238,8 @@ INSTANTIATE_TEST_SUITE_P(Variants, EngineFixtures,
 
 // Each sample alone gives the same heads as inside the batch.
 TEST(Parity, BatchOfOneMatchesBatch) {
-  if (!FixtureEnvironment::engine_ok_) GTEST_SKIP();
+  ASSERT_TRUE(FixtureEnvironment::engine_ok_)
+      << "tests/engine/engine_fixtures.py failed, see " << FixtureRoot() << "/engine.log";
   const Fixture f = LoadFixture(FixtureRoot() + "/engine/tiny_wide");
   ASSERT_NE(f.model, nullptr);
   const Model& m = *f.model;

@@ -240,7 +240,7 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
                                  "--seed 1 --out " +
                                  model + " > " + dir + "/export.log 2>&1";
   if (std::system(export_cmd.c_str()) != 0 || !fs::exists(model)) {
-    GTEST_SKIP() << "tools/reference/export.py could not export the tiny model:\n"
+    FAIL() << "tools/reference/export.py could not export the tiny model:\n"
                  << ReadFile(dir + "/export.log");
   }
   Daemon d = StartDaemon(bin, model, {"--max-batch-size", "4", "--max-queue-size", "16"}, dir);
