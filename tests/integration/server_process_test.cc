@@ -241,7 +241,7 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
                                  model + " > " + dir + "/export.log 2>&1";
   if (std::system(export_cmd.c_str()) != 0 || !fs::exists(model)) {
     FAIL() << "tools/reference/export.py could not export the tiny model:\n"
-                 << ReadFile(dir + "/export.log");
+           << ReadFile(dir + "/export.log");
   }
   Daemon d = StartDaemon(bin, model, {"--max-batch-size", "4", "--max-queue-size", "16"}, dir);
   ASSERT_GT(d.grpc_port, 0) << d.process->log();
