@@ -218,17 +218,25 @@ void ExpectParity(const std::string& dir, const std::string& label) {
 
 // A fixture script that fails is a failure, not a skip: the scripts are ours, and their
 // Python packages are installed by scripts/setup.
+::testing::AssertionResult FixturesMade(bool ok, const char* script, const char* log) {
+  if (ok) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << script << " failed, see " << FixtureRoot() << "/" << log;
+}
+::testing::AssertionResult EngineFixturesMade() {
+  return FixturesMade(FixtureEnvironment::engine_ok_, "tests/engine/engine_fixtures.py",
+                      "engine.log");
+}
+
 TEST(Parity, ReferenceFixturesTiny) {
-  ASSERT_TRUE(FixtureEnvironment::reference_ok_)
-      << "tools/reference/fixtures.py failed, see " << FixtureRoot() << "/reference.log";
+  ASSERT_TRUE(FixturesMade(FixtureEnvironment::reference_ok_, "tools/reference/fixtures.py",
+                           "reference.log"));
   ExpectParity(FixtureRoot() + "/reference", "ref-tiny");
 }
 
 class EngineFixtures : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EngineFixtures, MatchesReference) {
-  ASSERT_TRUE(FixtureEnvironment::engine_ok_)
-      << "tests/engine/engine_fixtures.py failed, see " << FixtureRoot() << "/engine.log";
+  ASSERT_TRUE(EngineFixturesMade());
   ExpectParity(FixtureRoot() + "/engine/" + GetParam(), GetParam());
 }
 
@@ -238,8 +246,7 @@ INSTANTIATE_TEST_SUITE_P(Variants, EngineFixtures,
 
 // Each sample alone gives the same heads as inside the batch.
 TEST(Parity, BatchOfOneMatchesBatch) {
-  ASSERT_TRUE(FixtureEnvironment::engine_ok_)
-      << "tests/engine/engine_fixtures.py failed, see " << FixtureRoot() << "/engine.log";
+  ASSERT_TRUE(EngineFixturesMade());
   const Fixture f = LoadFixture(FixtureRoot() + "/engine/tiny_wide");
   ASSERT_NE(f.model, nullptr);
   const Model& m = *f.model;
