@@ -149,12 +149,6 @@ void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
 }
 
 void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
-  {
-    // A read that completed as the call ended (a cancel, a failed write): no answer can
-    // be sent any more, so the frame is not decoded nor run.
-    absl::MutexLock lock(&mu_);
-    if (finished_) return;
-  }
   auto owned = std::make_unique<Slot>();
   Slot* slot = owned.get();
   slot->sequence = frame->sequence();
@@ -165,6 +159,9 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
   bool submit = false;
   {
     absl::MutexLock lock(&mu_);
+    // A read that completed as the call ended (a cancel, a failed write): no answer can
+    // be sent any more, so the frame is not decoded nor run.
+    if (finished_) return;
     slots_.push_back(std::move(owned));
     if (shutting_down_) {
       AnswerLocked(slot, absl::UnavailableError("server is shutting down"));
