@@ -61,6 +61,36 @@ TEST(GenerateDataset, BytesIndependentOfThreads) {
   fs::remove_all(b);
 }
 
+// --train-only moves every sample to the train split; frames, radar and calibrations stay.
+TEST(GenerateDataset, TrainOnlyChangesOnlyTheSplits) {
+  const fs::path usual = TempDir("split_usual"), train = TempDir("split_train");
+  ASSERT_TRUE(GenerateDataset(Options(usual, 24, 2)).ok());
+  GenerateOptions g = Options(train, 24, 2);
+  g.train_only = true;
+  ASSERT_TRUE(GenerateDataset(g).ok());
+  absl::StatusOr<data::DatasetReader> r = data::DatasetReader::Open(train);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->ids(data::Split::kTrain).size(), 24u);
+  EXPECT_TRUE(r->ids(data::Split::kVal).empty());
+  EXPECT_TRUE(r->ids(data::Split::kTest).empty());
+  for (const std::string& id : r->ids(data::Split::kTrain)) {
+    absl::StatusOr<data::Annotation> a = r->ReadAnnotation(id);
+    ASSERT_TRUE(a.ok()) << a.status();
+    EXPECT_EQ(a->split, data::Split::kTrain) << id;
+  }
+  const auto fu = ReadTree(usual), ft = ReadTree(train);
+  ASSERT_EQ(fu.size(), ft.size());
+  for (const auto& [name, bytes] : fu) {
+    ASSERT_TRUE(ft.count(name)) << name;
+    if (name.rfind("image/", 0) == 0 || name.rfind("radar/", 0) == 0 ||
+        name.rfind("calib/", 0) == 0) {
+      EXPECT_TRUE(bytes == ft.at(name)) << name << " differs";
+    }
+  }
+  fs::remove_all(usual);
+  fs::remove_all(train);
+}
+
 TEST(GenerateDataset, RejectsBadOptions) {
   GenerateOptions g = Options(TempDir("bad"), 0, 1);
   EXPECT_EQ(GenerateDataset(g).code(), absl::StatusCode::kInvalidArgument);

@@ -37,7 +37,9 @@ absl::Status GenerateDataset(const GenerateOptions& options) {
   if (!writer_or.ok()) return writer_or.status();
   data::DatasetWriter writer = std::move(writer_or).value();
 
-  const std::vector<data::Split> splits = AssignSplits(synth.seed, options.num_samples);
+  const std::vector<data::Split> splits =
+      options.train_only ? std::vector<data::Split>(options.num_samples, data::Split::kTrain)
+                         : AssignSplits(synth.seed, options.num_samples);
   std::mutex mu;
   absl::Status first_error;  // guarded by mu
   int done = 0;              // guarded by mu

@@ -22,6 +22,9 @@ struct GenerateOptions {
   int jpeg_quality = 90;
   int threads = 1;     // worker threads; 0 = hardware concurrency
   SynthOptions synth;  // synth.num_samples is overridden by num_samples
+  // Every sample in the train split: an extra training set of fresh scenes, validated and
+  // tested on another set. The scenes are the same as without it; only the split differs.
+  bool train_only = false;
   // Called after each sample with the number done so far (from worker threads, serialised).
   std::function<void(int)> progress;
 };

@@ -1,7 +1,7 @@
 // potamoi-synth: seeded, deterministic WaterVG-format synthetic data.
 //
 //   potamoi-synth generate --out DIR --num N --seed S [--width 1920 --height 1080]
-//                          [--jpeg-quality 90] [--threads T]
+//                          [--jpeg-quality 90] [--threads T] [--train-only]
 //   potamoi-synth stats DIR [--json]
 #include <cstdio>
 #include <iostream>
@@ -75,6 +75,8 @@ int main(int argc, char** argv) {
                    "probability a non-category query is built to need the radar")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  generate->add_flag("--train-only", gen.train_only,
+                     "every sample in the train split (an extra training set of fresh scenes)");
   generate->add_flag("--quiet", quiet, "no progress on stderr");
 
   std::string dir;
