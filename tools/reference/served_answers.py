@@ -1,0 +1,71 @@
+#!/usr/bin/python3
+"""What a client that names no score threshold gets from the server: precision, recall and
+F1 at IoU 0.5, the AP50 of those answers and the share of prompts left without a box, at
+each score threshold asked for (e.g. the model's serving threshold).
+
+  /usr/bin/python3 tools/reference/served_answers.py --data DS --split test \
+      --predictions P.jsonl [--predictions Q.jsonl ...] [--names P Q] \
+      --thresholds 0.15 0.25 [--json OUT]
+
+It cuts the mAP protocol's prediction files (potamoi-client eval --score-threshold 0.001,
+the server's NMS) at each threshold: the boxes above a threshold do not depend on who cuts
+them, so one evaluation run gives the server's answers at every threshold. Matching is
+calibrate_score.py's (greedy COCO matching at IoU 0.5, at most 100 boxes a prompt), which
+chose the threshold on the validation split; this scores it on any other split.
+"""
+
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from potamoi_ref import data as D  # noqa: E402
+from potamoi_ref import metrics as M  # noqa: E402
+from potamoi_ref.calibrate import answers_at  # noqa: E402
+from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  # noqa: E402
+
+
+def prompt_matches(preds, root, split, max_det=100):
+    """-> [(scores [D] descending, matched [D] at IoU 0.5, n_gt)] per sample of the split,
+    in split order; a sample without a prediction has no boxes."""
+    out = []
+    for sid in D.read_split(root, split):
+        targets = (preds.get(sid) or {}).get("targets") or []
+        e = M.evaluate_sample([t["box"] for t in targets], [t["score"] for t in targets],
+                              D.gt_boxes(D.read_annotation(root, sid)), iou_thrs=(0.5,),
+                              max_dets=max_det)
+        if e is None:
+            out.append((np.zeros(0), np.zeros(0, bool), 0))
+        else:
+            out.append((e["scores"], e["matched"][0], e["n_gt"]))
+    return out
+
+
+def served_answers(preds, root, split, thresholds):
+    """-> {threshold (str): answers_at(...) in percent} for one predictions dict."""
+    matches = prompt_matches(preds, root, split)
+    return {f"{t:g}": {k: 100 * v for k, v in answers_at(matches, t).items()} for t in thresholds}
+
+
+def main(argv=None):
+    def add_thresholds(p):
+        p.add_argument("--thresholds", type=float, nargs="+", required=True,
+                       help="score thresholds; a box is an answer when its score is above")
+    args, names = parse_comparison_args(__doc__.split("\n\n")[0], argv, add_thresholds)
+    result = {}
+    for name, path in zip(names, args.predictions):
+        result[name] = served_answers(M.read_predictions(path), args.data, args.split,
+                                      args.thresholds)
+        print(f"{name} on {args.split}:")
+        print("  threshold  precision  recall    F1    AP50  prompts without a box")
+        for t, r in result[name].items():
+            print(f"  {t:>9}  {r['precision']:9.1f}  {r['recall']:6.1f}  {r['f1']:5.1f}  "
+                  f"{r['ap50']:6.2f}  {r['no_answer']:6.1f} %")
+    write_json_if_asked(args, result)
+    return result
+
+
+if __name__ == "__main__":
+    main()
