@@ -17,13 +17,11 @@ chose the threshold on the validation split; this scores it on any other split.
 import os
 import sys
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
-from potamoi_ref.calibrate import answers_at  # noqa: E402
+from potamoi_ref.calibrate import answers_at, match_at_iou50  # noqa: E402
 from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  # noqa: E402
 
 
@@ -33,13 +31,8 @@ def prompt_matches(preds, root, split, max_det=100):
     out = []
     for sid in D.read_split(root, split):
         targets = (preds.get(sid) or {}).get("targets") or []
-        e = M.evaluate_sample([t["box"] for t in targets], [t["score"] for t in targets],
-                              D.gt_boxes(D.read_annotation(root, sid)), iou_thrs=(0.5,),
-                              max_dets=max_det)
-        if e is None:
-            out.append((np.zeros(0), np.zeros(0, bool), 0))
-        else:
-            out.append((e["scores"], e["matched"][0], e["n_gt"]))
+        out.append(match_at_iou50([t["box"] for t in targets], [t["score"] for t in targets],
+                                  D.gt_boxes(D.read_annotation(root, sid)), max_det))
     return out
 
 

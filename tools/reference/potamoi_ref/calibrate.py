@@ -195,17 +195,21 @@ def served_matches(candidates, iou_thr, max_det=100):
     a box's match depends only on better boxes, so the boxes above any score threshold are a
     prefix with the same matches: one matching serves every threshold."""
     from .decode import greedy_keep
-    from .metrics import evaluate_sample
     out = []
     for input_boxes, boxes, scores, gt in candidates:
         keep = greedy_keep(input_boxes, iou_thr, max_det)
-        e = evaluate_sample(boxes[keep].tolist(), scores[keep].tolist(), gt, iou_thrs=(0.5,),
-                            max_dets=max_det)
-        if e is None:
-            out.append((np.zeros(0), np.zeros(0, bool), 0))
-        else:
-            out.append((e["scores"], e["matched"][0], e["n_gt"]))
+        out.append(match_at_iou50(boxes[keep].tolist(), scores[keep].tolist(), gt, max_det))
     return out
+
+
+def match_at_iou50(boxes, scores, gt_boxes, max_det=100):
+    """-> (scores [D] descending, matched [D] bool, n_gt): one sample's boxes matched to its
+    ground truth at IoU 0.5 (greedy COCO matching), the form answers_at() pools."""
+    from .metrics import evaluate_sample
+    e = evaluate_sample(boxes, scores, gt_boxes, iou_thrs=(0.5,), max_dets=max_det)
+    if e is None:
+        return np.zeros(0), np.zeros(0, bool), 0
+    return e["scores"], e["matched"][0], e["n_gt"]
 
 
 def answers_at(matches, threshold):
