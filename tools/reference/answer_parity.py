@@ -42,8 +42,10 @@ def answer_parity(reference, candidate):
         ma, mb = a.get("mask"), b.get("mask")
         pa = D.rle_decode(ma) if ma else None
         pb = D.rle_decode(mb) if mb else None
-        if pa is None or pb is None:
-            diff = 0 if pa is None and pb is None else int(np.count_nonzero(pa if pb is None else pb))
+        if pa is None and pb is None:
+            diff = 0
+        elif pa is None or pb is None:  # a missing mask is all background
+            diff = int(np.count_nonzero(pb if pa is None else pa))
         else:
             diff = int(np.count_nonzero(pa != pb))
         if diff == 0:
