@@ -46,6 +46,14 @@ class AnswerParityTest(unittest.TestCase):
         self.assertEqual(r["boxes"], 3)
         self.assertAlmostEqual(r["max_box_diff_px"], 0.001, places=6)
 
+    def test_a_missing_mask_is_all_background(self):
+        r = answer_parity.answer_parity({"x": {"targets": [], "mask": mask_rle(3)},
+                                         "y": {"targets": [], "mask": None}},
+                                        {"x": {"targets": [], "mask": None},
+                                         "y": {"targets": [], "mask": None}})
+        self.assertEqual(r["masks_identical"], 1)
+        self.assertEqual(r["mask_pixel_diffs"], [3])
+
     def test_a_missing_prompt_is_an_error(self):
         with self.assertRaisesRegex(ValueError, "'x' is missing"):
             answer_parity.answer_parity({"x": {"targets": [], "mask": None}}, {})
