@@ -13,7 +13,6 @@ missing from the candidate file is an error.
 """
 
 import argparse
-import json
 import os
 import sys
 
@@ -23,6 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
+from potamoi_ref.compare_cli import write_json_if_asked  # noqa: E402
 
 
 def by_score(targets):
@@ -73,9 +73,7 @@ def main(argv=None):
           + (f", the others {r['mask_pixel_diffs']} pixels apart" if r["mask_pixel_diffs"] else "")
           + f"; {r['boxes']} boxes within {r['max_box_diff_px']:.2g} px, scores within "
           f"{r['max_score_diff']:.2g}; {r['box_count_differs']} prompts with another box count")
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(r, f, indent=1)
+    write_json_if_asked(a, r)
     return r
 
 

@@ -1,5 +1,6 @@
 """The command line shared by the scripts that compare prediction files on one split
-(query_groups.py, size_recall.py, served_answers.py, ...): --data, --split, repeated --predictions, --names, --json."""
+(query_groups.py, size_recall.py, served_answers.py, ...): --data, --split, repeated
+--predictions, --names, --json."""
 
 import argparse
 import json
