@@ -14,7 +14,9 @@ do not average into a working model.
 
 The configuration (with its thresholds) and the tokenizer come from the last MODEL; all
 models must have the same configuration apart from those thresholds. A .pt output is an
-inference-form checkpoint that export.py, the calibrate_*.py tools and train.py --init take.
+inference-form checkpoint that export.py, the calibrate_*.py tools and train.py --init take;
+it carries the mean of the runs' uncertainty weights when every input is a training run's
+checkpoint with the same --rec-boost, so that a fine-tuning from it starts where they were.
 """
 
 import argparse
@@ -36,14 +38,27 @@ THRESHOLD_KEYS = (("res_head", "mask_threshold"), ("rec_head", "nms_iou_threshol
 
 
 def load_any(path):
-    """(InferencePotamoi, tokenizer bytes or None, version) from a .pt or .safetensors file."""
+    """(InferencePotamoi, checkpoint dict, version) from a .pt or .safetensors file; an
+    export's dict holds only its tokenizer."""
     if path.endswith(".safetensors"):
         model, meta, tok = load_inference(path)
-        return model, tok, str(meta.get("version", os.path.basename(path)))
+        return model, {"tokenizer": tok}, str(meta.get("version", os.path.basename(path)))
     model, ck = load_checkpoint(path)
     if not isinstance(model, InferencePotamoi):
         model = reparameterize(model.eval())
-    return model.eval(), ck.get("tokenizer"), str(ck.get("version", os.path.basename(path)))
+    return model.eval(), ck, str(ck.get("version", os.path.basename(path)))
+
+
+def average_task_weights(checkpoints, weights):
+    """The training state train.py --init reads besides the weights: the mean of the runs'
+    uncertainty weights ("loss") with the --rec-boost they carry, when every input has them
+    and all were boosted alike; else {} (train.py then settles them from the first batches)."""
+    boosts = {float((ck.get("args") or {}).get("rec_boost", 1.0)) for ck in checkpoints}
+    if any(ck.get("loss") is None for ck in checkpoints) or len(boosts) != 1:
+        return {}
+    weights = normalised(weights, len(checkpoints))
+    return {"loss": average_state([ck["loss"] for ck in checkpoints], weights),
+            "args": {"rec_boost": boosts.pop()}}
 
 
 def network_config(cfg):
@@ -51,6 +66,14 @@ def network_config(cfg):
     for section, key in THRESHOLD_KEYS:
         cfg.get(section, {}).pop(key, None)
     return cfg
+
+
+def normalised(weights, n):
+    """weights (None: equal) scaled to sum to 1."""
+    weights = [1.0] * n if weights is None else [float(w) for w in weights]
+    if len(weights) != n or any(w < 0 for w in weights) or sum(weights) <= 0:
+        raise ValueError("need one non-negative weight per model, not all zero")
+    return [w / sum(weights) for w in weights]
 
 
 def average_state(states, weights):
@@ -72,10 +95,7 @@ def average_models(models, weights=None):
     with the last model's configuration. weights default to equal; they are normalised."""
     if len(models) < 2:
         raise ValueError("need at least two models to average")
-    weights = [1.0] * len(models) if weights is None else [float(w) for w in weights]
-    if len(weights) != len(models) or any(w < 0 for w in weights) or sum(weights) <= 0:
-        raise ValueError("need one non-negative weight per model, not all zero")
-    weights = [w / sum(weights) for w in weights]
+    weights = normalised(weights, len(models))
     want = network_config(models[-1].cfg)
     for i, m in enumerate(models):
         if network_config(m.cfg) != want:
@@ -99,16 +119,17 @@ def main(argv=None):
         soup = average_models([m for m, _, _ in loaded], a.weights)
     except ValueError as e:
         ap.error(str(e))
-    tokenizer = loaded[-1][1]
+    tokenizer = loaded[-1][1].get("tokenizer")
     if tokenizer is None:
         ap.error(f"{a.models[-1]} carries no tokenizer")
     version = a.version or "soup-" + "+".join(v for _, _, v in loaded)
     if a.out.endswith(".safetensors"):
         export_inference(soup, a.out, tokenizer, version)
     else:
-        torch.save({"config": soup.cfg, "model": soup.state_dict(), "form": "inference",
-                    "tokenizer": tokenizer, "version": version, "soup_of": list(a.models),
-                    "soup_weights": a.weights or [1.0] * len(a.models)}, a.out)
+        task_weights = average_task_weights([ck for _, ck, _ in loaded], a.weights)
+        torch.save(dict(task_weights, config=soup.cfg, model=soup.state_dict(), form="inference",
+                        tokenizer=tokenizer, version=version, soup_of=list(a.models),
+                        soup_weights=a.weights or [1.0] * len(a.models)), a.out)
     print(f"wrote {a.out}: the average of {len(a.models)} models, version {version}")
 
 

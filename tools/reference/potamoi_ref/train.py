@@ -380,7 +380,7 @@ def train(args, log=print):
             log(f"--init: vision-only run, {len(left_out)} radar-branch tensors of the source left out")
         if args.reinit:
             log(f"--init: fresh initialisation kept for {', '.join(args.reinit)}")
-        if init["loss"] is not None:
+        if init.get("loss") is not None:
             loss_fn.load_state_dict(init["loss"])
             # A boosted source's weights carry its boost: undo it, so that --rec-boost K is
             # K times the learned weighting here too, not K times the source's K.
@@ -429,7 +429,7 @@ def train(args, log=print):
     log(f"config {cfg['name']} input {input_hw[0]}x{input_hw[1]} vision_only={cfg['vision_only']}; "
         f"train {len(train_ds)} samples, {nb} iterations/epoch, {args.epochs} epochs"
         + (f", stopping after {args.max_iters} iterations" if args.max_iters else ""))
-    if init is not None and init["loss"] is None:
+    if init is not None and init.get("loss") is None:
         first = epoch_batches(len(train_ds), args.batch, args.seed, 0)[:4]
         s_init = settle_uncertainty_weights(model.eval(), loss_fn, train_ds, first, input_hw, strides)
         log(f"uncertainty weights from {len(first)} batches' losses: s_rec {s_init[0]:+.3f} "

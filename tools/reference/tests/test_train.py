@@ -274,6 +274,40 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "boost-bad"), "--max-iters", "1",
                              "--rec-boost", "0"), log=quiet)
 
+    def test_init_from_a_soup_of_two_stages(self):
+        import average_checkpoints as soup_cli
+        from potamoi_ref.checkpoint import export_inference, load_checkpoint
+        first = os.path.join(self.one_step_run("soup-a"), "last.pt")
+        second = os.path.join(self.tmp.name, "soup-b")
+        T.train(args_for(self.data, second, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                         "--init", first), log=quiet)
+        second = os.path.join(second, "last.pt")
+        soup = os.path.join(self.tmp.name, "soup.pt")
+        soup_cli.main([first, second, "--out", soup])
+        ck = torch.load(soup)
+        s_first, s_second = (torch.load(p)["loss"]["weighting.log_vars"] for p in (first, second))
+        torch.testing.assert_close(ck["loss"]["weighting.log_vars"], (s_first + s_second) / 2)
+        # At lr 0 the run starts from the soup: its weights and its task weights, nothing settled.
+        out = os.path.join(self.tmp.name, "from-soup")
+        lines = []
+        T.train(args_for(self.data, out, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                         "--lr", "0", "--lr-min", "0", "--init", soup), log=lines.append)
+        run = torch.load(os.path.join(out, "last.pt"))
+        for k, v in ck["model"].items():
+            torch.testing.assert_close(run["model"][k], v, rtol=0, atol=0, msg=k)
+        self.assertFalse(any("uncertainty weights from" in line for line in lines))
+        # With an export among the inputs there are no task weights to average: the run settles them.
+        trained, info = load_checkpoint(second)
+        exported = os.path.join(self.tmp.name, "soup-b.safetensors")
+        export_inference(trained, exported, info["tokenizer"], "b")
+        mixed = os.path.join(self.tmp.name, "mixed.pt")
+        soup_cli.main([first, exported, "--out", mixed])
+        self.assertNotIn("loss", torch.load(mixed))
+        lines = []
+        T.train(args_for(self.data, os.path.join(self.tmp.name, "from-mixed"), "--max-iters", "1",
+                         "--val-every", "0", "--no-final-eval", "--init", mixed), log=lines.append)
+        self.assertTrue(any("uncertainty weights from" in line for line in lines))
+
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
         from potamoi_ref.infer import InferencePotamoi
