@@ -13,7 +13,7 @@ scripts/train-default, each initialised from the one before); two independent tr
 do not average into a working model.
 
 The configuration (with its thresholds) and the tokenizer come from the last MODEL; all
-models must have the same configuration apart from those thresholds. A .pt output is an
+models must have the same configuration apart from those thresholds, and one tokenizer. A .pt output is an
 inference-form checkpoint that export.py, the calibrate_*.py tools and train.py --init take;
 it carries the mean of the runs' uncertainty weights when every input is a training run's
 checkpoint with the same --rec-boost, so that a fine-tuning from it starts where they were.
@@ -122,6 +122,8 @@ def main(argv=None):
     tokenizer = loaded[-1][1].get("tokenizer")
     if tokenizer is None:
         ap.error(f"{a.models[-1]} carries no tokenizer")
+    if any(ck.get("tokenizer") not in (None, tokenizer) for _, ck, _ in loaded):
+        ap.error("the models have different tokenizers: their text embeddings do not line up")
     version = a.version or "soup-" + "+".join(v for _, _, v in loaded)
     if a.out.endswith(".safetensors"):
         export_inference(soup, a.out, tokenizer, version)

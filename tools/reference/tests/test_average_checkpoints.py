@@ -78,6 +78,13 @@ class AverageCheckpointsTest(unittest.TestCase):
             with self.assertRaises(SystemExit):  # a usage error, no file written
                 soup_cli.main([ck, ck, "--out", os.path.join(d, "soup.pt")])
             self.assertFalse(os.path.exists(os.path.join(d, "soup.pt")))
+            other_tok = os.path.join(d, "other-tokenizer.pt")
+            save_checkpoint(self.a, other_tok, tokenizer=default_tokenizer_bytes(100))
+            with_tok = os.path.join(d, "tokenizer.pt")
+            save_checkpoint(self.b, with_tok, tokenizer=self.tok)
+            with self.assertRaises(SystemExit):
+                soup_cli.main([other_tok, with_tok, "--out", os.path.join(d, "soup.pt")])
+            self.assertFalse(os.path.exists(os.path.join(d, "soup.pt")))
 
 
 if __name__ == "__main__":
