@@ -90,6 +90,9 @@ def build_parser():
     p.add_argument("--val-split", default="val")
     p.add_argument("--train-split", default="train")
     p.add_argument("--log-every", type=int, default=10, help="progress line every N iterations")
+    p.add_argument("--snapshot-every", type=int, default=0, metavar="N",
+                   help="also save the weights every N iterations to OUT/snapshots/itNNNNNN.pt "
+                        "(no optimizer state), to average later (average_checkpoints.py; 0 = off)")
     p.add_argument("--no-final-eval", action="store_true")
     p.add_argument("--tokenizer", help="SentencePiece model to use instead of training one "
                    "(e.g. ALBERT's spiece.model, with --text-init)")
@@ -311,6 +314,19 @@ def save_training_checkpoint(path, model, loss_fn, optimizer, tok, args, **state
     os.replace(tmp, path)
 
 
+def save_snapshot(out_dir, model, loss_fn, tok, args, form, it):
+    """Weights (and task weights) at iteration `it`, in the form average_checkpoints.py and
+    --init read; a partial file never replaces a whole one."""
+    from .checkpoint import save_checkpoint
+    path = os.path.join(out_dir, "snapshots", f"it{it:06d}.pt")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    save_checkpoint(model, path + ".tmp", loss=loss_fn.state_dict(), tokenizer=tok.model_bytes,
+                    args=vars(args), form=form, iteration=it,
+                    version=f"{model.cfg['name']}-{os.path.basename(os.path.normpath(out_dir))}-it{it}")
+    os.replace(path + ".tmp", path)
+    return path
+
+
 def _fmt_time(s):
     s = int(max(s, 0))
     return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
@@ -393,6 +409,9 @@ def train(args, log=print):
             f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
     if args.zero_init and not ck:
         log(f"--zero-init {', '.join(args.zero_init)}: {zero_init_(model, args.zero_init)} tensors set to 0")
+    if args.snapshot_every < 0:
+        raise ValueError(f"--snapshot-every must be 0 (off) or a positive number of iterations, "
+                         f"got {args.snapshot_every}")
     if not (math.isfinite(args.rec_boost) and args.rec_boost > 0):
         raise ValueError(f"--rec-boost must be a positive number, got {args.rec_boost}")
     fixed_task_weights = args.rec_boost != 1.0
@@ -485,6 +504,8 @@ def train(args, log=print):
                     f"loss {parts['loss']:.4f} rec {parts['rec']:.4f} (box {parts['box']:.3f} dfl {parts['dfl']:.3f} "
                     f"cls {parts['cls']:.3f}) res {parts['res']:.4f} s {parts['s1']:+.3f}/{parts['s2']:+.3f} "
                     f"grad {grad_norm:.2f} lr {lr:.2e} {rate:.2f} it/s ETA {_fmt_time(eta)}")
+            if args.snapshot_every and it % args.snapshot_every == 0:
+                log(f"snapshot {save_snapshot(args.out, model, loss_fn, tok, args, form, it)}")
             if args.max_iters and it >= args.max_iters:
                 stopped = True
                 break

@@ -308,6 +308,33 @@ class SmokeTrainTest(unittest.TestCase):
                          "--val-every", "0", "--no-final-eval", "--init", mixed), log=lines.append)
         self.assertTrue(any("uncertainty weights from" in line for line in lines))
 
+    def test_snapshots_along_a_run_are_its_weights_and_average(self):
+        import average_checkpoints as soup_cli
+        out = os.path.join(self.tmp.name, "snap")
+        T.train(args_for(self.data, out, "--max-iters", "3", "--val-every", "0", "--no-final-eval",
+                         "--snapshot-every", "2", "--rec-boost", "4"), log=quiet)
+        # The run stopped at iteration 3: one snapshot (2); a resume to the end adds iteration 4's.
+        T.train(args_for(self.data, out, "--val-every", "0", "--no-final-eval", "--resume",
+                         "--snapshot-every", "2", "--rec-boost", "4"), log=quiet)
+        names = sorted(os.listdir(os.path.join(out, "snapshots")))
+        self.assertEqual(names, ["it000002.pt", "it000004.pt"])
+        snaps = [torch.load(os.path.join(out, "snapshots", n)) for n in names]
+        last = torch.load(os.path.join(out, "last.pt"))
+        self.assertEqual([s["iteration"] for s in snaps], [2, 4])
+        self.assertNotIn("optimizer", snaps[0])
+        for k, v in last["model"].items():
+            torch.testing.assert_close(snaps[1]["model"][k], v, rtol=0, atol=0, msg=k)
+        a, b = snaps[0]["model"], snaps[1]["model"]
+        self.assertTrue(any(not torch.equal(a[k], b[k]) for k in a))  # two points of the path
+        soup = os.path.join(self.tmp.name, "snap-soup.pt")
+        soup_cli.main([os.path.join(out, "snapshots", n) for n in names] + ["--out", soup])
+        ck = torch.load(soup)
+        self.assertEqual(ck["args"]["rec_boost"], 4.0)
+        torch.testing.assert_close(ck["loss"]["weighting.log_vars"], last["loss"]["weighting.log_vars"])
+        with self.assertRaises(ValueError):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "snap-bad"), "--max-iters", "1",
+                             "--snapshot-every", "-1"), log=quiet)
+
     def test_init_from_an_export_fine_tunes_its_folded_form(self):
         from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference
         from potamoi_ref.infer import InferencePotamoi
