@@ -278,13 +278,12 @@ def score_samples(entries):
     return res
 
 
-def score_predictions(pred_path_or_dict, root, split, strict=False, ids=None):
-    """Scores a predictions file (or a dict id -> record) against a dataset split, or the
-    subset `ids` of it, in the split file's order. Like the C++ client: a sample without a
-    prediction counts as no detections and an all-background mask (an error with
-    strict=True); predictions for other ids are ignored. Both are counted in the result
-    ("missing_predictions", "extra_predictions") and reported in the warnings.
-    Returns (results, warnings)."""
+def sample_entries(pred_path_or_dict, root, split, strict=False, ids=None):
+    """The score_samples entries of a predictions file (or a dict id -> record) on a
+    dataset split, or the subset `ids` of it, in the split file's order. Like the C++
+    client: a sample without a prediction counts as no detections and an all-background
+    mask (an error with strict=True); predictions for other ids are ignored.
+    Returns (entries, missing ids, extra ids, warnings)."""
     preds = (pred_path_or_dict if isinstance(pred_path_or_dict, dict)
              else read_predictions(pred_path_or_dict))
     ids = list(ids if ids is not None else D.read_split(root, split))
@@ -317,6 +316,15 @@ def score_predictions(pred_path_or_dict, root, split, strict=False, ids=None):
              "cm": confusion(gt_mask, pm)}
         e.update(D.group_keys(ann))
         entries.append(e)
+    return entries, missing, extra, warnings
+
+
+def score_predictions(pred_path_or_dict, root, split, strict=False, ids=None):
+    """Scores a predictions file (or a dict id -> record) against a dataset split, or the
+    subset `ids` of it (sample_entries). Samples without a prediction and predictions for
+    other ids are counted in the result ("missing_predictions", "extra_predictions") and
+    reported in the warnings. Returns (results, warnings)."""
+    entries, missing, extra, warnings = sample_entries(pred_path_or_dict, root, split, strict, ids)
     res = score_samples(entries)
     res["missing_predictions"] = len(missing)
     res["extra_predictions"] = len(extra)
