@@ -83,8 +83,12 @@ def main(argv=None):
     if a.resamples < 1:
         print("paired_bootstrap: error: --resamples must be at least 1", file=sys.stderr)
         return 2
-    models = [per_sample(p, a.data, a.split) for p in a.predictions]
-    res = paired_bootstrap(models[0], models[1], a.resamples, a.seed)
+    try:
+        models = [per_sample(p, a.data, a.split) for p in a.predictions]
+        res = paired_bootstrap(models[0], models[1], a.resamples, a.seed)
+    except (ValueError, OSError) as e:  # a malformed predictions file, an empty or missing split
+        print(f"paired_bootstrap: error: {e}", file=sys.stderr)
+        return 1
     pct = lambda v: "n/a" if v is None else f"{100 * v:+.2f}"  # noqa: E731
     share = lambda v: "n/a" if v is None else f"{100 * v:.1f} %"  # noqa: E731
     point = lambda v: "n/a" if v is None else f"{100 * v:.2f}"  # noqa: E731

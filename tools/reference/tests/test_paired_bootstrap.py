@@ -72,6 +72,11 @@ class PairedBootstrapTest(unittest.TestCase):
         self.assertEqual(paired_bootstrap.main(["--data", self.data, "--split", "train", "--predictions",
                                                 self.perfect, "--predictions", self.worse,
                                                 "--resamples", "0"]), 2)
+        broken = os.path.join(self.data, "broken.jsonl")
+        with open(broken, "w") as f:
+            f.write("{not json\n")
+        self.assertEqual(paired_bootstrap.main(["--data", self.data, "--split", "train", "--predictions",
+                                                self.perfect, "--predictions", broken]), 1)
 
 
 if __name__ == "__main__":
