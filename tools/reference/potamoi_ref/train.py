@@ -306,24 +306,30 @@ def settle_uncertainty_weights(model, loss_fn, dataset, batches, input_hw, strid
     return loss_fn.weighting.log_vars.tolist()
 
 
-def save_training_checkpoint(path, model, loss_fn, optimizer, tok, args, **state):
+def run_version(cfg, out_dir, it):
+    """The version string of a run's weights at iteration `it`."""
+    return f"{cfg['name']}-{os.path.basename(os.path.normpath(out_dir))}-it{it}"
+
+
+def _save_whole(path, model, loss_fn, tok, args, **extra):
+    """Writes a checkpoint so that a partial file never replaces a whole one."""
     from .checkpoint import save_checkpoint
     tmp = path + ".tmp"
-    save_checkpoint(model, tmp, loss=loss_fn.state_dict(), optimizer=optimizer.state_dict(),
-                    rng=rng_state(), tokenizer=tok.model_bytes, args=vars(args), **state)
+    save_checkpoint(model, tmp, loss=loss_fn.state_dict(), tokenizer=tok.model_bytes, args=vars(args), **extra)
     os.replace(tmp, path)
+
+
+def save_training_checkpoint(path, model, loss_fn, optimizer, tok, args, **state):
+    _save_whole(path, model, loss_fn, tok, args, optimizer=optimizer.state_dict(), rng=rng_state(), **state)
 
 
 def save_snapshot(out_dir, model, loss_fn, tok, args, form, it):
     """Weights (and task weights) at iteration `it`, in the form average_checkpoints.py and
-    --init read; a partial file never replaces a whole one."""
-    from .checkpoint import save_checkpoint
+    --init read."""
     path = os.path.join(out_dir, "snapshots", f"it{it:06d}.pt")
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    save_checkpoint(model, path + ".tmp", loss=loss_fn.state_dict(), tokenizer=tok.model_bytes,
-                    args=vars(args), form=form, iteration=it,
-                    version=f"{model.cfg['name']}-{os.path.basename(os.path.normpath(out_dir))}-it{it}")
-    os.replace(path + ".tmp", path)
+    _save_whole(path, model, loss_fn, tok, args, form=form, iteration=it,
+                version=run_version(model.cfg, out_dir, it))
     return path
 
 
@@ -514,7 +520,7 @@ def train(args, log=print):
             history.append(dict(history_item, mean_loss=run_loss / max(run_n, 1)))
         state = {"form": form, "epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
                  "iteration": it, "best_fitness": best, "history": history,
-                 "version": f"{cfg['name']}-{os.path.basename(os.path.normpath(args.out))}-it{it}"}
+                 "version": run_version(cfg, args.out, it)}
         val_now = val_ds is not None and done_epoch and args.val_every > 0 and (epoch + 1) % args.val_every == 0
         if val_now:
             metrics = evaluate_model(model, val_ds, batch_size=args.batch)["metrics"]
