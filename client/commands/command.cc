@@ -91,6 +91,10 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--radar-region", flags->radar_region,
                   "radar points a target's range comes from: box (default) or mask")
       ->check(CLI::IsMember({"box", "mask"}));
+  app->add_option("--radar-check", flags->radar_check,
+                  "check targets' radar range and motion against the prompt's: on (default) "
+                  "or off")
+      ->check(CLI::IsMember({"on", "off"}));
 }
 
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
@@ -107,6 +111,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
     o.set_mask_output(v1::MASK_OUTPUT_UNION);
   }
   o.set_radar_region(flags.radar_region == "mask" ? v1::RADAR_REGION_MASK : v1::RADAR_REGION_BOX);
+  o.set_radar_check(flags.radar_check == "off" ? v1::RADAR_CHECK_OFF : v1::RADAR_CHECK_ON);
   return o;
 }
 

@@ -15,6 +15,7 @@
 #include "engine/model/model.h"
 #include "engine/post/box_decode.h"
 #include "engine/post/mask_decode.h"
+#include "engine/post/radar_check.h"
 #include "engine/pre/image_decode.h"
 #include "opencv2/core/mat.hpp"
 
@@ -81,6 +82,8 @@ class EngineImpl {
   absl::Status GatherText(std::span<const PreparedSample> samples, int* l_max);
   void Postprocess(const PreparedSample& s, int b, const Session::Outputs& out,
                    const RunOptions& options, GroundOutput* result);
+  void ApplyRadarCheck(const std::string& prompt, float min_score,
+                       std::vector<GroundedTarget>* targets);
 
   std::shared_ptr<const Model> model_;
   std::shared_ptr<internal::ModelState> state_;
@@ -102,6 +105,7 @@ class EngineImpl {
   post::MaskDecoder masks_;
   std::vector<post::Detection> detections_;
   std::vector<post::RadarReturn> radar_returns_;
+  std::vector<post::RadarAnswer> radar_answers_;
   double last_text_ms_ = 0, last_post_ms_ = 0;
   bool has_run_ = false;
 };
@@ -298,6 +302,29 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
+  if (o.radar_check && has_radar) ApplyRadarCheck(s.prompt, min_score, &r->targets);
+}
+
+// Scores scaled by post::RadarCheckFactors, then re-sorted (stable: the network's order
+// among equals) and cut at the score threshold again.
+void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score,
+                                 std::vector<GroundedTarget>* targets) {
+  const post::RadarConstraints constraints = post::ParseRadarConstraints(prompt);
+  if (constraints.empty()) return;
+  radar_answers_.clear();
+  for (const GroundedTarget& t : *targets)
+    radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
+  std::vector<bool> mismatch;
+  const std::vector<float> factor =
+      post::RadarCheckFactors(constraints, radar_answers_, {}, &mismatch);
+  for (size_t i = 0; i < targets->size(); ++i) {
+    (*targets)[i].score *= factor[i];
+    (*targets)[i].radar_mismatch = mismatch[i];
+  }
+  std::stable_sort(
+      targets->begin(), targets->end(),
+      [](const GroundedTarget& a, const GroundedTarget& b) { return a.score > b.score; });
+  std::erase_if(*targets, [min_score](const GroundedTarget& t) { return !(t.score > min_score); });
 }
 
 absl::StatusOr<std::vector<GroundOutput>> EngineImpl::Run(std::span<const PreparedSample> samples,

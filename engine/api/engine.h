@@ -76,6 +76,10 @@ struct RunOptions {
   // Foreground probability in (0, 1) above which a pixel is in the mask; 0: the model's
   // res_head.mask_threshold (calibrated on validation by tools/reference/calibrate_mask.py).
   float mask_threshold = 0;
+  // Check each target's radar answer against the prompt's distance, motion and
+  // nearest / farthest constraints and lower the scores of those that contradict them
+  // (engine/post/radar_check.h), before score_threshold. false: the network's scores.
+  bool radar_check = true;
 };
 
 // Longest image side accepted, whatever the pixel cap: masks are decoded back at the
@@ -119,7 +123,9 @@ struct GroundedTarget {
   float range_m = 0, radial_velocity_mps = 0;
   int radar_point_count = 0;
   bool radar_from_box = false;  // the box's points were used (kBox, or kMask's fallback)
-  data::RleMask mask;           // only with MaskMode::kPerTarget
+  // Its range or motion contradicts the prompt (RunOptions::radar_check); score lowered.
+  bool radar_mismatch = false;
+  data::RleMask mask;  // only with MaskMode::kPerTarget
 };
 
 struct GroundOutput {

@@ -270,6 +270,20 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
                           "RADAR_REGION_MASK)",
                           static_cast<int>(o.radar_region())));
   }
+  switch (o.radar_check()) {
+    case v1::RADAR_CHECK_UNSPECIFIED:
+    case v1::RADAR_CHECK_ON:
+      r.radar_check = true;
+      break;
+    case v1::RADAR_CHECK_OFF:
+      r.radar_check = false;
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrFormat("options.radar_check: unknown value %d (expected RADAR_CHECK_ON or "
+                          "RADAR_CHECK_OFF)",
+                          static_cast<int>(o.radar_check())));
+  }
   return r;
 }
 
@@ -295,6 +309,7 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
     box->set_y2(g.box[3]);
     target->set_score(g.score);
     target->set_radar_point_count(static_cast<uint32_t>(g.radar_point_count));
+    target->set_radar_mismatch(g.radar_mismatch);
     if (g.radar_point_count > 0) {
       target->set_range_m(g.range_m);
       target->set_radial_velocity_mps(g.radial_velocity_mps);

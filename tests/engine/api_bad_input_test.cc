@@ -1,5 +1,6 @@
 // Bad input never crashes the engine: every case returns a status (or drops and counts
 // the bad radar points). Uses the reference fixture model (generated at test time).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -104,6 +105,55 @@ TEST_F(ApiBadInput, RadarRegionChoosesThePoints) {
     with_points += point_in_box;
   }
   EXPECT_GT(with_points, 0) << "no box holds a point: the test checks nothing";
+}
+
+// The fixture's points lie at about 20 and 30 m: "within 5 meters" contradicts every target
+// with a radar answer, whose score drops by the check's factor; the rest keep theirs, and
+// with the check off (or a prompt that states no constraint) nothing changes.
+TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
+  GroundInput in = Good();
+  in.prompt = "the red buoy within 5 meters";
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
+  auto checked = engine_->Run({&*s, 1}, o);
+  o.radar_check = false;
+  auto unchecked = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(checked.ok() && unchecked.ok());
+  const auto& before = (*unchecked)[0].targets;
+  std::vector<GroundedTarget> expected;  // the unchecked answer, lowered by hand
+  for (GroundedTarget t : before) {
+    EXPECT_FALSE(t.radar_mismatch);
+    t.radar_mismatch = t.radar_point_count > 0;
+    if (t.radar_mismatch) t.score *= 0.1f;
+    if (t.score > o.score_threshold) expected.push_back(t);
+  }
+  std::stable_sort(expected.begin(), expected.end(),
+                   [](const auto& x, const auto& y) { return x.score > y.score; });
+  const auto& after = (*checked)[0].targets;
+  ASSERT_EQ(after.size(), expected.size());
+  int lowered = 0;
+  for (size_t i = 0; i < after.size(); ++i) {
+    EXPECT_EQ(after[i].box, expected[i].box) << i;
+    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
+    EXPECT_EQ(after[i].radar_mismatch, expected[i].radar_mismatch) << i;
+    lowered += after[i].radar_mismatch;
+  }
+  EXPECT_GT(lowered, 0) << "no target has a radar answer: the test checks nothing";
+
+  auto plain = engine_->Prepare(Good());  // "the red buoy on the left"
+  ASSERT_TRUE(plain.ok());
+  auto plain_unchecked = engine_->Run({&*plain, 1}, o);
+  o.radar_check = true;
+  auto plain_checked = engine_->Run({&*plain, 1}, o);
+  ASSERT_TRUE(plain_checked.ok() && plain_unchecked.ok());
+  const auto& p0 = (*plain_unchecked)[0].targets;
+  const auto& p1 = (*plain_checked)[0].targets;
+  ASSERT_EQ(p1.size(), p0.size());
+  for (size_t i = 0; i < p0.size(); ++i) {
+    EXPECT_EQ(p1[i].score, p0[i].score);
+    EXPECT_FALSE(p1[i].radar_mismatch);
+  }
 }
 
 // A request's mask threshold overrides the model's: a higher one never adds pixels.

@@ -155,6 +155,9 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
       {"unknown radar region",
        [](auto& r) { r.mutable_options()->set_radar_region(static_cast<v1::RadarRegion>(7)); },
        "options.radar_region: unknown value 7"},
+      {"unknown radar check",
+       [](auto& r) { r.mutable_options()->set_radar_check(static_cast<v1::RadarCheck>(5)); },
+       "options.radar_check: unknown value 5"},
   };
   for (const Case& c : cases) {
     v1::GroundRequest req = RawRequest();

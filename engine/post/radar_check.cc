@@ -1,0 +1,277 @@
+#include "engine/post/radar_check.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <initializer_list>
+#include <string>
+
+namespace potamoi::engine::post {
+namespace {
+
+struct Token {
+  std::string word;  // lower-case ASCII letters (and '/' inside, as in "m/s"); empty for numbers
+  float value = -1;  // >= 0 for a number
+  bool number() const { return value >= 0; }
+};
+
+bool IsDigit(char c) { return c >= '0' && c <= '9'; }
+bool IsAlpha(char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z'); }
+char Lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+
+// Numbers ("30", "2.5") and words; everything else separates. "30m" is "30", "m".
+std::vector<Token> Lex(std::string_view s) {
+  std::vector<Token> tokens;
+  const size_t n = s.size();
+  for (size_t i = 0; i < n;) {
+    const char c = s[i];
+    size_t j = i + 1;
+    if (IsDigit(c)) {
+      bool dot = false;  // one decimal point: "1.5.5" is "1.5", "5"
+      while (j < n && (IsDigit(s[j]) || (s[j] == '.' && !dot && j + 1 < n && IsDigit(s[j + 1])))) {
+        dot |= s[j] == '.';
+        ++j;
+      }
+      Token t;
+      const bool parsed = std::from_chars(s.data() + i, s.data() + j, t.value).ec == std::errc();
+      if (parsed && std::isfinite(t.value)) tokens.push_back(std::move(t));  // else a separator
+    } else if (IsAlpha(c)) {
+      while (j < n && (IsAlpha(s[j]) || (s[j] == '/' && j + 1 < n && IsAlpha(s[j + 1])))) ++j;
+      Token t;
+      for (size_t k = i; k < j; ++k) t.word += Lower(s[k]);
+      tokens.push_back(std::move(t));
+    }
+    i = j;
+  }
+  return tokens;
+}
+
+using Words = std::initializer_list<std::string_view>;
+
+bool WordIs(const std::vector<Token>& t, size_t i, std::string_view w) {
+  return i < t.size() && t[i].word == w;
+}
+
+// t[i, i + words.size()) spells `words`.
+bool WordsAt(const std::vector<Token>& t, size_t i, Words words) {
+  if (i + words.size() > t.size()) return false;
+  for (std::string_view w : words) {
+    if (t[i++].word != w) return false;
+  }
+  return true;
+}
+
+// t[end - words.size(), end) spells `words`.
+bool WordsBefore(const std::vector<Token>& t, size_t end, Words words) {
+  return end >= words.size() && WordsAt(t, end - words.size(), words);
+}
+
+template <size_t N>
+bool AnyBefore(const std::vector<Token>& t, size_t end, const std::array<Words, N>& options) {
+  return std::any_of(options.begin(), options.end(),
+                     [&](Words w) { return WordsBefore(t, end, w); });
+}
+
+// Metres per unit when t[i] is a distance unit, else 0 ("m per second" is a speed).
+float MetresPerUnit(const std::vector<Token>& t, size_t i) {
+  if (i >= t.size()) return 0;
+  const std::string& w = t[i].word;
+  float f = 0;
+  if (w == "m" || w == "meter" || w == "meters" || w == "metre" || w == "metres") f = 1;
+  if (w == "km" || w == "kilometer" || w == "kilometers" || w == "kilometre" || w == "kilometres")
+    f = 1000;
+  return WordIs(t, i + 1, "per") ? 0 : f;
+}
+
+// Checked before the plain bounds: "no less than 30 m" is a lower bound.
+const std::array<Words, 4> kNegatedUpper = {
+    Words{"no", "less", "than"}, Words{"not", "less", "than"}, Words{"no", "closer", "than"},
+    Words{"no", "nearer", "than"}};
+const std::array<Words, 11> kUpper = {Words{"within"},
+                                      Words{"less", "than"},
+                                      Words{"closer", "than"},
+                                      Words{"nearer", "than"},
+                                      Words{"no", "more", "than"},
+                                      Words{"not", "more", "than"},
+                                      Words{"no", "farther", "than"},
+                                      Words{"no", "further", "than"},
+                                      Words{"under"},
+                                      Words{"at", "most"},
+                                      Words{"up", "to"}};
+const std::array<Words, 7> kLower = {Words{"farther", "than"}, Words{"further", "than"},
+                                     Words{"more", "than"},    Words{"greater", "than"},
+                                     Words{"beyond"},          Words{"over"},
+                                     Words{"at", "least"}};
+
+void ParseDistances(const std::vector<Token>& t, RadarConstraints* c) {
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!t[i].number()) continue;
+    // "between 20 and 40 meters", "20 to 40 m"
+    if (i + 3 < t.size() && t[i + 2].number() &&
+        ((WordIs(t, i + 1, "and") && WordsBefore(t, i, {"between"})) || WordIs(t, i + 1, "to"))) {
+      if (const float u = MetresPerUnit(t, i + 3); u > 0) {
+        c->min_range_m = std::min(t[i].value, t[i + 2].value) * u;
+        c->max_range_m = std::max(t[i].value, t[i + 2].value) * u;
+        i += 3;
+        continue;
+      }
+    }
+    const float u = MetresPerUnit(t, i + 1);
+    if (u == 0) continue;
+    const float metres = t[i].value * u;
+    if (AnyBefore(t, i, kNegatedUpper)) {
+      c->min_range_m = metres;
+    } else if (AnyBefore(t, i, kUpper)) {
+      c->max_range_m = metres;
+    } else if (AnyBefore(t, i, kLower)) {
+      c->min_range_m = metres;
+    }
+  }
+}
+
+struct MotionPhrase {
+  Words words;
+  MotionConstraint motion;
+};
+
+const std::array<MotionPhrase, 22> kMotionPhrases = {{
+    {{"stationary"}, MotionConstraint::kStationary},
+    {{"not", "moving"}, MotionConstraint::kStationary},
+    {{"standing", "still"}, MotionConstraint::kStationary},
+    {{"at", "rest"}, MotionConstraint::kStationary},
+    {{"static"}, MotionConstraint::kStationary},
+    {{"motionless"}, MotionConstraint::kStationary},
+    {{"approaching"}, MotionConstraint::kApproaching},
+    {{"coming", "toward", "us"}, MotionConstraint::kApproaching},
+    {{"coming", "towards", "us"}, MotionConstraint::kApproaching},
+    {{"heading", "toward", "us"}, MotionConstraint::kApproaching},
+    {{"heading", "towards", "us"}, MotionConstraint::kApproaching},
+    {{"moving", "toward", "us"}, MotionConstraint::kApproaching},
+    {{"moving", "towards", "us"}, MotionConstraint::kApproaching},
+    {{"moving", "closer"}, MotionConstraint::kApproaching},
+    {{"coming", "closer"}, MotionConstraint::kApproaching},
+    {{"heading", "our", "way"}, MotionConstraint::kApproaching},
+    {{"coming", "our", "way"}, MotionConstraint::kApproaching},
+    {{"moving", "away"}, MotionConstraint::kMovingAway},
+    {{"heading", "away"}, MotionConstraint::kMovingAway},
+    {{"sailing", "away"}, MotionConstraint::kMovingAway},
+    {{"going", "away"}, MotionConstraint::kMovingAway},
+    {{"receding"}, MotionConstraint::kMovingAway},
+}};
+
+// One motion, or none when the prompt names none or several that disagree. A directional
+// phrase right after "not" ("not moving closer") is not a motion of its own.
+MotionConstraint ParseMotion(const std::vector<Token>& t) {
+  MotionConstraint found = MotionConstraint::kNone;
+  for (size_t i = 0; i < t.size(); ++i) {
+    for (const MotionPhrase& p : kMotionPhrases) {
+      if (!WordsAt(t, i, p.words)) continue;
+      if (p.motion != MotionConstraint::kStationary && WordsBefore(t, i, {"not"})) continue;
+      // "approaching the bridge" is not approaching us.
+      if (p.words.size() == 1 && p.motion == MotionConstraint::kApproaching &&
+          (WordIs(t, i + 1, "the") || WordIs(t, i + 1, "a") || WordIs(t, i + 1, "an")))
+        continue;
+      if (found != MotionConstraint::kNone && found != p.motion) return MotionConstraint::kNone;
+      found = p.motion;
+    }
+  }
+  return found;
+}
+
+int CountWord(const Token& t) {
+  if (t.number()) {
+    return t.value >= 1 && t.value <= 100 && t.value == std::floor(t.value)
+               ? static_cast<int>(t.value)
+               : 0;
+  }
+  static constexpr std::array<std::string_view, 10> kWords = {
+      "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"};
+  const auto it = std::find(kWords.begin(), kWords.end(), t.word);
+  return it == kWords.end() ? 0 : static_cast<int>(it - kWords.begin()) + 1;
+}
+
+void ParseOrder(const std::vector<Token>& t, RadarConstraints* c) {
+  for (size_t i = 0; i < t.size(); ++i) {
+    RangeOrder order = RangeOrder::kNone;
+    size_t first = i, last = i;  // the superlative's words
+    const std::string& w = t[i].word;
+    if (w == "nearest" || w == "closest") order = RangeOrder::kNearest;
+    if (w == "farthest" || w == "furthest") order = RangeOrder::kFarthest;
+    if (w == "most" && WordIs(t, i + 1, "distant")) {
+      order = RangeOrder::kFarthest;
+      last = i + 1;
+    }
+    if (order == RangeOrder::kNone) continue;
+    // "the boat nearest to the bridge" orders by another distance than the radar's.
+    if (WordIs(t, last + 1, "to") || WordIs(t, last + 1, "from")) continue;
+    c->order = order;
+    const int count = first > 0 ? CountWord(t[first - 1]) : 0;
+    c->order_count = count > 0 ? count : 1;
+    return;
+  }
+}
+
+bool Contradicts(const RadarConstraints& c, const RadarAnswer& a, float tolerance) {
+  if (a.point_count <= 0) return false;
+  if (c.max_range_m >= 0 && a.range_m > c.max_range_m) return true;
+  if (c.min_range_m >= 0 && a.range_m < c.min_range_m) return true;
+  switch (c.motion) {
+    case MotionConstraint::kApproaching:
+      return a.velocity_mps > -tolerance;
+    case MotionConstraint::kMovingAway:
+      return a.velocity_mps < tolerance;
+    case MotionConstraint::kStationary:
+      return std::abs(a.velocity_mps) >= tolerance;
+    case MotionConstraint::kNone:
+      break;
+  }
+  return false;
+}
+
+}  // namespace
+
+RadarConstraints ParseRadarConstraints(std::string_view prompt) {
+  const std::vector<Token> tokens = Lex(prompt);
+  RadarConstraints c;
+  ParseDistances(tokens, &c);
+  c.motion = ParseMotion(tokens);
+  ParseOrder(tokens, &c);
+  return c;
+}
+
+std::vector<float> RadarCheckFactors(const RadarConstraints& constraints,
+                                     std::span<const RadarAnswer> targets,
+                                     const RadarCheckParams& params, std::vector<bool>* mismatch) {
+  const size_t n = targets.size();
+  std::vector<float> factor(n, 1.0f);
+  std::vector<bool> bad(n, false);
+  for (size_t i = 0; i < n; ++i) {
+    bad[i] = Contradicts(constraints, targets[i], params.velocity_tolerance_mps);
+    if (bad[i]) factor[i] = params.mismatch_factor;
+  }
+  if (constraints.order != RangeOrder::kNone && n > 0) {
+    float best = 0;
+    for (size_t i = 0; i < n; ++i) best = std::max(best, targets[i].score * factor[i]);
+    std::vector<size_t> candidates;
+    for (size_t i = 0; i < n; ++i) {
+      if (targets[i].point_count > 0 && !bad[i] &&
+          targets[i].score * factor[i] >= params.order_candidate_ratio * best)
+        candidates.push_back(i);
+    }
+    const size_t keep = static_cast<size_t>(std::max(constraints.order_count, 1));
+    if (candidates.size() > keep) {
+      const bool nearest = constraints.order == RangeOrder::kNearest;
+      std::stable_sort(candidates.begin(), candidates.end(), [&](size_t a, size_t b) {
+        return nearest ? targets[a].range_m < targets[b].range_m
+                       : targets[a].range_m > targets[b].range_m;
+      });
+      for (size_t k = keep; k < candidates.size(); ++k)
+        factor[candidates[k]] *= params.order_factor;
+    }
+  }
+  if (mismatch != nullptr) *mismatch = std::move(bad);
+  return factor;
+}
+
+}  // namespace potamoi::engine::post

@@ -1,0 +1,77 @@
+// The radar constraints a prompt states, and the check of each target's radar answer
+// against them:
+//
+//   RadarConstraints c = ParseRadarConstraints("the two nearest boats approaching us");
+//   std::vector<float> factor = RadarCheckFactors(c, answers);  // score *= factor[i]
+//
+// Why: the network's radar fusion does not read range or motion for the prompt (the
+// shipped model scores the same without radar points; docs/model-card.md), while the
+// radar answer of each box (the nearest cluster of its points) is accurate to a median
+// 0.4 m and 0.03 m/s. A box whose own measurements contradict "within 30 meters" or
+// "approaching us" is unlikely to be a referred target, and "the nearest" is a ranking
+// the radar measures directly. The check lowers scores; it never adds a box.
+//
+// Recognised (English, case-insensitive): distance bounds with a unit (m, meters, metres,
+// km) after "within", "less / closer / nearer than", "no more / farther / further than",
+// "under", "at most", "up to" (an upper bound) or "farther / further / more / greater
+// than", "beyond", "over", "at least" (a lower bound), "between A and B", "A to B";
+// motion: approaching / coming or heading toward us / moving or coming closer / heading
+// our way; moving / heading / sailing / going away; stationary / not moving / standing
+// still / at rest / static / motionless; order: nearest / closest, farthest / furthest /
+// most distant, optionally with a count ("the two nearest"), not "nearest to <something>".
+// Speeds ("faster than 2 m/s", "the fastest") and crossing are parsed as nothing: one radial
+// velocity cannot check them.
+#pragma once
+
+#include <span>
+#include <string_view>
+#include <vector>
+
+namespace potamoi::engine::post {
+
+enum class MotionConstraint { kNone, kApproaching, kMovingAway, kStationary };
+enum class RangeOrder { kNone, kNearest, kFarthest };
+
+struct RadarConstraints {
+  float max_range_m = -1, min_range_m = -1;  // < 0: none
+  MotionConstraint motion = MotionConstraint::kNone;
+  RangeOrder order = RangeOrder::kNone;
+  int order_count = 1;  // "the three nearest": 3
+
+  bool empty() const {
+    return max_range_m < 0 && min_range_m < 0 && motion == MotionConstraint::kNone &&
+           order == RangeOrder::kNone;
+  }
+};
+
+RadarConstraints ParseRadarConstraints(std::string_view prompt);
+
+// One target as the check sees it; point_count 0 means no radar answer (never penalised).
+struct RadarAnswer {
+  float score = 0;
+  int point_count = 0;
+  float range_m = 0, velocity_mps = 0;
+};
+
+// Chosen on a 2,500-prompt validation set (docs/engine.md, "Radar check").
+struct RadarCheckParams {
+  // Score factor of a target whose range or motion contradicts the prompt.
+  float mismatch_factor = 0.1f;
+  // |radial velocity| below it is "not moving"; approaching needs v < -it, away v > it.
+  // The synthetic generator's stationary limit, about 10x the radar answers' median error.
+  float velocity_tolerance_mps = 0.3f;
+  // Under an order ("the nearest"), the candidates are the targets with a radar answer,
+  // no mismatch and a score at least `order_candidate_ratio` x the best score; those
+  // outside the order_count best in range get `order_factor`.
+  float order_factor = 0.3f;
+  float order_candidate_ratio = 0.1f;
+};
+
+// A factor per target (1 when the target passes); `mismatch` (optional, same size as
+// targets) is set for the targets whose measurements contradict a range or motion bound.
+std::vector<float> RadarCheckFactors(const RadarConstraints& constraints,
+                                     std::span<const RadarAnswer> targets,
+                                     const RadarCheckParams& params = {},
+                                     std::vector<bool>* mismatch = nullptr);
+
+}  // namespace potamoi::engine::post
