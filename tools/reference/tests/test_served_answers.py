@@ -50,6 +50,18 @@ class ServedAnswersTest(unittest.TestCase):
             self.assertAlmostEqual(r["0.95"]["recall"], 0.0)
             self.assertAlmostEqual(r["0.95"]["no_answer"], 100.0)
 
+            # The best F1: any threshold from 0.2 up to 0.9 keeps every target and no
+            # false box; the grid's first such value is 0.20 (the false box scores 0.2,
+            # so "above 0.20" drops it).
+            served_answers.main(["--data", tmp, "--split", "train", "--predictions", path,
+                                 "--names", "m", "--best", "--json", out])
+            with open(out) as f:
+                best = json.load(f)["m"]["best"]
+            self.assertAlmostEqual(best["threshold"], 0.2)
+            self.assertAlmostEqual(best["f1"], r["0.5"]["f1"])
+            self.assertEqual(served_answers.main(["--data", tmp, "--split", "train",
+                                                  "--predictions", path]), 2)
+
 
 if __name__ == "__main__":
     unittest.main()
