@@ -10,6 +10,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -279,6 +281,45 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     EXPECT_EQ(c->response.mask().width(), 96u);
   }
   EXPECT_GE(largest_batch, 1u);
+
+  // The radar check over the wire: every box holds points at 20 m, so "within 1 meters"
+  // lowers each one's score tenfold and marks it; RADAR_CHECK_OFF leaves them as they are.
+  v1::GroundRequest radar = RawRequest(96, 64, "the ship within 1 meters");
+  for (double k : {50.0, 0.0, 48.0, 0.0, 50.0, 32.0, 0.0, 0.0, 1.0})
+    radar.mutable_calibration()->add_intrinsics(k);
+  for (int i = 0; i < 16; ++i) radar.mutable_calibration()->add_radar_to_camera(i % 5 == 0);
+  for (int gy = 0; gy < 24; ++gy) {
+    for (int gx = 0; gx < 36; ++gx) {  // x, y, z, velocity, power: a wall of points at z = 20
+      for (float v : {-17.5f + gx, -12.0f + gy, 20.0f, 1.0f, 10.0f})
+        radar.mutable_radar()->add_packed(v);
+    }
+  }
+  radar.mutable_options()->set_score_threshold(0.001f);
+  radar.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  const auto ground = [&](v1::RadarCheck check) {
+    radar.mutable_options()->set_radar_check(check);
+    grpc::ClientContext c;
+    v1::GroundResponse r;
+    EXPECT_TRUE(stub->Ground(&c, radar, &r).ok());
+    return r;
+  };
+  const v1::GroundResponse checked = ground(v1::RADAR_CHECK_UNSPECIFIED);  // the default: on
+  const v1::GroundResponse unchecked = ground(v1::RADAR_CHECK_OFF);
+  int marked = 0;
+  for (const v1::Target& t : unchecked.targets()) EXPECT_FALSE(t.radar_mismatch());
+  for (const v1::Target& t : checked.targets()) {
+    if (!t.radar_mismatch()) continue;
+    ++marked;
+    EXPECT_GT(t.radar_point_count(), 0u);
+    const bool found = std::any_of(
+        unchecked.targets().begin(), unchecked.targets().end(), [&](const v1::Target& u) {
+          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
+                 std::abs(u.score() * 0.1f - t.score()) <= 1e-6f * u.score();
+        });
+    EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
+  }
+  EXPECT_GT(marked, 0) << "no box holds a radar point: the check was not exercised";
+
   grpc::ClientContext ctx;
   v1::GroundRequest bad = RawRequest();
   bad.mutable_image()->set_encoded("not an image");
