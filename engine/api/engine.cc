@@ -82,8 +82,7 @@ class EngineImpl {
   absl::Status GatherText(std::span<const PreparedSample> samples, int* l_max);
   void Postprocess(const PreparedSample& s, int b, const Session::Outputs& out,
                    const RunOptions& options, GroundOutput* result);
-  void ApplyRadarCheck(const std::string& prompt, float min_score,
-                       std::vector<GroundedTarget>* targets);
+  void ApplyRadarCheck(const std::string& prompt, float min_score, GroundOutput* result);
 
   std::shared_ptr<const Model> model_;
   std::shared_ptr<internal::ModelState> state_;
@@ -302,15 +301,15 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
-  if (o.radar_check && has_radar) ApplyRadarCheck(s.prompt, min_score, &r->targets);
+  if (o.radar_check && has_radar) ApplyRadarCheck(s.prompt, min_score, r);
 }
 
 // Scores scaled by post::RadarCheckFactors, then re-sorted (stable: the network's order
 // among equals) and cut at the score threshold again.
-void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score,
-                                 std::vector<GroundedTarget>* targets) {
+void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score, GroundOutput* r) {
   const post::RadarConstraints constraints = post::ParseRadarConstraints(prompt);
   if (constraints.empty()) return;
+  std::vector<GroundedTarget>* targets = &r->targets;
   radar_answers_.clear();
   for (const GroundedTarget& t : *targets)
     radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
@@ -320,6 +319,7 @@ void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score,
   for (size_t i = 0; i < targets->size(); ++i) {
     (*targets)[i].score *= factor[i];
     (*targets)[i].radar_mismatch = mismatch[i];
+    r->radar_check_lowered += factor[i] < 1;
   }
   std::stable_sort(
       targets->begin(), targets->end(),

@@ -133,6 +133,8 @@ struct GroundOutput {
   data::RleMask mask;                   // union; empty with MaskMode::kNone
   bool prompt_truncated = false;
   int points_dropped = 0;
+  // Targets whose score the radar check lowered, those it then cut at the threshold too.
+  int radar_check_lowered = 0;
   double preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0;
 };
 

@@ -118,6 +118,10 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                                   "Prompt encodings served from the engine's cache.");
   prompt_cache_misses_ = NewCounter(r, "potamoi_prompt_cache_misses_total",
                                     "Prompt encodings computed (cache misses).");
+  radar_check_lowered_ = NewCounter(r, "potamoi_radar_check_lowered_targets_total",
+                                    "Targets whose score the radar check lowered: their "
+                                    "range or motion contradicted the prompt, or they fell "
+                                    "outside its nearest / farthest order.");
   model_macs_per_sample_ = NewGauge(r, "potamoi_model_macs_per_sample",
                                     "Multiply-accumulates per sample of the loaded model.");
   model_parameters_ = NewGauge(r, "potamoi_model_parameters", "Parameters of the loaded model.");

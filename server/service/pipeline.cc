@@ -330,6 +330,8 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     metrics_->queue_duration().Observe(Seconds(result.queue_ms));
     metrics_->postprocess_duration().Observe(Seconds(result.postprocess_ms));
     if (power_ != nullptr) metrics_->inference_energy().Observe(result.energy_joules);
+    if (result.output.radar_check_lowered > 0)
+      metrics_->radar_check_lowered().Increment(result.output.radar_check_lowered);
     job->Finish(std::move(result));
   }
 }

@@ -122,9 +122,11 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   ASSERT_TRUE(checked.ok() && unchecked.ok());
   const auto& before = (*unchecked)[0].targets;
   std::vector<GroundedTarget> expected;  // the unchecked answer, lowered by hand
+  int with_points = 0;
   for (GroundedTarget t : before) {
     EXPECT_FALSE(t.radar_mismatch);
     t.radar_mismatch = t.radar_point_count > 0;
+    with_points += t.radar_mismatch;
     if (t.radar_mismatch) t.score *= 0.1f;
     if (t.score > o.score_threshold) expected.push_back(t);
   }
@@ -140,6 +142,8 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
     lowered += after[i].radar_mismatch;
   }
   EXPECT_GT(lowered, 0) << "no target has a radar answer: the test checks nothing";
+  EXPECT_EQ((*checked)[0].radar_check_lowered, with_points);  // those cut included
+  EXPECT_EQ((*unchecked)[0].radar_check_lowered, 0);
 
   auto plain = engine_->Prepare(Good());  // "the red buoy on the left"
   ASSERT_TRUE(plain.ok());

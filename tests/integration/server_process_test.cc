@@ -319,6 +319,10 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
   }
   EXPECT_GT(marked, 0) << "no box holds a radar point: the check was not exercised";
+  auto scrape = HttpGet(d.metrics_port, "/metrics");
+  ASSERT_TRUE(scrape.ok());
+  // Every target lowered counts, also one cut at the threshold after it: at least `marked`.
+  EXPECT_GE(MetricValue(scrape->body, "potamoi_radar_check_lowered_targets_total"), marked);
 
   grpc::ClientContext ctx;
   v1::GroundRequest bad = RawRequest();
