@@ -22,7 +22,8 @@ potamoi_cc_test(NAME post_test SRCS ${CMAKE_CURRENT_LIST_DIR}/post_test.cc
   ENV ${_api_fixture_env})
 set_tests_properties(pre_test post_test PROPERTIES FIXTURES_REQUIRED api_fixtures)
 potamoi_cc_test(NAME post_radar_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/radar_check_test.cc
-  DEPS potamoi::engine_post LABELS engine)
+  DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
+  ENV "POTAMOI_RADAR_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/radar_check_phrases.json")
 
 # Tests that need the network (engine_model) and the facade.
 if(TARGET engine_api)

@@ -2,108 +2,52 @@
 // radar answers contradict them.
 #include "engine/post/radar_check.h"
 
+#include <cstdlib>
+#include <fstream>
 #include <string>
 #include <vector>
 
 #include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
 
 namespace potamoi::engine::post {
 namespace {
 
-struct Expected {
-  const char* prompt;
-  float max_range_m = -1, min_range_m = -1;
-  MotionConstraint motion = MotionConstraint::kNone;
-  RangeOrder order = RangeOrder::kNone;
-  int order_count = 1;
-};
-
-void ExpectParse(const Expected& e) {
-  const RadarConstraints c = ParseRadarConstraints(e.prompt);
-  EXPECT_FLOAT_EQ(c.max_range_m, e.max_range_m) << e.prompt;
-  EXPECT_FLOAT_EQ(c.min_range_m, e.min_range_m) << e.prompt;
-  EXPECT_EQ(c.motion, e.motion) << e.prompt;
-  EXPECT_EQ(c.order, e.order) << e.prompt;
-  EXPECT_EQ(c.order_count, e.order_count) << e.prompt;
+// The phrase table both implementations are held to (the C++ here, the Python mirror in
+// tools/reference/tests/test_radar_check.py): tests/engine/radar_check_phrases.json.
+nlohmann::json Phrases() {
+  const char* path = std::getenv("POTAMOI_RADAR_CHECK_PHRASES");
+  std::ifstream in(path != nullptr ? path : "");
+  EXPECT_TRUE(in.good()) << "POTAMOI_RADAR_CHECK_PHRASES: cannot read the phrase table";
+  return in.good() ? nlohmann::json::parse(in)["cases"] : nlohmann::json::array();
 }
 
-constexpr auto kApproaching = MotionConstraint::kApproaching;
-constexpr auto kAway = MotionConstraint::kMovingAway;
-constexpr auto kStationary = MotionConstraint::kStationary;
-constexpr auto kNearest = RangeOrder::kNearest;
-constexpr auto kFarthest = RangeOrder::kFarthest;
-
-// Every distance, motion and order phrasing of tools/synth/prompt_grammar.cc.
-TEST(ParseRadarConstraints, TheSyntheticGrammarsPhrasings) {
-  const std::vector<Expected> cases = {
-      {"find the boat within 30 meters", 30},
-      {"the kayaks within 12.5 m on the left", 12.5f},
-      {"which buoy is less than 40 meters away?", 40},
-      {"the pier closer than 20 m", 20},
-      {"the columns no more than 100 meters from us we can see", 100},
-      {"the piece of rubbish farther than 10 m in the right part of the view.", -1, 10},
-      {"all ships more than 50 meters away", -1, 50},
-      {"the boat beyond 60 meters", -1, 60},
-      {"the buoys over 70 m from us", -1, 70},
-      {"the canoes between 20 and 40 meters away", 40, 20},
-      {"the ships 30 to 60 m away from us", 60, 30},
-      {"the red boat approaching us", -1, -1, kApproaching},
-      {"the boat coming toward us", -1, -1, kApproaching},
-      {"the boat heading toward us", -1, -1, kApproaching},
-      {"the kayak moving closer to us", -1, -1, kApproaching},
-      {"the ship heading our way!", -1, -1, kApproaching},
-      {"the boat moving away from us", -1, -1, kAway},
-      {"the boat heading away from us", -1, -1, kAway},
-      {"the ship sailing away from us", -1, -1, kAway},
-      {"the canoe going away from us", -1, -1, kAway},
-      {"the buoy that is stationary", -1, -1, kStationary},
-      {"the boat which is not moving", -1, -1, kStationary},
-      {"the boats standing still", -1, -1, kStationary},
-      {"the ship at rest", -1, -1, kStationary},
-      {"the static kayak", -1, -1, kStationary},
-      {"the nearest boat", -1, -1, MotionConstraint::kNone, kNearest},
-      {"the closest buoy", -1, -1, MotionConstraint::kNone, kNearest},
-      {"the farthest ship", -1, -1, MotionConstraint::kNone, kFarthest},
-      {"Wow, look at the seven nearest pillars!", -1, -1, MotionConstraint::kNone, kNearest, 7},
-      {"where are the six most distant orange buoys?", -1, -1, MotionConstraint::kNone, kFarthest,
-       6},
-      {"the two nearest boats approaching us within 30 meters", 30, -1, kApproaching, kNearest, 2},
-  };
-  for (const Expected& e : cases) ExpectParse(e);
+MotionConstraint MotionNamed(const std::string& name) {
+  if (name == "approaching") return MotionConstraint::kApproaching;
+  if (name == "moving_away") return MotionConstraint::kMovingAway;
+  if (name == "stationary") return MotionConstraint::kStationary;
+  ADD_FAILURE() << "unknown motion " << name;
+  return MotionConstraint::kNone;
 }
 
-TEST(ParseRadarConstraints, NegationsUnitsAndCase) {
-  ExpectParse({"the boat no less than 30 m from us", -1, 30});
-  ExpectParse({"the boat no closer than 30 m", -1, 30});
-  ExpectParse({"the ships at least 25 meters away", -1, 25});
-  ExpectParse({"the ships at most 25 metres away", 25});
-  ExpectParse({"the ship within 0.5 km", 500});
-  ExpectParse({"the boat within 30m", 30});
-  ExpectParse({"THE BOAT WITHIN 30 METERS, APPROACHING US", 30, -1, kApproaching});
-  // "not moving" is the motion; "closer than 60 m" the bound (the generator writes this).
-  ExpectParse({"find the large orange buoy in the center which is not moving closer than 60 m", 60,
-               -1, kStationary});
-  ExpectParse({"the boat that is not approaching us"});
-  ExpectParse({"the boats approaching us or moving away from us"});  // no single motion
-}
-
-// What one radar frame cannot check, or what is not about our range, parses to nothing.
-TEST(ParseRadarConstraints, WhatTheRadarCannotCheckIsLeftAlone) {
-  for (const char* prompt : {
-           "the boat faster than 2 m/s",
-           "the kayak moving faster than 3 meters per second",
-           "the ship going more than 4 m/s",
-           "the boat at a speed above 1.5 m/s",
-           "the boat crossing in front of us",
-           "the fastest boat",
-           "the boat nearest to the bridge",
-           "the buoy closest to the pier",
-           "the boat approaching the bridge",
-           "the 2 red boats",
-           "the boat 30 meters away",
-           "the red buoy on the left",
-       }) {
-    EXPECT_TRUE(ParseRadarConstraints(prompt).empty()) << prompt;
+TEST(ParseRadarConstraints, ThePhraseTable) {
+  const nlohmann::json cases = Phrases();
+  ASSERT_GE(cases.size(), 31u);
+  for (const nlohmann::json& e : cases) {
+    const std::string prompt = e["prompt"];
+    const RadarConstraints c = ParseRadarConstraints(prompt);
+    EXPECT_FLOAT_EQ(c.max_range_m, e.value("max_range_m", -1.0f)) << prompt;
+    EXPECT_FLOAT_EQ(c.min_range_m, e.value("min_range_m", -1.0f)) << prompt;
+    EXPECT_EQ(c.motion, e.contains("motion") ? MotionNamed(e["motion"]) : MotionConstraint::kNone)
+        << prompt;
+    const std::string order = e.value("order", "");
+    EXPECT_EQ(c.order, order == "nearest"    ? RangeOrder::kNearest
+                       : order == "farthest" ? RangeOrder::kFarthest
+                                             : RangeOrder::kNone)
+        << prompt;
+    EXPECT_EQ(c.order_count, e.value("order_count", 1)) << prompt;
+    const bool names_something = e.size() > 1;
+    EXPECT_EQ(c.empty(), !names_something) << prompt;
   }
 }
 
@@ -117,7 +61,6 @@ TEST(ParseRadarConstraints, AnyTextIsSafe) {
                                     "cart, \xe2\x80\x9c"
                                     "statique\xe2\x80\x9d")
                   .empty());
-  ExpectParse({"within 1.5.5 m", -1});  // "1.5", then "5 m" with no bound before it
 }
 
 TEST(RadarCheckFactors, ContradictingRangeOrMotionIsPenalised) {
