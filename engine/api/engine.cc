@@ -314,8 +314,8 @@ void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score, Gro
   for (const GroundedTarget& t : *targets)
     radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
   std::vector<bool> mismatch;
-  const std::vector<float> factor =
-      post::RadarCheckFactors(constraints, radar_answers_, {}, &mismatch);
+  const std::vector<float> factor = post::RadarCheckFactors(
+      constraints, radar_answers_, model_->cfg().rec.radar_check, &mismatch);
   for (size_t i = 0; i < targets->size(); ++i) {
     (*targets)[i].score *= factor[i];
     (*targets)[i].radar_mismatch = mismatch[i];

@@ -301,6 +301,17 @@ absl::Status CheckConsistency(const ModelConfig& c) {
                                "config key 'rec_head.nms_iou_threshold' must be in (0, 1]"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.score_threshold > 0 && c.rec.score_threshold < 1,
                                "config key 'rec_head.score_threshold' must be in (0, 1)"));
+  const post::RadarCheckParams& rc = c.rec.radar_check;
+  POTAMOI_RETURN_IF_ERROR(Need(rc.mismatch_factor > 0 && rc.mismatch_factor <= 1,
+                               "config key 'rec_head.radar_mismatch_factor' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(rc.velocity_tolerance_mps >= 0 && rc.velocity_tolerance_mps <= 100,
+           "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]"));
+  POTAMOI_RETURN_IF_ERROR(Need(rc.order_factor > 0 && rc.order_factor <= 1,
+                               "config key 'rec_head.radar_order_factor' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(rc.order_candidate_ratio >= 0 && rc.order_candidate_ratio <= 1,
+           "config key 'rec_head.radar_order_candidate_ratio' must be in [0, 1]"));
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
@@ -382,6 +393,13 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.Float("box_bias_init", &c.rec.box_bias_init));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nms_iou_threshold", &c.rec.nms_iou_threshold));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("score_threshold", &c.rec.score_threshold));
+    post::RadarCheckParams& rc = c.rec.radar_check;
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("radar_mismatch_factor", &rc.mismatch_factor));
+    POTAMOI_RETURN_IF_ERROR(
+        o.OptionalFloat("radar_velocity_tolerance_mps", &rc.velocity_tolerance_mps));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("radar_order_factor", &rc.order_factor));
+    POTAMOI_RETURN_IF_ERROR(
+        o.OptionalFloat("radar_order_candidate_ratio", &rc.order_candidate_ratio));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "engine/post/radar_check.h"
 #include "nlohmann/json.hpp"
 
 namespace potamoi::engine {
@@ -67,6 +68,11 @@ struct RecHeadConfig {
   // deployment 0.25 unless the model carries the one that maximises F1 at IoU 0.5 on its
   // validation split (tools/reference/calibrate_score.py).
   float score_threshold = 0.25f;
+  // The radar check's values (engine/post/radar_check.h): the defaults, chosen for the
+  // shipped model, unless the model carries its own (rec_head.radar_mismatch_factor,
+  // radar_velocity_tolerance_mps, radar_order_factor, radar_order_candidate_ratio; chosen
+  // with tools/reference/radar_check.py --sweep).
+  post::RadarCheckParams radar_check;
 };
 
 struct ResHeadConfig {

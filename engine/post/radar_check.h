@@ -53,7 +53,8 @@ struct RadarAnswer {
   float range_m = 0, velocity_mps = 0;
 };
 
-// Chosen on a 2,500-prompt validation set (docs/engine.md, "Radar check").
+// Chosen for the shipped model on a 2,500-prompt validation set (docs/engine.md, radar
+// check); a model file may carry its own (rec_head.radar_*; docs/model-format.md §5).
 struct RadarCheckParams {
   // Score factor of a target whose range or motion contradicts the prompt.
   float mismatch_factor = 0.1f;

@@ -5,11 +5,12 @@ validation set without a daemon run per value:
 
   EVAL_FLAGS="--radar-check off" scripts/daemon-eval MODEL DS SPLIT OFF
   /usr/bin/python3 tools/reference/radar_check.py --data DS --split SPLIT \\
-      --predictions OFF.jsonl [--out CHECKED.jsonl] [--sweep] [--json OUT]
+      --predictions OFF.jsonl [--model MODEL] [--out CHECKED.jsonl] [--sweep] [--json OUT]
 
 Prints AP50 / AP50-95 overall and on the radar-dependent prompts (query_groups.py's
-groups) without and with the check at the engine's values; --sweep adds a grid over the
-five values; --out writes the rescored predictions. Kept in step with the C++ by hand:
+groups) without and with the check at the engine's values (or MODEL's: a .safetensors
+file's rec_head.radar_* keys); --sweep adds a grid over the four values; --out writes the
+rescored predictions. Store chosen values with export.py --radar-check KEY=VALUE ... Kept in step with the C++ by hand:
 scripts/stage-checks compares this file's rescoring of the check-off answers with the
 daemon's own (AP50 within 0.05 when they agree).
 """
@@ -25,11 +26,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
+from potamoi_ref.config import RADAR_CHECK_DEFAULTS as DEFAULTS, radar_check_params  # noqa: E402
 from query_groups import query_flags  # noqa: E402
-
-# RadarCheckParams' defaults.
-DEFAULTS = dict(mismatch_factor=0.1, velocity_tolerance_mps=0.3, order_factor=0.3,
-                order_candidate_ratio=0.1)
 
 FLOAT_MAX = 3.4028234663852886e38
 _TOKEN = re.compile(r"\d+(?:\.\d+)?|[A-Za-z]+(?:/[A-Za-z]+)*")
@@ -205,6 +203,16 @@ def _scores(entries, records, radar_ids):
     return res
 
 
+def _model_config(path):
+    """The config of an exported .safetensors model, from its header (no tensors read)."""
+    with open(path, "rb") as f:
+        n = int.from_bytes(f.read(8), "little")
+        if not 0 < n < 1 << 26:
+            raise ValueError("not a .safetensors file")
+        header = json.loads(f.read(n))
+    return json.loads(header["__metadata__"]["config"])
+
+
 def _fmt(v):
     return "n/a" if v is None else f"{v:.2f}"
 
@@ -214,8 +222,9 @@ def main(argv=None):
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="test")
     p.add_argument("--predictions", required=True, help="the daemon's answers, radar check off")
+    p.add_argument("--model", help="a .safetensors model whose radar check values to use")
     p.add_argument("--out", help="write the rescored predictions (engine's values) here")
-    p.add_argument("--sweep", action="store_true", help="also a grid over the five values")
+    p.add_argument("--sweep", action="store_true", help="also a grid over the four values")
     p.add_argument("--json")
     a = p.parse_args(argv)
     try:
@@ -224,6 +233,13 @@ def main(argv=None):
     except (OSError, ValueError) as e:
         print(f"radar_check.py: {e}", file=sys.stderr)
         return 1
+    params = DEFAULTS
+    if a.model:
+        try:
+            params = radar_check_params(_model_config(a.model))
+        except (OSError, ValueError, KeyError) as e:
+            print(f"radar_check.py: --model {a.model}: {e}", file=sys.stderr)
+            return 1
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
     anns = {e["id"]: D.read_annotation(a.data, e["id"]) for e in entries}
@@ -233,8 +249,8 @@ def main(argv=None):
         return {i: rescore(preds[i], anns[i]["prompt"], params) for i in preds if i in anns}
 
     rows = [("off", None, _scores(entries, preds, radar_ids))]
-    checked = run(DEFAULTS)
-    rows.append(("engine", DEFAULTS, _scores(entries, checked, radar_ids)))
+    checked = run(params)
+    rows.append(("model" if a.model else "engine", params, _scores(entries, checked, radar_ids)))
     if a.sweep:
         for mf, tol, of, ratio in itertools.product((0.03, 0.1, 0.3), (0.15, 0.3, 0.5),
                                                     (0.1, 0.3, 0.5, 1.0), (0.05, 0.1, 0.2)):

@@ -95,6 +95,11 @@ OPTIONAL = {
     "rec_head": {
         "nms_iou_threshold": "float",  # NMS drops a box whose IoU with a better one exceeds it
         "score_threshold": "float",    # boxes scoring above it answer a request that names none
+        # The daemon's radar check (engine/post/radar_check.h; the reference does not run it).
+        "radar_mismatch_factor": "float",
+        "radar_velocity_tolerance_mps": "float",
+        "radar_order_factor": "float",
+        "radar_order_candidate_ratio": "float",
     },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
@@ -104,6 +109,9 @@ MASK_THRESHOLD_DEFAULT = 0.5
 NMS_IOU_THRESHOLD_DEFAULT = 0.7  # YOLOv8's
 SCORE_THRESHOLD_DEFAULT = 0.25   # YOLOv8's deployment default
 ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
+# engine/post/radar_check.h's RadarCheckParams defaults, under their config names.
+RADAR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "velocity_tolerance_mps": 0.3,
+                        "order_factor": 0.3, "order_candidate_ratio": 0.1}
 
 
 def arw_scaled_softmax(cfg):
@@ -124,6 +132,13 @@ def nms_iou_threshold(cfg):
 def score_threshold(cfg):
     """The model's serving score threshold (requests that name none get it)."""
     return float(cfg["rec_head"].get("score_threshold", SCORE_THRESHOLD_DEFAULT))
+
+
+def radar_check_params(cfg):
+    """The radar check's values of a model (config rec_head.radar_*, else the defaults), as
+    radar_check.factors() takes them."""
+    rec = cfg["rec_head"]
+    return {k: float(rec.get("radar_" + k, v)) for k, v in RADAR_CHECK_DEFAULTS.items()}
 
 
 class ConfigError(ValueError):
@@ -196,6 +211,13 @@ def _check_consistency(c):
         need(ie["dims"][i + 1] % hh == 0, f"mhsca.heads[{i}] must divide image_encoder.dims[{i + 1}]")
     need(0 < nms_iou_threshold(c) <= 1, "config key 'rec_head.nms_iou_threshold' must be in (0, 1]")
     need(0 < score_threshold(c) < 1, "config key 'rec_head.score_threshold' must be in (0, 1)")
+    rc = radar_check_params(c)
+    for key in ("mismatch_factor", "order_factor"):
+        need(0 < rc[key] <= 1, f"config key 'rec_head.radar_{key}' must be in (0, 1]")
+    need(0 <= rc["velocity_tolerance_mps"] <= 100,
+         "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]")
+    need(0 <= rc["order_candidate_ratio"] <= 1,
+         "config key 'rec_head.radar_order_candidate_ratio' must be in [0, 1]")
     rh = c["res_head"]
     t = mask_threshold(c)
     need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")

@@ -94,6 +94,20 @@ class ConfigTest(unittest.TestCase):
             with self.assertRaisesRegex(ConfigError, "score_threshold"):
                 validate_config(c)
 
+    def test_optional_radar_check_values(self):
+        from potamoi_ref.config import RADAR_CHECK_DEFAULTS, radar_check_params
+        c = load_config("tiny")
+        self.assertEqual(radar_check_params(c), RADAR_CHECK_DEFAULTS)  # absent: the engine's
+        c["rec_head"]["radar_order_factor"] = 1.0  # 1: the order check off
+        self.assertEqual(radar_check_params(validate_config(c))["order_factor"], 1.0)
+        for key, bad in (("radar_mismatch_factor", 0), ("radar_order_factor", 1.5),
+                         ("radar_velocity_tolerance_mps", -0.1),
+                         ("radar_order_candidate_ratio", 2), ("radar_mismatch_factor", "0.1")):
+            d = load_config("tiny")
+            d["rec_head"][key] = bad
+            with self.assertRaisesRegex(ConfigError, key):
+                validate_config(d)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

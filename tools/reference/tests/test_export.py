@@ -127,6 +127,18 @@ class ExportTest(unittest.TestCase):
             export_cli.main(["--checkpoint", out_n, "--out", out_s, "--score-threshold", "0.12"])
             s_cfg = json.loads(load_safetensors(out_s)[1]["config"])
             self.assertEqual(s_cfg["rec_head"]["score_threshold"], 0.12)
+            out_r = os.path.join(d, "radar.safetensors")
+            export_cli.main(["--checkpoint", out_s, "--out", out_r, "--radar-check",
+                             "order_factor=0.5", "velocity_tolerance_mps=0.2"])
+            r_rec = json.loads(load_safetensors(out_r)[1]["config"])["rec_head"]
+            self.assertEqual((r_rec["radar_order_factor"], r_rec["radar_velocity_tolerance_mps"],
+                              r_rec["score_threshold"]), (0.5, 0.2, 0.12))
+            self.assertNotIn("radar_mismatch_factor", r_rec)
+            for bad in ("order=0.5", "order_factor=x", "order_factor=0"):
+                with self.assertRaises(SystemExit):
+                    export_cli.main(["--checkpoint", out_s, "--out",
+                                     os.path.join(d, "bad3.safetensors"), "--radar-check", bad])
+            self.assertFalse(os.path.exists(os.path.join(d, "bad3.safetensors")))
             self.assertEqual(s_cfg["rec_head"]["nms_iou_threshold"], 0.45)
             self.assertEqual(n_cfg["res_head"]["mask_threshold"], 0.3)
             self.assertEqual(sorted(n_tensors), sorted(t_tensors))

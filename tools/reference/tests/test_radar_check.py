@@ -86,6 +86,20 @@ class MainTest(unittest.TestCase):
             self.assertEqual(len(M.read_predictions(out)), len(records))
             self.assertEqual(R.main(["--data", tmp, "--split", "train", "--predictions",
                                      os.path.join(tmp, "missing.jsonl")]), 1)
+            # A model file's own values: rows say "model" and carry them.
+            model = os.path.join(tmp, "m.safetensors")
+            cfg = {"rec_head": {"radar_order_factor": 0.5}}
+            header = json.dumps({"__metadata__": {"config": json.dumps(cfg)}}).encode()
+            with open(model, "wb") as f:
+                f.write(len(header).to_bytes(8, "little") + header)
+            self.assertEqual(R.main(["--data", tmp, "--split", "train", "--predictions", path,
+                                     "--model", model, "--json", js]), 0)
+            with open(js) as f:
+                row = json.load(f)[1]
+            self.assertEqual((row["name"], row["params"]["order_factor"],
+                              row["params"]["mismatch_factor"]), ("model", 0.5, 0.1))
+            self.assertEqual(R.main(["--data", tmp, "--split", "train", "--predictions", path,
+                                     "--model", path]), 1)  # not a model file
 
 
 if __name__ == "__main__":
