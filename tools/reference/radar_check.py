@@ -204,13 +204,9 @@ def _scores(entries, records, radar_ids):
 
 
 def _model_config(path):
-    """The config of an exported .safetensors model, from its header (no tensors read)."""
-    with open(path, "rb") as f:
-        n = int.from_bytes(f.read(8), "little")
-        if not 0 < n < 1 << 26:
-            raise ValueError("not a .safetensors file")
-        header = json.loads(f.read(n))
-    return json.loads(header["__metadata__"]["config"])
+    """The config of an exported .safetensors model."""
+    from potamoi_ref.safetensors_io import load_safetensors  # imports torch: only for --model
+    return json.loads(load_safetensors(path, as_torch=False)[1]["config"])
 
 
 def _fmt(v):

@@ -6,12 +6,15 @@ import sys
 import tempfile
 import unittest
 
+import numpy as np
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 
 from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
+from potamoi_ref.safetensors_io import save_safetensors  # noqa: E402
 import radar_check as R  # noqa: E402
 from test_data import write_tiny_dataset  # noqa: E402
 
@@ -89,9 +92,7 @@ class MainTest(unittest.TestCase):
             # A model file's own values: rows say "model" and carry them.
             model = os.path.join(tmp, "m.safetensors")
             cfg = {"rec_head": {"radar_order_factor": 0.5}}
-            header = json.dumps({"__metadata__": {"config": json.dumps(cfg)}}).encode()
-            with open(model, "wb") as f:
-                f.write(len(header).to_bytes(8, "little") + header)
+            save_safetensors(model, {"w": np.zeros(2, np.float32)}, {"config": json.dumps(cfg)})
             self.assertEqual(R.main(["--data", tmp, "--split", "train", "--predictions", path,
                                      "--model", model, "--json", js]), 0)
             with open(js) as f:
