@@ -304,27 +304,28 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
   if (o.radar_check && has_radar) ApplyRadarCheck(s.prompt, min_score, r);
 }
 
-// Scores scaled by post::RadarCheckFactors, then re-sorted (stable: the network's order
+// Scores scaled by post::CheckRadarAnswers' verdicts, then re-sorted (stable: the network's order
 // among equals) and cut at the score threshold again.
 void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score, GroundOutput* r) {
   const post::RadarConstraints constraints = post::ParseRadarConstraints(prompt);
   if (constraints.empty()) return;
-  std::vector<GroundedTarget>* targets = &r->targets;
+  std::vector<GroundedTarget>& targets = r->targets;
   radar_answers_.clear();
-  for (const GroundedTarget& t : *targets)
+  for (const GroundedTarget& t : targets)
     radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
-  std::vector<bool> mismatch;
-  const std::vector<float> factor = post::RadarCheckFactors(
-      constraints, radar_answers_, model_->cfg().rec.radar_check, &mismatch);
-  for (size_t i = 0; i < targets->size(); ++i) {
-    (*targets)[i].score *= factor[i];
-    (*targets)[i].radar_mismatch = mismatch[i];
-    r->radar_check_lowered += factor[i] < 1;
+  const std::vector<post::RadarVerdict> verdicts =
+      post::CheckRadarAnswers(constraints, radar_answers_, model_->cfg().rec.radar_check);
+  for (size_t i = 0; i < targets.size(); ++i) {
+    GroundedTarget& t = targets[i];
+    t.score *= verdicts[i].factor;
+    t.radar_mismatch = verdicts[i].mismatch;
+    t.radar_outside_order = verdicts[i].outside_order;
+    r->radar_check_lowered += verdicts[i].factor < 1;
   }
   std::stable_sort(
-      targets->begin(), targets->end(),
+      targets.begin(), targets.end(),
       [](const GroundedTarget& a, const GroundedTarget& b) { return a.score > b.score; });
-  std::erase_if(*targets, [min_score](const GroundedTarget& t) { return !(t.score > min_score); });
+  std::erase_if(targets, [min_score](const GroundedTarget& t) { return !(t.score > min_score); });
 }
 
 absl::StatusOr<std::vector<GroundOutput>> EngineImpl::Run(std::span<const PreparedSample> samples,

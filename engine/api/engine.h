@@ -123,8 +123,9 @@ struct GroundedTarget {
   float range_m = 0, radial_velocity_mps = 0;
   int radar_point_count = 0;
   bool radar_from_box = false;  // the box's points were used (kBox, or kMask's fallback)
-  // Its range or motion contradicts the prompt (RunOptions::radar_check); score lowered.
-  bool radar_mismatch = false;
+  // The radar check lowered its score (RunOptions::radar_check): its range or motion
+  // contradicts the prompt, or it is not among the k nearest / farthest the prompt asks for.
+  bool radar_mismatch = false, radar_outside_order = false;
   data::RleMask mask;  // only with MaskMode::kPerTarget
 };
 

@@ -240,38 +240,36 @@ RadarConstraints ParseRadarConstraints(std::string_view prompt) {
   return c;
 }
 
-std::vector<float> RadarCheckFactors(const RadarConstraints& constraints,
-                                     std::span<const RadarAnswer> targets,
-                                     const RadarCheckParams& params, std::vector<bool>* mismatch) {
+std::vector<RadarVerdict> CheckRadarAnswers(const RadarConstraints& constraints,
+                                            std::span<const RadarAnswer> targets,
+                                            const RadarCheckParams& params) {
   const size_t n = targets.size();
-  std::vector<float> factor(n, 1.0f);
-  std::vector<bool> bad(n, false);
+  std::vector<RadarVerdict> v(n);
   for (size_t i = 0; i < n; ++i) {
-    bad[i] = Contradicts(constraints, targets[i], params.velocity_tolerance_mps);
-    if (bad[i]) factor[i] = params.mismatch_factor;
+    v[i].mismatch = Contradicts(constraints, targets[i], params.velocity_tolerance_mps);
+    if (v[i].mismatch) v[i].factor = params.mismatch_factor;
   }
-  if (constraints.order != RangeOrder::kNone && n > 0) {
-    float best = 0;
-    for (size_t i = 0; i < n; ++i) best = std::max(best, targets[i].score * factor[i]);
-    std::vector<size_t> candidates;
-    for (size_t i = 0; i < n; ++i) {
-      if (targets[i].point_count > 0 && !bad[i] &&
-          targets[i].score * factor[i] >= params.order_candidate_ratio * best)
-        candidates.push_back(i);
-    }
-    const size_t keep = static_cast<size_t>(std::max(constraints.order_count, 1));
-    if (candidates.size() > keep) {
-      const bool nearest = constraints.order == RangeOrder::kNearest;
-      std::stable_sort(candidates.begin(), candidates.end(), [&](size_t a, size_t b) {
-        return nearest ? targets[a].range_m < targets[b].range_m
-                       : targets[a].range_m > targets[b].range_m;
-      });
-      for (size_t k = keep; k < candidates.size(); ++k)
-        factor[candidates[k]] *= params.order_factor;
-    }
+  if (constraints.order == RangeOrder::kNone || n == 0) return v;
+  float best = 0;
+  for (size_t i = 0; i < n; ++i) best = std::max(best, targets[i].score * v[i].factor);
+  std::vector<size_t> candidates;
+  for (size_t i = 0; i < n; ++i) {
+    if (targets[i].point_count > 0 && !v[i].mismatch &&
+        targets[i].score * v[i].factor >= params.order_candidate_ratio * best)
+      candidates.push_back(i);
   }
-  if (mismatch != nullptr) *mismatch = std::move(bad);
-  return factor;
+  const size_t keep = static_cast<size_t>(std::max(constraints.order_count, 1));
+  if (candidates.size() <= keep) return v;
+  const bool nearest = constraints.order == RangeOrder::kNearest;
+  std::stable_sort(candidates.begin(), candidates.end(), [&](size_t a, size_t b) {
+    return nearest ? targets[a].range_m < targets[b].range_m
+                   : targets[a].range_m > targets[b].range_m;
+  });
+  for (size_t k = keep; k < candidates.size(); ++k) {
+    v[candidates[k]].factor *= params.order_factor;
+    v[candidates[k]].outside_order = true;
+  }
+  return v;
 }
 
 }  // namespace potamoi::engine::post

@@ -2,7 +2,7 @@
 // against them:
 //
 //   RadarConstraints c = ParseRadarConstraints("the two nearest boats approaching us");
-//   std::vector<float> factor = RadarCheckFactors(c, answers);  // score *= factor[i]
+//   std::vector<RadarVerdict> v = CheckRadarAnswers(c, answers);  // score *= v[i].factor
 //
 // Why: the network's radar fusion does not read range or motion for the prompt (the
 // shipped model scores the same without radar points; docs/model-card.md), while the
@@ -68,11 +68,16 @@ struct RadarCheckParams {
   float order_candidate_ratio = 0.1f;
 };
 
-// A factor per target (1 when the target passes); `mismatch` (optional, same size as
-// targets) is set for the targets whose measurements contradict a range or motion bound.
-std::vector<float> RadarCheckFactors(const RadarConstraints& constraints,
-                                     std::span<const RadarAnswer> targets,
-                                     const RadarCheckParams& params = {},
-                                     std::vector<bool>* mismatch = nullptr);
+// What the check does to one target.
+struct RadarVerdict {
+  float factor = 1;            // its score's multiplier (1: it passes)
+  bool mismatch = false;       // its range or motion contradicts a bound of the prompt
+  bool outside_order = false;  // a candidate outside the order's k nearest / farthest
+};
+
+// One verdict per target, in the targets' order.
+std::vector<RadarVerdict> CheckRadarAnswers(const RadarConstraints& constraints,
+                                            std::span<const RadarAnswer> targets,
+                                            const RadarCheckParams& params = {});
 
 }  // namespace potamoi::engine::post

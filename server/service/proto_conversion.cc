@@ -310,6 +310,7 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
     target->set_score(g.score);
     target->set_radar_point_count(static_cast<uint32_t>(g.radar_point_count));
     target->set_radar_mismatch(g.radar_mismatch);
+    target->set_radar_outside_order(g.radar_outside_order);
     if (g.radar_point_count > 0) {
       target->set_range_m(g.range_m);
       target->set_radial_velocity_mps(g.radial_velocity_mps);

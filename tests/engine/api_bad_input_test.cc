@@ -146,6 +146,29 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   EXPECT_GT(lowered, 0) << "no target has a radar answer: the test checks nothing";
   EXPECT_EQ((*checked)[0].radar_check_lowered, with_points);  // those cut included
   EXPECT_EQ((*unchecked)[0].radar_check_lowered, 0);
+  for (const GroundedTarget& t : after) EXPECT_FALSE(t.radar_outside_order);  // no order asked
+
+  // "the nearest": the targets with points outside the order get three tenths of their score.
+  in.prompt = "the nearest red buoy";
+  auto nearest = engine_->Prepare(in);
+  ASSERT_TRUE(nearest.ok());
+  o.radar_check = false;
+  auto order_off = engine_->Run({&*nearest, 1}, o);
+  o.radar_check = true;
+  auto order_on = engine_->Run({&*nearest, 1}, o);
+  ASSERT_TRUE(order_off.ok() && order_on.ok());
+  int outside = 0;
+  for (const GroundedTarget& t : (*order_on)[0].targets) {
+    EXPECT_FALSE(t.radar_mismatch);
+    if (!t.radar_outside_order) continue;
+    ++outside;
+    EXPECT_GT(t.radar_point_count, 0);
+    const auto& off = (*order_off)[0].targets;
+    EXPECT_TRUE(std::any_of(off.begin(), off.end(), [&](const GroundedTarget& u) {
+      return u.box == t.box && u.score * 0.3f == t.score;
+    }));
+  }
+  EXPECT_GT(outside, 0) << "no candidate outside the order: the test checks nothing";
 
   auto plain = engine_->Prepare(Good());  // "the red buoy on the left"
   ASSERT_TRUE(plain.ok());

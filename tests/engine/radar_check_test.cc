@@ -63,32 +63,47 @@ TEST(ParseRadarConstraints, AnyTextIsSafe) {
                   .empty());
 }
 
-TEST(RadarCheckFactors, ContradictingRangeOrMotionIsPenalised) {
-  const RadarConstraints c = ParseRadarConstraints("the boats within 30 meters approaching us");
-  const std::vector<RadarAnswer> targets = {
-      {0.9f, 3, 20, -1.0f},  // passes
-      {0.8f, 3, 45, -1.0f},  // too far
-      {0.7f, 2, 25, 0.1f},   // not approaching
-      {0.6f, 0, 99, 5.0f},   // no radar answer: left alone
-      {0.5f, 1, 30, -0.3f},  // on both limits: passes
-  };
-  std::vector<bool> mismatch;
-  const RadarCheckParams p;
-  const std::vector<float> f = RadarCheckFactors(c, targets, p, &mismatch);
-  EXPECT_EQ(f, (std::vector<float>{1, p.mismatch_factor, p.mismatch_factor, 1, 1}));
-  EXPECT_EQ(mismatch, (std::vector<bool>{false, true, true, false, false}));
+// The verdicts' factors, mismatch and outside-order flags, each as one vector.
+struct Verdicts {
+  std::vector<float> factor;
+  std::vector<bool> mismatch, outside_order;
+};
+
+Verdicts Check(const char* prompt, const std::vector<RadarAnswer>& targets) {
+  Verdicts out;
+  for (const RadarVerdict& v : CheckRadarAnswers(ParseRadarConstraints(prompt), targets)) {
+    out.factor.push_back(v.factor);
+    out.mismatch.push_back(v.mismatch);
+    out.outside_order.push_back(v.outside_order);
+  }
+  return out;
 }
 
-TEST(RadarCheckFactors, StationaryAndMovingAway) {
+TEST(CheckRadarAnswers, ContradictingRangeOrMotionIsPenalised) {
+  const RadarCheckParams p;
+  const Verdicts v = Check("the boats within 30 meters approaching us",
+                           {
+                               {0.9f, 3, 20, -1.0f},  // passes
+                               {0.8f, 3, 45, -1.0f},  // too far
+                               {0.7f, 2, 25, 0.1f},   // not approaching
+                               {0.6f, 0, 99, 5.0f},   // no radar answer: left alone
+                               {0.5f, 1, 30, -0.3f},  // on both limits: passes
+                           });
+  EXPECT_EQ(v.factor, (std::vector<float>{1, p.mismatch_factor, p.mismatch_factor, 1, 1}));
+  EXPECT_EQ(v.mismatch, (std::vector<bool>{false, true, true, false, false}));
+  EXPECT_EQ(v.outside_order, std::vector<bool>(5, false));
+}
+
+TEST(CheckRadarAnswers, StationaryAndMovingAway) {
   const RadarCheckParams p;
   const std::vector<RadarAnswer> targets = {{0.9f, 2, 10, 0.05f}, {0.8f, 2, 10, 1.2f}};
-  EXPECT_EQ(RadarCheckFactors(ParseRadarConstraints("the stationary buoy"), targets),
+  EXPECT_EQ(Check("the stationary buoy", targets).factor,
             (std::vector<float>{1, p.mismatch_factor}));
-  EXPECT_EQ(RadarCheckFactors(ParseRadarConstraints("the boat moving away"), targets),
+  EXPECT_EQ(Check("the boat moving away", targets).factor,
             (std::vector<float>{p.mismatch_factor, 1}));
 }
 
-TEST(RadarCheckFactors, OrderKeepsTheNearestCandidates) {
+TEST(CheckRadarAnswers, OrderKeepsTheNearestCandidates) {
   const RadarCheckParams p;
   const std::vector<RadarAnswer> targets = {
       {0.9f, 3, 40, 0},  // candidate, third nearest
@@ -97,16 +112,20 @@ TEST(RadarCheckFactors, OrderKeepsTheNearestCandidates) {
       {0.4f, 3, 20, 0},  // candidate, second nearest
       {0.05f, 3, 2, 0},  // below 0.1 x the best score: not a candidate
   };
-  EXPECT_EQ(RadarCheckFactors(ParseRadarConstraints("the two nearest boats"), targets),
-            (std::vector<float>{p.order_factor, 1, 1, 1, 1}));
-  EXPECT_EQ(RadarCheckFactors(ParseRadarConstraints("the farthest boat"), targets),
+  const Verdicts two = Check("the two nearest boats", targets);
+  EXPECT_EQ(two.factor, (std::vector<float>{p.order_factor, 1, 1, 1, 1}));
+  EXPECT_EQ(two.outside_order, (std::vector<bool>{true, false, false, false, false}));
+  EXPECT_EQ(two.mismatch, std::vector<bool>(5, false));
+  EXPECT_EQ(Check("the farthest boat", targets).factor,
             (std::vector<float>{1, p.order_factor, 1, p.order_factor, 1}));
-  EXPECT_EQ(RadarCheckFactors(ParseRadarConstraints("the five nearest boats"), targets),
-            (std::vector<float>(5, 1.0f)));
+  EXPECT_EQ(Check("the five nearest boats", targets).factor, (std::vector<float>(5, 1.0f)));
   // A target out of range is no candidate for the order.
-  EXPECT_EQ(RadarCheckFactors(ParseRadarConstraints("the nearest boat farther than 15 m"), targets),
+  const Verdicts bounded = Check("the nearest boat farther than 15 m", targets);
+  EXPECT_EQ(bounded.factor,
             (std::vector<float>{p.order_factor, p.mismatch_factor, 1, 1, p.mismatch_factor}));
-  EXPECT_TRUE(RadarCheckFactors(ParseRadarConstraints("the nearest boat"), {}).empty());
+  EXPECT_EQ(bounded.outside_order, (std::vector<bool>{true, false, false, false, false}));
+  EXPECT_EQ(bounded.mismatch, (std::vector<bool>{false, true, false, false, true}));
+  EXPECT_TRUE(CheckRadarAnswers(ParseRadarConstraints("the nearest boat"), {}).empty());
 }
 
 }  // namespace

@@ -163,7 +163,7 @@ def _contradicts(c, t, tol):
 
 def factors(c, targets, mismatch_factor, velocity_tolerance_mps, order_factor,
             order_candidate_ratio):
-    """RadarCheckFactors: one score factor per target (dicts with score, radar_point_count,
+    """CheckRadarAnswers' factors: one score factor per target (dicts with score, radar_point_count,
     range_m, radial_velocity_mps)."""
     bad = [_contradicts(c, t, velocity_tolerance_mps) for t in targets]
     f = [mismatch_factor if b else 1.0 for b in bad]
