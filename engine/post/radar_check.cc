@@ -135,13 +135,15 @@ struct MotionPhrase {
   MotionConstraint motion;
 };
 
-const std::array<MotionPhrase, 22> kMotionPhrases = {{
+const std::array<MotionPhrase, 27> kMotionPhrases = {{
     {{"stationary"}, MotionConstraint::kStationary},
     {{"not", "moving"}, MotionConstraint::kStationary},
     {{"standing", "still"}, MotionConstraint::kStationary},
     {{"at", "rest"}, MotionConstraint::kStationary},
     {{"static"}, MotionConstraint::kStationary},
     {{"motionless"}, MotionConstraint::kStationary},
+    {{"anchored"}, MotionConstraint::kStationary},
+    {{"moored"}, MotionConstraint::kStationary},
     {{"approaching"}, MotionConstraint::kApproaching},
     {{"coming", "toward", "us"}, MotionConstraint::kApproaching},
     {{"coming", "towards", "us"}, MotionConstraint::kApproaching},
@@ -153,6 +155,9 @@ const std::array<MotionPhrase, 22> kMotionPhrases = {{
     {{"coming", "closer"}, MotionConstraint::kApproaching},
     {{"heading", "our", "way"}, MotionConstraint::kApproaching},
     {{"coming", "our", "way"}, MotionConstraint::kApproaching},
+    {{"coming", "at", "us"}, MotionConstraint::kApproaching},
+    {{"heading", "for", "us"}, MotionConstraint::kApproaching},
+    {{"closing", "in"}, MotionConstraint::kApproaching},
     {{"moving", "away"}, MotionConstraint::kMovingAway},
     {{"heading", "away"}, MotionConstraint::kMovingAway},
     {{"sailing", "away"}, MotionConstraint::kMovingAway},

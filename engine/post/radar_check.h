@@ -16,8 +16,9 @@
 // "under", "at most", "up to" (an upper bound) or "farther / further / more / greater
 // than", "beyond", "over", "at least" (a lower bound), "between A and B", "A to B";
 // motion: approaching / coming or heading toward us / moving or coming closer / heading
-// our way; moving / heading / sailing / going away; stationary / not moving / standing
-// still / at rest / static / motionless; order: nearest / closest, farthest / furthest /
+// or coming our way / coming at us / heading for us / closing in; moving / heading /
+// sailing / going away, receding; stationary / not moving / standing still / at rest /
+// static / motionless / anchored / moored; order: nearest / closest, farthest / furthest /
 // most distant, optionally with a count ("the two nearest"), not "nearest to <something>".
 // Speeds ("faster than 2 m/s", "the fastest") and crossing are parsed as nothing: one radial
 // velocity cannot check them.

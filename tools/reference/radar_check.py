@@ -43,11 +43,14 @@ _LOWER = [("farther", "than"), ("further", "than"), ("more", "than"), ("greater"
 _MOTION = [(("stationary",), "stationary"), (("not", "moving"), "stationary"),
            (("standing", "still"), "stationary"), (("at", "rest"), "stationary"),
            (("static",), "stationary"), (("motionless",), "stationary"),
+           (("anchored",), "stationary"), (("moored",), "stationary"),
            (("approaching",), "approaching")] + [
     ((verb, word, "us"), "approaching")
     for verb in ("coming", "heading", "moving") for word in ("toward", "towards")] + [
     (("moving", "closer"), "approaching"), (("coming", "closer"), "approaching"),
-    (("heading", "our", "way"), "approaching"), (("coming", "our", "way"), "approaching")] + [
+    (("heading", "our", "way"), "approaching"), (("coming", "our", "way"), "approaching"),
+    (("coming", "at", "us"), "approaching"), (("heading", "for", "us"), "approaching"),
+    (("closing", "in"), "approaching")] + [
     ((verb, "away"), "moving_away") for verb in ("moving", "heading", "sailing", "going")] + [
     (("receding",), "moving_away")]
 _COUNT_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
