@@ -23,7 +23,8 @@ potamoi_cc_test(NAME post_test SRCS ${CMAKE_CURRENT_LIST_DIR}/post_test.cc
 set_tests_properties(pre_test post_test PROPERTIES FIXTURES_REQUIRED api_fixtures)
 potamoi_cc_test(NAME post_radar_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/radar_check_test.cc
   DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
-  ENV "POTAMOI_RADAR_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/radar_check_phrases.json")
+  ENV "POTAMOI_RADAR_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/radar_check_phrases.json"
+      "POTAMOI_RADAR_CHECK_SOUP=${CMAKE_CURRENT_LIST_DIR}/radar_check_soup.json")
 
 # Tests that need the network (engine_model) and the facade.
 if(TARGET engine_api)

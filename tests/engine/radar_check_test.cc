@@ -13,12 +13,14 @@
 namespace potamoi::engine::post {
 namespace {
 
-// The phrase table both implementations are held to (the C++ here, the Python mirror in
-// tools/reference/tests/test_radar_check.py): tests/engine/radar_check_phrases.json.
-nlohmann::json Phrases() {
-  const char* path = std::getenv("POTAMOI_RADAR_CHECK_PHRASES");
+// The tables both implementations are held to (the C++ here, the Python mirror in
+// tools/reference/tests/test_radar_check.py): the phrases, written by hand
+// (tests/engine/radar_check_phrases.json), and a soup of their words, generated from the
+// Python mirror's parse (radar_check_soup.json, make_radar_check_soup.py).
+nlohmann::json Table(const char* env) {
+  const char* path = std::getenv(env);
   std::ifstream in(path != nullptr ? path : "");
-  EXPECT_TRUE(in.good()) << "POTAMOI_RADAR_CHECK_PHRASES: cannot read the phrase table";
+  EXPECT_TRUE(in.good()) << env << ": cannot read the table";
   return in.good() ? nlohmann::json::parse(in)["cases"] : nlohmann::json::array();
 }
 
@@ -30,9 +32,7 @@ MotionConstraint MotionNamed(const std::string& name) {
   return MotionConstraint::kNone;
 }
 
-TEST(ParseRadarConstraints, ThePhraseTable) {
-  const nlohmann::json cases = Phrases();
-  ASSERT_GE(cases.size(), 31u);
+void ExpectTable(const nlohmann::json& cases) {
   for (const nlohmann::json& e : cases) {
     const std::string prompt = e["prompt"];
     const RadarConstraints c = ParseRadarConstraints(prompt);
@@ -49,6 +49,18 @@ TEST(ParseRadarConstraints, ThePhraseTable) {
     const bool names_something = e.size() > 1;
     EXPECT_EQ(c.empty(), !names_something) << prompt;
   }
+}
+
+TEST(ParseRadarConstraints, ThePhraseTable) {
+  const nlohmann::json cases = Table("POTAMOI_RADAR_CHECK_PHRASES");
+  ASSERT_GE(cases.size(), 31u);
+  ExpectTable(cases);
+}
+
+TEST(ParseRadarConstraints, TheWordSoupParsesAsInPython) {
+  const nlohmann::json cases = Table("POTAMOI_RADAR_CHECK_SOUP");
+  ASSERT_GE(cases.size(), 100u);
+  ExpectTable(cases);
 }
 
 TEST(ParseRadarConstraints, AnyTextIsSafe) {

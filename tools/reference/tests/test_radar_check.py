@@ -43,6 +43,14 @@ class ParseTest(unittest.TestCase):
                 self.assertEqual(c["order_count"], e.get("order_count", 1))
 
 
+class SoupTest(unittest.TestCase):
+    def test_the_committed_soup_is_the_generators_output(self):
+        import make_radar_check_soup as S
+        with open(S.OUT) as f:
+            self.assertEqual(json.load(f), json.loads(json.dumps(S.document())),
+                             "radar_check_soup.json is stale: run make_radar_check_soup.py")
+
+
 class FactorsTest(unittest.TestCase):
     def test_contradictions_and_order(self):
         p = R.DEFAULTS
