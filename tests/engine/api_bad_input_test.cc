@@ -191,13 +191,10 @@ TEST_F(ApiBadInput, RadarCheckValuesComeFromTheModel) {
   TempDir dir("radar_check_values");
   const auto rewrite = [&](const std::string& name, float value) {
     const std::string path = dir.path() + "/" + name + ".safetensors";
-    EXPECT_TRUE(testing::RewriteModel(fx_->path("model.safetensors"), path,
-                                      [&](WeightWriter& w, const WeightFile& src) {
-                                        auto j = nlohmann::json::parse(src.metadata().at("config"));
-                                        j["rec_head"][name] = value;
-                                        w.SetMetadata("config", j.dump());
-                                      })
-                    .ok());
+    EXPECT_TRUE(
+        testing::RewriteConfig(fx_->path("model.safetensors"), path, [&](nlohmann::json& j) {
+          j["rec_head"][name] = value;
+        }).ok());
     return path;
   };
   auto model = LoadModel(rewrite("radar_mismatch_factor", 0.5f), {});
@@ -298,13 +295,9 @@ TEST_F(ApiBadInput, ScoreThresholdPerRequest) {
   // writes it) answers requests that name none with it.
   TempDir dir("score_threshold");
   const std::string path = dir.path() + "/model.safetensors";
-  ASSERT_TRUE(testing::RewriteModel(fx_->path("model.safetensors"), path,
-                                    [&](WeightWriter& w, const WeightFile& src) {
-                                      auto j = nlohmann::json::parse(src.metadata().at("config"));
-                                      j["rec_head"]["score_threshold"] = between;
-                                      w.SetMetadata("config", j.dump());
-                                    })
-                  .ok());
+  ASSERT_TRUE(testing::RewriteConfig(fx_->path("model.safetensors"), path, [&](nlohmann::json& j) {
+                j["rec_head"]["score_threshold"] = between;
+              }).ok());
   auto calibrated = LoadModel(path, {});
   ASSERT_TRUE(calibrated.ok()) << calibrated.status();
   EXPECT_FLOAT_EQ(GetModelInfo(**calibrated).score_threshold, between);

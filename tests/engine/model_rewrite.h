@@ -9,6 +9,7 @@
 #include "absl/status/status.h"
 #include "engine/weights/reader.h"
 #include "engine/weights/writer.h"
+#include "nlohmann/json.hpp"
 
 namespace potamoi::engine::testing {
 
@@ -43,6 +44,16 @@ inline absl::Status RewriteModel(const std::string& src, const std::string& dst,
   }
   edit(w, **file);
   return w.WriteFile(dst);
+}
+
+// Copies `src` to `dst` with `edit` applied to its config (the "config" metadata JSON).
+inline absl::Status RewriteConfig(const std::string& src, const std::string& dst,
+                                  const std::function<void(nlohmann::json&)>& edit) {
+  return RewriteModel(src, dst, [&](WeightWriter& w, const WeightFile& file) {
+    auto config = nlohmann::json::parse(file.metadata().at("config"));
+    edit(config);
+    w.SetMetadata("config", config.dump());
+  });
 }
 
 }  // namespace potamoi::engine::testing
