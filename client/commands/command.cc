@@ -95,6 +95,10 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
                   "check targets' radar range and motion against the prompt's: on (default) "
                   "or off")
       ->check(CLI::IsMember({"on", "off"}));
+  app->add_option("--position-check", flags->position_check,
+                  "check targets' place in the frame against the prompt's \"on the left\", "
+                  "\"leftmost\"...: on (default) or off")
+      ->check(CLI::IsMember({"on", "off"}));
 }
 
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
@@ -112,6 +116,8 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
   }
   o.set_radar_region(flags.radar_region == "mask" ? v1::RADAR_REGION_MASK : v1::RADAR_REGION_BOX);
   o.set_radar_check(flags.radar_check == "off" ? v1::RADAR_CHECK_OFF : v1::RADAR_CHECK_ON);
+  o.set_position_check(flags.position_check == "off" ? v1::POSITION_CHECK_OFF
+                                                     : v1::POSITION_CHECK_ON);
   return o;
 }
 

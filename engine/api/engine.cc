@@ -15,6 +15,7 @@
 #include "engine/model/model.h"
 #include "engine/post/box_decode.h"
 #include "engine/post/mask_decode.h"
+#include "engine/post/position_check.h"
 #include "engine/post/radar_check.h"
 #include "engine/pre/image_decode.h"
 #include "opencv2/core/mat.hpp"
@@ -82,7 +83,8 @@ class EngineImpl {
   absl::Status GatherText(std::span<const PreparedSample> samples, int* l_max);
   void Postprocess(const PreparedSample& s, int b, const Session::Outputs& out,
                    const RunOptions& options, GroundOutput* result);
-  void ApplyRadarCheck(const std::string& prompt, float min_score, GroundOutput* result);
+  void ApplyPromptChecks(const PreparedSample& s, const RunOptions& o, bool has_radar,
+                         float min_score, GroundOutput* result);
 
   std::shared_ptr<const Model> model_;
   std::shared_ptr<internal::ModelState> state_;
@@ -105,6 +107,7 @@ class EngineImpl {
   std::vector<post::Detection> detections_;
   std::vector<post::RadarReturn> radar_returns_;
   std::vector<post::RadarAnswer> radar_answers_;
+  std::vector<post::PositionAnswer> position_answers_;
   double last_text_ms_ = 0, last_post_ms_ = 0;
   bool has_run_ = false;
 };
@@ -301,27 +304,50 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
-  if (o.radar_check && has_radar) ApplyRadarCheck(s.prompt, min_score, r);
+  if ((o.radar_check && has_radar) || (o.position_check && !r->targets.empty()))
+    ApplyPromptChecks(s, o, has_radar, min_score, r);
 }
 
-// Scores scaled by post::CheckRadarAnswers' verdicts, then re-sorted (stable: the network's order
-// among equals) and cut at the score threshold again.
-void EngineImpl::ApplyRadarCheck(const std::string& prompt, float min_score, GroundOutput* r) {
-  const post::RadarConstraints constraints = post::ParseRadarConstraints(prompt);
-  if (constraints.empty()) return;
+// Scores scaled by the radar check's verdicts, then by the position check's (whose order
+// candidates are chosen on the scores the radar check left), re-sorted (stable: the
+// network's order among equals) and cut at the score threshold again.
+void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o, bool has_radar,
+                                   float min_score, GroundOutput* r) {
   std::vector<GroundedTarget>& targets = r->targets;
-  radar_answers_.clear();
-  for (const GroundedTarget& t : targets)
-    radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
-  const std::vector<post::RadarVerdict> verdicts =
-      post::CheckRadarAnswers(constraints, radar_answers_, model_->cfg().rec.radar_check);
-  for (size_t i = 0; i < targets.size(); ++i) {
-    GroundedTarget& t = targets[i];
-    t.score *= verdicts[i].factor;
-    t.radar_mismatch = verdicts[i].mismatch;
-    t.radar_outside_order = verdicts[i].outside_order;
-    r->radar_check_lowered += verdicts[i].factor < 1;
+  bool lowered = false;
+  if (o.radar_check && has_radar) {
+    if (const post::RadarConstraints c = post::ParseRadarConstraints(s.prompt); !c.empty()) {
+      radar_answers_.clear();
+      for (const GroundedTarget& t : targets)
+        radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
+      const std::vector<post::RadarVerdict> verdicts =
+          post::CheckRadarAnswers(c, radar_answers_, model_->cfg().rec.radar_check);
+      for (size_t i = 0; i < targets.size(); ++i) {
+        targets[i].score *= verdicts[i].factor;
+        targets[i].radar_mismatch = verdicts[i].mismatch;
+        targets[i].radar_outside_order = verdicts[i].outside_order;
+        r->radar_check_lowered += verdicts[i].factor < 1;
+        lowered |= verdicts[i].factor < 1;
+      }
+    }
   }
+  if (o.position_check) {
+    if (const post::PositionConstraints c = post::ParsePositionConstraints(s.prompt); !c.empty()) {
+      position_answers_.clear();
+      for (const GroundedTarget& t : targets)
+        position_answers_.push_back({t.score, t.box[0], t.box[2]});
+      const std::vector<post::PositionVerdict> verdicts =
+          post::CheckPositions(c, position_answers_, static_cast<float>(s.original_width));
+      for (size_t i = 0; i < targets.size(); ++i) {
+        targets[i].score *= verdicts[i].factor;
+        targets[i].position_mismatch = verdicts[i].mismatch;
+        targets[i].position_outside_order = verdicts[i].outside_order;
+        r->position_check_lowered += verdicts[i].factor < 1;
+        lowered |= verdicts[i].factor < 1;
+      }
+    }
+  }
+  if (!lowered) return;
   std::stable_sort(
       targets.begin(), targets.end(),
       [](const GroundedTarget& a, const GroundedTarget& b) { return a.score > b.score; });

@@ -80,6 +80,9 @@ struct RunOptions {
   // nearest / farthest constraints and lower the scores of those that contradict them
   // (engine/post/radar_check.h), before score_threshold. false: the network's scores.
   bool radar_check = true;
+  // Check each target's box against the prompt's "on the left / right / in the middle"
+  // and leftmost / rightmost (engine/post/position_check.h), after the radar check.
+  bool position_check = true;
 };
 
 // Longest image side accepted, whatever the pixel cap: masks are decoded back at the
@@ -126,6 +129,9 @@ struct GroundedTarget {
   // The radar check lowered its score (RunOptions::radar_check): its range or motion
   // contradicts the prompt, or it is not among the k nearest / farthest the prompt asks for.
   bool radar_mismatch = false, radar_outside_order = false;
+  // The position check lowered it (RunOptions::position_check): its box is outside the
+  // third of the frame the prompt names, or not among the k leftmost / rightmost.
+  bool position_mismatch = false, position_outside_order = false;
   data::RleMask mask;  // only with MaskMode::kPerTarget
 };
 
@@ -136,6 +142,7 @@ struct GroundOutput {
   int points_dropped = 0;
   // Targets whose score the radar check lowered, those it then cut at the threshold too.
   int radar_check_lowered = 0;
+  int position_check_lowered = 0;  // the same for the position check
   double preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0;
 };
 

@@ -2,79 +2,16 @@
 
 #include <algorithm>
 #include <array>
-#include <charconv>
 #include <cmath>
-#include <initializer_list>
 #include <string>
+
+#include "engine/post/prompt_words.h"
 
 namespace potamoi::engine::post {
 namespace {
 
-struct Token {
-  std::string word;  // lower-case ASCII letters (and '/' inside, as in "m/s"); empty for numbers
-  float value = -1;  // >= 0 for a number
-  bool number() const { return value >= 0; }
-};
-
-bool IsDigit(char c) { return c >= '0' && c <= '9'; }
-bool IsAlpha(char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z'); }
-char Lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
-
-// Numbers ("30", "2.5") and words; everything else separates. "30m" is "30", "m".
-std::vector<Token> Lex(std::string_view s) {
-  std::vector<Token> tokens;
-  const size_t n = s.size();
-  for (size_t i = 0; i < n;) {
-    const char c = s[i];
-    size_t j = i + 1;
-    if (IsDigit(c)) {
-      bool dot = false;  // one decimal point: "1.5.5" is "1.5", "5"
-      while (j < n && (IsDigit(s[j]) || (s[j] == '.' && !dot && j + 1 < n && IsDigit(s[j + 1])))) {
-        dot |= s[j] == '.';
-        ++j;
-      }
-      Token t;
-      const bool parsed = std::from_chars(s.data() + i, s.data() + j, t.value).ec == std::errc();
-      if (parsed && std::isfinite(t.value)) tokens.push_back(std::move(t));  // else a separator
-    } else if (IsAlpha(c)) {
-      while (j < n && (IsAlpha(s[j]) || (s[j] == '/' && j + 1 < n && IsAlpha(s[j + 1])))) ++j;
-      Token t;
-      for (size_t k = i; k < j; ++k) t.word += Lower(s[k]);
-      tokens.push_back(std::move(t));
-    }
-    i = j;
-  }
-  return tokens;
-}
-
-using Words = std::initializer_list<std::string_view>;
-
-bool WordIs(const std::vector<Token>& t, size_t i, std::string_view w) {
-  return i < t.size() && t[i].word == w;
-}
-
-// t[i, i + words.size()) spells `words`.
-bool WordsAt(const std::vector<Token>& t, size_t i, Words words) {
-  if (i + words.size() > t.size()) return false;
-  for (std::string_view w : words) {
-    if (t[i++].word != w) return false;
-  }
-  return true;
-}
-
-// t[end - words.size(), end) spells `words`.
-bool WordsBefore(const std::vector<Token>& t, size_t end, Words words) {
-  return end >= words.size() && WordsAt(t, end - words.size(), words);
-}
-
-template <size_t N>
-bool AnyBefore(const std::vector<Token>& t, size_t end, const std::array<Words, N>& options) {
-  return std::any_of(options.begin(), options.end(),
-                     [&](Words w) { return WordsBefore(t, end, w); });
-}
-
 // Metres per unit when t[i] is a distance unit, else 0 ("m per second" is a speed).
-float MetresPerUnit(const std::vector<Token>& t, size_t i) {
+float MetresPerUnit(const PromptTokens& t, size_t i) {
   if (i >= t.size()) return 0;
   const std::string& w = t[i].word;
   float f = 0;
@@ -104,7 +41,7 @@ const std::array<Words, 7> kLower = {Words{"farther", "than"}, Words{"further", 
                                      Words{"beyond"},          Words{"over"},
                                      Words{"at", "least"}};
 
-void ParseDistances(const std::vector<Token>& t, RadarConstraints* c) {
+void ParseDistances(const PromptTokens& t, RadarConstraints* c) {
   for (size_t i = 0; i < t.size(); ++i) {
     if (!t[i].number()) continue;
     // "between 20 and 40 meters", "20 to 40 m"
@@ -167,7 +104,7 @@ const std::array<MotionPhrase, 27> kMotionPhrases = {{
 
 // One motion, or none when the prompt names none or several that disagree. A directional
 // phrase right after "not" ("not moving closer") is not a motion of its own.
-MotionConstraint ParseMotion(const std::vector<Token>& t) {
+MotionConstraint ParseMotion(const PromptTokens& t) {
   MotionConstraint found = MotionConstraint::kNone;
   for (size_t i = 0; i < t.size(); ++i) {
     for (const MotionPhrase& p : kMotionPhrases) {
@@ -184,19 +121,7 @@ MotionConstraint ParseMotion(const std::vector<Token>& t) {
   return found;
 }
 
-int CountWord(const Token& t) {
-  if (t.number()) {
-    return t.value >= 1 && t.value <= 100 && t.value == std::floor(t.value)
-               ? static_cast<int>(t.value)
-               : 0;
-  }
-  static constexpr std::array<std::string_view, 10> kWords = {
-      "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"};
-  const auto it = std::find(kWords.begin(), kWords.end(), t.word);
-  return it == kWords.end() ? 0 : static_cast<int>(it - kWords.begin()) + 1;
-}
-
-void ParseOrder(const std::vector<Token>& t, RadarConstraints* c) {
+void ParseOrder(const PromptTokens& t, RadarConstraints* c) {
   for (size_t i = 0; i < t.size(); ++i) {
     RangeOrder order = RangeOrder::kNone;
     size_t first = i, last = i;  // the superlative's words
@@ -237,7 +162,7 @@ bool Contradicts(const RadarConstraints& c, const RadarAnswer& a, float toleranc
 }  // namespace
 
 RadarConstraints ParseRadarConstraints(std::string_view prompt) {
-  const std::vector<Token> tokens = Lex(prompt);
+  const PromptTokens tokens = LexPrompt(prompt);
   RadarConstraints c;
   ParseDistances(tokens, &c);
   c.motion = ParseMotion(tokens);
@@ -250,30 +175,22 @@ std::vector<RadarVerdict> CheckRadarAnswers(const RadarConstraints& constraints,
                                             const RadarCheckParams& params) {
   const size_t n = targets.size();
   std::vector<RadarVerdict> v(n);
+  std::vector<float> scores(n);
   for (size_t i = 0; i < n; ++i) {
+    scores[i] = targets[i].score;
     v[i].mismatch = Contradicts(constraints, targets[i], params.velocity_tolerance_mps);
     if (v[i].mismatch) v[i].factor = params.mismatch_factor;
   }
-  if (constraints.order == RangeOrder::kNone || n == 0) return v;
-  float best = 0;
-  for (size_t i = 0; i < n; ++i) best = std::max(best, targets[i].score * v[i].factor);
-  std::vector<size_t> candidates;
-  for (size_t i = 0; i < n; ++i) {
-    if (targets[i].point_count > 0 && !v[i].mismatch &&
-        targets[i].score * v[i].factor >= params.order_candidate_ratio * best)
-      candidates.push_back(i);
-  }
-  const size_t keep = static_cast<size_t>(std::max(constraints.order_count, 1));
-  if (candidates.size() <= keep) return v;
+  if (constraints.order == RangeOrder::kNone) return v;
   const bool nearest = constraints.order == RangeOrder::kNearest;
-  std::stable_sort(candidates.begin(), candidates.end(), [&](size_t a, size_t b) {
-    return nearest ? targets[a].range_m < targets[b].range_m
-                   : targets[a].range_m > targets[b].range_m;
-  });
-  for (size_t k = keep; k < candidates.size(); ++k) {
-    v[candidates[k]].factor *= params.order_factor;
-    v[candidates[k]].outside_order = true;
-  }
+  LowerOutsideOrder(
+      scores, constraints.order_count, params.order_factor, params.order_candidate_ratio,
+      [&](size_t i) { return targets[i].point_count > 0; },
+      [&](size_t a, size_t b) {
+        return nearest ? targets[a].range_m < targets[b].range_m
+                       : targets[a].range_m > targets[b].range_m;
+      },
+      std::span<RadarVerdict>(v));
   return v;
 }
 

@@ -28,6 +28,8 @@
 #include <string_view>
 #include <vector>
 
+#include "engine/post/check_verdict.h"
+
 namespace potamoi::engine::post {
 
 enum class MotionConstraint { kNone, kApproaching, kMovingAway, kStationary };
@@ -69,12 +71,9 @@ struct RadarCheckParams {
   float order_candidate_ratio = 0.1f;
 };
 
-// What the check does to one target.
-struct RadarVerdict {
-  float factor = 1;            // its score's multiplier (1: it passes)
-  bool mismatch = false;       // its range or motion contradicts a bound of the prompt
-  bool outside_order = false;  // a candidate outside the order's k nearest / farthest
-};
+// What the check does to one target (mismatch: its range or motion contradicts a bound;
+// outside_order: a candidate outside the k nearest / farthest).
+using RadarVerdict = CheckVerdict;
 
 // One verdict per target, in the targets' order.
 std::vector<RadarVerdict> CheckRadarAnswers(const RadarConstraints& constraints,

@@ -332,6 +332,8 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     if (power_ != nullptr) metrics_->inference_energy().Observe(result.energy_joules);
     if (result.output.radar_check_lowered > 0)
       metrics_->radar_check_lowered().Increment(result.output.radar_check_lowered);
+    if (result.output.position_check_lowered > 0)
+      metrics_->position_check_lowered().Increment(result.output.position_check_lowered);
     job->Finish(std::move(result));
   }
 }

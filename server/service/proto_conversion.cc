@@ -143,6 +143,19 @@ absl::Status ToCalibration(const v1::Calibration& c, const std::string& field,
   return absl::OkStatus();
 }
 
+// An option whose values are <PREFIX>_UNSPECIFIED (0, the same as ON), _ON and _OFF.
+template <class Enum>
+absl::Status ReadOnOff(Enum value, Enum on, Enum off, std::string_view field,
+                       std::string_view prefix, bool* out) {
+  if (value == 0 || value == on || value == off) {
+    *out = value != off;
+    return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrFormat("%s: unknown value %d (expected %s_ON or %s_OFF)", field,
+                      static_cast<int>(value), prefix, prefix));
+}
+
 }  // namespace
 
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field) {
@@ -270,20 +283,14 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
                           "RADAR_REGION_MASK)",
                           static_cast<int>(o.radar_region())));
   }
-  switch (o.radar_check()) {
-    case v1::RADAR_CHECK_UNSPECIFIED:
-    case v1::RADAR_CHECK_ON:
-      r.radar_check = true;
-      break;
-    case v1::RADAR_CHECK_OFF:
-      r.radar_check = false;
-      break;
-    default:
-      return absl::InvalidArgumentError(
-          absl::StrFormat("options.radar_check: unknown value %d (expected RADAR_CHECK_ON or "
-                          "RADAR_CHECK_OFF)",
-                          static_cast<int>(o.radar_check())));
-  }
+  if (auto s = ReadOnOff(o.radar_check(), v1::RADAR_CHECK_ON, v1::RADAR_CHECK_OFF,
+                         "options.radar_check", "RADAR_CHECK", &r.radar_check);
+      !s.ok())
+    return s;
+  if (auto s = ReadOnOff(o.position_check(), v1::POSITION_CHECK_ON, v1::POSITION_CHECK_OFF,
+                         "options.position_check", "POSITION_CHECK", &r.position_check);
+      !s.ok())
+    return s;
   return r;
 }
 
@@ -311,6 +318,8 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
     target->set_radar_point_count(static_cast<uint32_t>(g.radar_point_count));
     target->set_radar_mismatch(g.radar_mismatch);
     target->set_radar_outside_order(g.radar_outside_order);
+    target->set_position_mismatch(g.position_mismatch);
+    target->set_position_outside_order(g.position_outside_order);
     if (g.radar_point_count > 0) {
       target->set_range_m(g.range_m);
       target->set_radial_velocity_mps(g.radial_velocity_mps);

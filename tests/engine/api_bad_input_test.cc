@@ -185,6 +185,78 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   }
 }
 
+// "on the left": the targets whose box centre is outside the frame's left third get a
+// tenth of their score; "the leftmost" lowers the candidates right of the first.
+TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
+  GroundInput in = Good();  // "the red buoy on the left"
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .radar_check = false};
+  auto checked = engine_->Run({&*s, 1}, o);
+  o.position_check = false;
+  auto unchecked = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(checked.ok() && unchecked.ok());
+  const float width = static_cast<float>(s->original_width);
+  std::vector<GroundedTarget> expected;  // the unchecked answer, lowered by hand
+  int outside = 0;
+  for (GroundedTarget t : (*unchecked)[0].targets) {
+    EXPECT_FALSE(t.position_mismatch);
+    t.position_mismatch = 0.5f * (t.box[0] + t.box[2]) >= width / 3;
+    outside += t.position_mismatch;
+    if (t.position_mismatch) t.score *= 0.1f;
+    if (t.score > o.score_threshold) expected.push_back(t);
+  }
+  std::stable_sort(expected.begin(), expected.end(),
+                   [](const auto& x, const auto& y) { return x.score > y.score; });
+  const auto& after = (*checked)[0].targets;
+  ASSERT_EQ(after.size(), expected.size());
+  for (size_t i = 0; i < after.size(); ++i) {
+    EXPECT_EQ(after[i].box, expected[i].box) << i;
+    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
+    EXPECT_EQ(after[i].position_mismatch, expected[i].position_mismatch) << i;
+    EXPECT_FALSE(after[i].position_outside_order) << i;
+  }
+  EXPECT_GT(outside, 0) << "no target outside the left third: the test checks nothing";
+  EXPECT_EQ((*checked)[0].position_check_lowered, outside);
+  EXPECT_EQ((*unchecked)[0].position_check_lowered, 0);
+
+  in.prompt = "the leftmost red buoy";
+  auto leftmost = engine_->Prepare(in);
+  ASSERT_TRUE(leftmost.ok());
+  auto order_off = engine_->Run({&*leftmost, 1}, o);
+  o.position_check = true;
+  auto order_on = engine_->Run({&*leftmost, 1}, o);
+  ASSERT_TRUE(order_off.ok() && order_on.ok());
+  const auto& off = (*order_off)[0].targets;
+  ASSERT_FALSE(off.empty());
+  // The candidates score at least a tenth of the best; the leftmost of them keeps its score.
+  float leftmost_centre = 1e9f;
+  for (const GroundedTarget& t : off) {
+    if (t.score >= 0.1f * off[0].score)
+      leftmost_centre = std::min(leftmost_centre, t.box[0] + t.box[2]);
+  }
+  std::vector<GroundedTarget> expected_order;
+  int lowered = 0;
+  for (GroundedTarget t : off) {
+    t.position_outside_order =
+        t.score >= 0.1f * off[0].score && t.box[0] + t.box[2] > leftmost_centre;
+    lowered += t.position_outside_order;
+    if (t.position_outside_order) t.score *= 0.3f;
+    if (t.score > o.score_threshold) expected_order.push_back(t);
+  }
+  std::stable_sort(expected_order.begin(), expected_order.end(),
+                   [](const auto& x, const auto& y) { return x.score > y.score; });
+  const auto& on = (*order_on)[0].targets;
+  ASSERT_EQ(on.size(), expected_order.size());
+  for (size_t i = 0; i < on.size(); ++i) {
+    EXPECT_EQ(on[i].box, expected_order[i].box) << i;
+    EXPECT_FLOAT_EQ(on[i].score, expected_order[i].score) << i;
+    EXPECT_EQ(on[i].position_outside_order, expected_order[i].position_outside_order) << i;
+    EXPECT_FALSE(on[i].position_mismatch) << i;
+  }
+  EXPECT_GT(lowered, 0) << "one candidate only: the test checks nothing";
+}
+
 // A model file may carry its own radar check values (rec_head.radar_*, as export.py
 // --radar-check writes them); out-of-range ones are a load error that names the key.
 TEST_F(ApiBadInput, RadarCheckValuesComeFromTheModel) {

@@ -69,7 +69,8 @@ class ApiParity : public ::testing::Test {
     o.nms_iou_threshold = p["iou_thr"].get<float>();
     o.max_targets = p["max_det"].get<int>();
     o.mask_mode = MaskMode::kPerTarget;
-    o.radar_check = false;  // the reference decodes the network's scores; the check is ours
+    o.radar_check = false;  // the reference decodes the network's scores; the checks are ours
+    o.position_check = false;
     return o;
   }
   static void ExpectMatchesReference(const GroundOutput& out, int b) {

@@ -158,6 +158,10 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
       {"unknown radar check",
        [](auto& r) { r.mutable_options()->set_radar_check(static_cast<v1::RadarCheck>(5)); },
        "options.radar_check: unknown value 5"},
+      {"unknown position check",
+       [](auto& r) { r.mutable_options()->set_position_check(static_cast<v1::PositionCheck>(3)); },
+       "options.position_check: unknown value 3 (expected POSITION_CHECK_ON or "
+       "POSITION_CHECK_OFF)"},
   };
   for (const Case& c : cases) {
     v1::GroundRequest req = RawRequest();

@@ -324,6 +324,39 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   // Every target lowered counts, also one cut at the threshold after it: at least `marked`.
   EXPECT_GE(MetricValue(scrape->body, "potamoi_radar_check_lowered_targets_total"), marked);
 
+  // The position check over the wire: "on the right" of a 96 px wide frame lowers every
+  // box whose centre is left of x = 64 tenfold and marks it; POSITION_CHECK_OFF does not.
+  v1::GroundRequest right = RawRequest(96, 64, "the ship on the right");
+  right.mutable_options()->set_score_threshold(0.001f);
+  right.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  const auto ground_right = [&](v1::PositionCheck check) {
+    right.mutable_options()->set_position_check(check);
+    grpc::ClientContext c;
+    v1::GroundResponse r;
+    EXPECT_TRUE(stub->Ground(&c, right, &r).ok());
+    return r;
+  };
+  const v1::GroundResponse placed = ground_right(v1::POSITION_CHECK_UNSPECIFIED);  // on
+  const v1::GroundResponse unplaced = ground_right(v1::POSITION_CHECK_OFF);
+  int misplaced = 0;
+  for (const v1::Target& t : unplaced.targets()) EXPECT_FALSE(t.position_mismatch());
+  for (const v1::Target& t : placed.targets()) {
+    const bool left_of_right_third = t.box().x1() + t.box().x2() < 2 * 64.0f;
+    EXPECT_EQ(t.position_mismatch(), left_of_right_third);
+    if (!t.position_mismatch()) continue;
+    ++misplaced;
+    const bool found =
+        std::any_of(unplaced.targets().begin(), unplaced.targets().end(), [&](const v1::Target& u) {
+          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
+                 std::abs(u.score() * 0.1f - t.score()) <= 1e-6f * u.score();
+        });
+    EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
+  }
+  EXPECT_GT(misplaced, 0) << "no box left of the right third: the check was not exercised";
+  scrape = HttpGet(d.metrics_port, "/metrics");
+  ASSERT_TRUE(scrape.ok());
+  EXPECT_GE(MetricValue(scrape->body, "potamoi_position_check_lowered_targets_total"), misplaced);
+
   grpc::ClientContext ctx;
   v1::GroundRequest bad = RawRequest();
   bad.mutable_image()->set_encoded("not an image");

@@ -11,6 +11,8 @@ Groups:
                    minimum speed, or the fastest superlative
   radar_dependent  distance or motion
   camera_only      neither (category, colour, size, image region, left/rightmost, count)
+  position         an image region (left / centre / right) or the left/rightmost
+                   superlative: what the position check reads
 Metrics as metrics.score_predictions (AP on the group's pooled detections, mIoU on its own
 confusion matrix), in percent, and size_recall.py's per-target tests: located (some box at
 IoU >= 0.5, any score), top_k (one of the prompt's k best boxes), and selected = top_k /
@@ -31,7 +33,7 @@ from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  
 from potamoi_ref import metrics as M  # noqa: E402
 from size_recall import target_hits  # noqa: E402
 
-GROUPS = ("distance", "motion", "radar_dependent", "camera_only")
+GROUPS = ("distance", "motion", "radar_dependent", "camera_only", "position")
 
 
 def query_flags(q):
@@ -40,7 +42,8 @@ def query_flags(q):
     dist = "max_distance_m" in q or "min_distance_m" in q or sup in ("nearest", "farthest")
     motion = "motion" in q or "min_speed_mps" in q or sup == "fastest"
     return {"distance": dist, "motion": motion, "radar_dependent": dist or motion,
-            "camera_only": not (dist or motion)}
+            "camera_only": not (dist or motion),
+            "position": "image_region" in q or sup in ("leftmost", "rightmost")}
 
 
 def group_ids(root, split):

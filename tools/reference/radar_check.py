@@ -130,6 +130,19 @@ def parse(prompt):
             elif found != "conflict":
                 found = motion
     c["motion"] = None if found == "conflict" else found
+    c["order"], c["order_count"] = _order(t)
+    return c
+
+
+def count_before(t, i):
+    """CountWord of t[i - 1]: "two" or 2 -> 2 (1..100), else 0."""
+    prev = t[i - 1] if i > 0 else None
+    if _is_num(prev):
+        return int(prev) if 1 <= prev <= 100 and prev == int(prev) else 0
+    return _COUNT_WORDS.index(prev) + 1 if prev in _COUNT_WORDS else 0
+
+
+def _order(t):
     for i, w in enumerate(t):
         order, last = None, i
         if w in ("nearest", "closest"):
@@ -140,16 +153,8 @@ def parse(prompt):
             order, last = "farthest", i + 1
         if order is None or (last + 1 < len(t) and t[last + 1] in ("to", "from")):
             continue
-        c["order"] = order
-        prev = t[i - 1] if i > 0 else None
-        count = 0
-        if _is_num(prev):
-            count = int(prev) if 1 <= prev <= 100 and prev == int(prev) else 0
-        elif prev in _COUNT_WORDS:
-            count = _COUNT_WORDS.index(prev) + 1
-        c["order_count"] = count or 1
-        break
-    return c
+        return order, count_before(t, i) or 1
+    return None, 1
 
 
 def _contradicts(c, t, tol):
@@ -170,15 +175,24 @@ def factors(c, targets, mismatch_factor, velocity_tolerance_mps, order_factor,
     range_m, radial_velocity_mps)."""
     bad = [_contradicts(c, t, velocity_tolerance_mps) for t in targets]
     f = [mismatch_factor if b else 1.0 for b in bad]
-    if c["order"] and targets:
-        best = max(t["score"] * x for t, x in zip(targets, f))
-        cand = [i for i, t in enumerate(targets) if t.get("radar_point_count") and not bad[i]
-                and t["score"] * f[i] >= order_candidate_ratio * best]
+    if c["order"]:
         sign = 1 if c["order"] == "nearest" else -1
-        cand.sort(key=lambda i: sign * targets[i]["range_m"])  # stable, as std::stable_sort
-        for i in cand[max(c["order_count"], 1):]:
-            f[i] *= order_factor
+        lower_outside_order(targets, f, bad, c["order_count"], order_factor, order_candidate_ratio,
+                            eligible=lambda t: t.get("radar_point_count"),
+                            key=lambda t: sign * t["range_m"])
     return f
+
+
+def lower_outside_order(targets, f, bad, keep, order_factor, candidate_ratio, eligible, key):
+    """engine/post/check_verdict.h's LowerOutsideOrder: scales f in place."""
+    if not targets:
+        return
+    best = max(t["score"] * x for t, x in zip(targets, f))
+    cand = [i for i, t in enumerate(targets) if eligible(t) and not bad[i]
+            and t["score"] * f[i] >= candidate_ratio * best]
+    cand.sort(key=lambda i: key(targets[i]))  # stable, as std::stable_sort
+    for i in cand[max(keep, 1):]:
+        f[i] *= order_factor
 
 
 def rescore(record, prompt, params, min_score=0.001):
@@ -195,9 +209,10 @@ def rescore(record, prompt, params, min_score=0.001):
     return dict(record, targets=[t for t in scaled if t["score"] > min_score])
 
 
-def _scores(entries, records, radar_ids):
+def score_groups(entries, records, ids, group="group"):
+    """AP50 / AP50-95 in percent of records ({id: record}) on all entries and on those in ids."""
     res = {}
-    for name, subset in (("all", entries), ("radar_dependent", [e for e in entries if e["id"] in radar_ids])):
+    for name, subset in (("all", entries), (group, [e for e in entries if e["id"] in ids])):
         use = [dict(e, dt_boxes=[t["box"] for t in records[e["id"]]["targets"]],
                     dt_scores=[t["score"] for t in records[e["id"]]["targets"]])
                if e["id"] in records else dict(e, dt_boxes=[], dt_scores=[]) for e in subset]
@@ -247,15 +262,15 @@ def main(argv=None):
     def run(params):
         return {i: rescore(preds[i], anns[i]["prompt"], params) for i in preds if i in anns}
 
-    rows = [("off", None, _scores(entries, preds, radar_ids))]
+    rows = [("off", None, score_groups(entries, preds, radar_ids, "radar_dependent"))]
     checked = run(params)
-    rows.append(("model" if a.model else "engine", params, _scores(entries, checked, radar_ids)))
+    rows.append(("model" if a.model else "engine", params, score_groups(entries, checked, radar_ids, "radar_dependent")))
     if a.sweep:
         for mf, tol, of, ratio in itertools.product((0.03, 0.1, 0.3), (0.15, 0.3, 0.5),
                                                     (0.1, 0.3, 0.5, 1.0), (0.05, 0.1, 0.2)):
             params = dict(mismatch_factor=mf, velocity_tolerance_mps=tol, order_factor=of,
                           order_candidate_ratio=ratio)
-            rows.append(("sweep", params, _scores(entries, run(params), radar_ids)))
+            rows.append(("sweep", params, score_groups(entries, run(params), radar_ids, "radar_dependent")))
     print(f"{a.split}: {len(entries)} prompts, {len(radar_ids)} radar-dependent")
     print("           mismatch  v tol  order  ratio    AP50  AP50-95  radar AP50  radar AP50-95")
     for name, params, r in rows:
