@@ -27,7 +27,8 @@ potamoi_cc_test(NAME post_radar_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/radar_
       "POTAMOI_RADAR_CHECK_SOUP=${CMAKE_CURRENT_LIST_DIR}/radar_check_soup.json")
 potamoi_cc_test(NAME post_position_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/position_check_test.cc
   DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
-  ENV "POTAMOI_POSITION_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/position_check_phrases.json")
+  ENV "POTAMOI_POSITION_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/position_check_phrases.json"
+      "POTAMOI_POSITION_CHECK_SOUP=${CMAKE_CURRENT_LIST_DIR}/position_check_soup.json")
 
 # Tests that need the network (engine_model) and the facade.
 if(TARGET engine_api)

@@ -13,12 +13,14 @@
 namespace potamoi::engine::post {
 namespace {
 
-// The phrase table both implementations are held to (the Python mirror's test is
-// tools/reference/tests/test_position_check.py).
-nlohmann::json PhraseTable() {
-  const char* path = std::getenv("POTAMOI_POSITION_CHECK_PHRASES");
+// The tables both implementations are held to (the Python mirror's test is
+// tools/reference/tests/test_position_check.py): the phrases, written by hand
+// (position_check_phrases.json), and a soup of their words, generated from the mirror's
+// parse (position_check_soup.json, make_prompt_check_soups.py).
+nlohmann::json Table(const char* env) {
+  const char* path = std::getenv(env);
   std::ifstream in(path != nullptr ? path : "");
-  EXPECT_TRUE(in.good()) << "POTAMOI_POSITION_CHECK_PHRASES: cannot read the table";
+  EXPECT_TRUE(in.good()) << env << ": cannot read the table";
   return in.good() ? nlohmann::json::parse(in)["cases"] : nlohmann::json::array();
 }
 
@@ -30,9 +32,7 @@ ImageSide SideNamed(const std::string& name) {
   return ImageSide::kNone;
 }
 
-TEST(ParsePositionConstraints, ThePhraseTable) {
-  const nlohmann::json cases = PhraseTable();
-  ASSERT_GE(cases.size(), 20u);
+void ExpectTable(const nlohmann::json& cases) {
   for (const nlohmann::json& e : cases) {
     const std::string prompt = e["prompt"];
     const PositionConstraints c = ParsePositionConstraints(prompt);
@@ -45,6 +45,18 @@ TEST(ParsePositionConstraints, ThePhraseTable) {
     EXPECT_EQ(c.order_count, e.value("order_count", 1)) << prompt;
     EXPECT_EQ(c.empty(), e.size() == 1) << prompt;
   }
+}
+
+TEST(ParsePositionConstraints, ThePhraseTable) {
+  const nlohmann::json cases = Table("POTAMOI_POSITION_CHECK_PHRASES");
+  ASSERT_GE(cases.size(), 20u);
+  ExpectTable(cases);
+}
+
+TEST(ParsePositionConstraints, TheWordSoupParsesAsInPython) {
+  const nlohmann::json cases = Table("POTAMOI_POSITION_CHECK_SOUP");
+  ASSERT_GE(cases.size(), 100u);
+  ExpectTable(cases);
 }
 
 TEST(ParsePositionConstraints, AnyTextIsSafe) {

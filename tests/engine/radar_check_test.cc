@@ -16,7 +16,7 @@ namespace {
 // The tables both implementations are held to (the C++ here, the Python mirror in
 // tools/reference/tests/test_radar_check.py): the phrases, written by hand
 // (tests/engine/radar_check_phrases.json), and a soup of their words, generated from the
-// Python mirror's parse (radar_check_soup.json, make_radar_check_soup.py).
+// Python mirror's parse (radar_check_soup.json, make_prompt_check_soups.py).
 nlohmann::json Table(const char* env) {
   const char* path = std::getenv(env);
   std::ifstream in(path != nullptr ? path : "");

@@ -39,6 +39,15 @@ class ParseTest(unittest.TestCase):
                          ["left", "left", "center", "center", "right", "right"])
 
 
+class SoupTest(unittest.TestCase):
+    def test_the_committed_soup_is_the_generators_output(self):
+        import make_prompt_check_soups as S
+        with open(os.path.join(S.OUT_DIR, "position_check_soup.json")) as f:
+            self.assertEqual(json.load(f),
+                             json.loads(json.dumps(S.documents()["position_check_soup.json"])),
+                             "position_check_soup.json is stale: run make_prompt_check_soups.py")
+
+
 class FactorsTest(unittest.TestCase):
     def test_as_the_engine_test(self):
         # The cases of tests/engine/position_check_test.cc, frame 600 px wide.

@@ -45,10 +45,11 @@ class ParseTest(unittest.TestCase):
 
 class SoupTest(unittest.TestCase):
     def test_the_committed_soup_is_the_generators_output(self):
-        import make_radar_check_soup as S
-        with open(S.OUT) as f:
-            self.assertEqual(json.load(f), json.loads(json.dumps(S.document())),
-                             "radar_check_soup.json is stale: run make_radar_check_soup.py")
+        import make_prompt_check_soups as S
+        with open(os.path.join(S.OUT_DIR, "radar_check_soup.json")) as f:
+            self.assertEqual(json.load(f),
+                             json.loads(json.dumps(S.documents()["radar_check_soup.json"])),
+                             "radar_check_soup.json is stale: run make_prompt_check_soups.py")
 
 
 class FactorsTest(unittest.TestCase):
