@@ -308,27 +308,40 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     ApplyPromptChecks(s, o, has_radar, min_score, r);
 }
 
+namespace {
+
+// One check's verdicts on the targets, in their order: scores scaled, its two flags set.
+// Returns how many it lowered.
+int ApplyVerdicts(const std::vector<post::CheckVerdict>& verdicts, bool GroundedTarget::*mismatch,
+                  bool GroundedTarget::*outside_order, std::vector<GroundedTarget>* targets) {
+  int lowered = 0;
+  for (size_t i = 0; i < targets->size(); ++i) {
+    GroundedTarget& t = (*targets)[i];
+    t.score *= verdicts[i].factor;
+    t.*mismatch = verdicts[i].mismatch;
+    t.*outside_order = verdicts[i].outside_order;
+    lowered += verdicts[i].factor < 1;
+  }
+  return lowered;
+}
+
+}  // namespace
+
 // Scores scaled by the radar check's verdicts, then by the position check's (whose order
 // candidates are chosen on the scores the radar check left), re-sorted (stable: the
 // network's order among equals) and cut at the score threshold again.
 void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o, bool has_radar,
                                    float min_score, GroundOutput* r) {
   std::vector<GroundedTarget>& targets = r->targets;
-  bool lowered = false;
+  int radar_lowered = 0, position_lowered = 0;
   if (o.radar_check && has_radar) {
     if (const post::RadarConstraints c = post::ParseRadarConstraints(s.prompt); !c.empty()) {
       radar_answers_.clear();
       for (const GroundedTarget& t : targets)
         radar_answers_.push_back({t.score, t.radar_point_count, t.range_m, t.radial_velocity_mps});
-      const std::vector<post::RadarVerdict> verdicts =
-          post::CheckRadarAnswers(c, radar_answers_, model_->cfg().rec.radar_check);
-      for (size_t i = 0; i < targets.size(); ++i) {
-        targets[i].score *= verdicts[i].factor;
-        targets[i].radar_mismatch = verdicts[i].mismatch;
-        targets[i].radar_outside_order = verdicts[i].outside_order;
-        r->radar_check_lowered += verdicts[i].factor < 1;
-        lowered |= verdicts[i].factor < 1;
-      }
+      radar_lowered = ApplyVerdicts(
+          post::CheckRadarAnswers(c, radar_answers_, model_->cfg().rec.radar_check),
+          &GroundedTarget::radar_mismatch, &GroundedTarget::radar_outside_order, &targets);
     }
   }
   if (o.position_check) {
@@ -336,18 +349,14 @@ void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o,
       position_answers_.clear();
       for (const GroundedTarget& t : targets)
         position_answers_.push_back({t.score, t.box[0], t.box[2]});
-      const std::vector<post::PositionVerdict> verdicts =
-          post::CheckPositions(c, position_answers_, static_cast<float>(s.original_width));
-      for (size_t i = 0; i < targets.size(); ++i) {
-        targets[i].score *= verdicts[i].factor;
-        targets[i].position_mismatch = verdicts[i].mismatch;
-        targets[i].position_outside_order = verdicts[i].outside_order;
-        r->position_check_lowered += verdicts[i].factor < 1;
-        lowered |= verdicts[i].factor < 1;
-      }
+      position_lowered = ApplyVerdicts(
+          post::CheckPositions(c, position_answers_, static_cast<float>(s.original_width)),
+          &GroundedTarget::position_mismatch, &GroundedTarget::position_outside_order, &targets);
     }
   }
-  if (!lowered) return;
+  r->radar_check_lowered += radar_lowered;
+  r->position_check_lowered += position_lowered;
+  if (radar_lowered + position_lowered == 0) return;
   std::stable_sort(
       targets.begin(), targets.end(),
       [](const GroundedTarget& a, const GroundedTarget& b) { return a.score > b.score; });

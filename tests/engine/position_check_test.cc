@@ -2,13 +2,12 @@
 // targets' boxes contradict them.
 #include "engine/post/position_check.h"
 
-#include <cstdlib>
-#include <fstream>
 #include <string>
 #include <vector>
 
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
+#include "tests/engine/check_tables.h"
 
 namespace potamoi::engine::post {
 namespace {
@@ -17,12 +16,7 @@ namespace {
 // tools/reference/tests/test_position_check.py): the phrases, written by hand
 // (position_check_phrases.json), and a soup of their words, generated from the mirror's
 // parse (position_check_soup.json, make_prompt_check_soups.py).
-nlohmann::json Table(const char* env) {
-  const char* path = std::getenv(env);
-  std::ifstream in(path != nullptr ? path : "");
-  EXPECT_TRUE(in.good()) << env << ": cannot read the table";
-  return in.good() ? nlohmann::json::parse(in)["cases"] : nlohmann::json::array();
-}
+using testing::CheckTable;
 
 ImageSide SideNamed(const std::string& name) {
   if (name == "left") return ImageSide::kLeft;
@@ -48,13 +42,13 @@ void ExpectTable(const nlohmann::json& cases) {
 }
 
 TEST(ParsePositionConstraints, ThePhraseTable) {
-  const nlohmann::json cases = Table("POTAMOI_POSITION_CHECK_PHRASES");
+  const nlohmann::json cases = CheckTable("POTAMOI_POSITION_CHECK_PHRASES");
   ASSERT_GE(cases.size(), 20u);
   ExpectTable(cases);
 }
 
 TEST(ParsePositionConstraints, TheWordSoupParsesAsInPython) {
-  const nlohmann::json cases = Table("POTAMOI_POSITION_CHECK_SOUP");
+  const nlohmann::json cases = CheckTable("POTAMOI_POSITION_CHECK_SOUP");
   ASSERT_GE(cases.size(), 100u);
   ExpectTable(cases);
 }

@@ -15,18 +15,15 @@ tests/engine/position_check_phrases.json holds both parsers, and scripts/stage-c
 compares this file's rescoring of the check-off answers with the daemon's own.
 """
 
-import argparse
 import itertools
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from potamoi_ref import data as D  # noqa: E402
-from potamoi_ref import metrics as M  # noqa: E402
+from prompt_checks import (argument_parser, at, count_before, lower_outside_order,  # noqa: E402
+                           read_inputs, report, scaled_record, score_groups, tokens)
 from query_groups import query_flags  # noqa: E402
-from radar_check import _at, _tokens, count_before, lower_outside_order, score_groups  # noqa: E402
 
 # engine/post/position_check.h's PositionCheckParams.
 DEFAULTS = dict(mismatch_factor=0.1, order_factor=0.3, order_candidate_ratio=0.1)
@@ -54,11 +51,11 @@ def _about_the_frame(t, i):
 def parse(prompt):
     """-> {"side": "left" / "center" / "right" / None, "order": "leftmost" / "rightmost" /
     None, "order_count"}; ParsePositionConstraints' rules."""
-    t = _tokens(prompt)
+    t = tokens(prompt)
     side = None
     for i in range(len(t)):
         for words, s in _SIDES:
-            if not _at(t, i, words) or _at(t, i - 1, ("not",)):
+            if not at(t, i, words) or at(t, i - 1, ("not",)):
                 continue
             if not _about_the_frame(t, i + len(words)):
                 continue
@@ -101,59 +98,35 @@ def rescore(record, prompt, width, params, min_score=0.001):
     c = parse(prompt)
     if not targets or (c["side"] is None and c["order"] is None):
         return record
-    f = factors(c, targets, width, **params)
-    scaled = [dict(t, score=t["score"] * x) for t, x in zip(targets, f)]
-    scaled.sort(key=lambda t: -t["score"])
-    return dict(record, targets=[t for t in scaled if t["score"] > min_score])
+    return scaled_record(record, factors(c, targets, width, **params), min_score)
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--data", required=True)
-    p.add_argument("--split", default="test")
-    p.add_argument("--predictions", required=True, help="the daemon's answers, position check off")
-    p.add_argument("--out", help="write the rescored predictions (engine's values) here")
-    p.add_argument("--sweep", action="store_true", help="also a grid over the three values")
-    p.add_argument("--json")
-    a = p.parse_args(argv)
-    try:
-        preds = M.read_predictions(a.predictions)
-        entries, _, _, warnings = M.sample_entries(preds, a.data, a.split)
-        anns = {e["id"]: D.read_annotation(a.data, e["id"]) for e in entries}
-        widths = {i: ann["image_size"][1] for i, ann in anns.items()}
-    except (OSError, ValueError) as e:
-        print(f"position_check.py: {e}", file=sys.stderr)
+    a = argument_parser(__doc__, "position check", "three").parse_args(argv)
+    inputs = read_inputs(a, "position_check.py")
+    if inputs is None:
         return 1
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
+    preds, entries, anns = inputs
+    widths = {i: ann["image_size"][1] for i, ann in anns.items()}
     position_ids = {i for i, ann in anns.items() if query_flags(ann.get("query"))["position"]}
 
     def run(params):
         return {i: rescore(preds[i], anns[i]["prompt"], widths[i], params)
                 for i in preds if i in anns}
 
-    rows = [("off", None, score_groups(entries, preds, position_ids))]
+    def scores(records):
+        return score_groups(entries, records, position_ids, "position")
+
     checked = run(DEFAULTS)
-    rows.append(("engine", DEFAULTS, score_groups(entries, checked, position_ids)))
+    rows = [("off", None, scores(preds)), ("engine", DEFAULTS, scores(checked))]
     if a.sweep:
         for mf, of, ratio in itertools.product((0.03, 0.1, 0.2, 0.3), (0.1, 0.2, 0.3, 0.5, 1.0),
                                                (0.05, 0.1, 0.2)):
             params = dict(mismatch_factor=mf, order_factor=of, order_candidate_ratio=ratio)
-            rows.append(("sweep", params, score_groups(entries, run(params), position_ids)))
+            rows.append(("sweep", params, scores(run(params))))
     print(f"{a.split}: {len(entries)} prompts, {len(position_ids)} position prompts")
-    print("           mismatch  order  ratio    AP50  AP50-95  position AP50  position AP50-95")
-    for name, params, r in rows:
-        v = ("", "", "") if params is None else (params["mismatch_factor"], params["order_factor"],
-                                                  params["order_candidate_ratio"])
-        f = [f"{r[g][k]:.2f}" if r[g][k] is not None else "n/a"
-             for g in ("all", "group") for k in ("ap50", "ap50_95")]
-        print(f"  {name:7s} {v[0]!s:>9} {v[1]!s:>6} {v[2]!s:>6}  "
-              f"{f[0]:>6}  {f[1]:>7}  {f[2]:>13}  {f[3]:>16}")
-    if a.out:
-        M.write_predictions(a.out, checked.values())
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump([dict(name=n, params=pr, **r) for n, pr, r in rows], f, indent=1)
+    report(a, rows, (("mismatch_factor", "mismatch"), ("order_factor", "order"),
+                     ("order_candidate_ratio", "ratio")), "position", checked)
     return 0
 
 

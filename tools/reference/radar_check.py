@@ -15,22 +15,19 @@ scripts/stage-checks compares this file's rescoring of the check-off answers wit
 daemon's own (AP50 within 0.05 when they agree).
 """
 
-import argparse
 import itertools
 import json
 import os
-import re
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from potamoi_ref import data as D  # noqa: E402
-from potamoi_ref import metrics as M  # noqa: E402
 from potamoi_ref.config import RADAR_CHECK_DEFAULTS as DEFAULTS, radar_check_params  # noqa: E402
+from prompt_checks import (argument_parser, at as _at, before as _before, count_before,  # noqa: E402
+                           is_num as _is_num, lower_outside_order, read_inputs, report,
+                           scaled_record, score_groups, tokens as _tokens)
 from query_groups import query_flags  # noqa: E402
 
-FLOAT_MAX = 3.4028234663852886e38
-_TOKEN = re.compile(r"\d+(?:\.\d+)?|[A-Za-z]+(?:/[A-Za-z]+)*")
 _UNITS = {"m": 1, "meter": 1, "meters": 1, "metre": 1, "metres": 1, "km": 1000,
           "kilometer": 1000, "kilometers": 1000, "kilometre": 1000, "kilometres": 1000}
 _NEGATED_UPPER = [("no", "less", "than"), ("not", "less", "than"), ("no", "closer", "than"),
@@ -53,34 +50,6 @@ _MOTION = [(("stationary",), "stationary"), (("not", "moving"), "stationary"),
     (("closing", "in"), "approaching")] + [
     ((verb, "away"), "moving_away") for verb in ("moving", "heading", "sailing", "going")] + [
     (("receding",), "moving_away")]
-_COUNT_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
-
-
-def _tokens(prompt):
-    """Numbers (float) and lower-case words, as the C++ Lex: one decimal point per number,
-    '/' only between letters ("m/s"); a number too long for a float separates."""
-    out = []
-    for t in _TOKEN.findall(prompt):
-        if t[0].isdigit():
-            v = float(t)
-            if v <= FLOAT_MAX:  # std::from_chars into a float fails above it
-                out.append(v)
-        else:
-            out.append(t.lower())
-    return out
-
-
-def _at(t, i, words):
-    return 0 <= i and i + len(words) <= len(t) and tuple(t[i:i + len(words)]) == words
-
-
-def _before(t, end, options):
-    return any(_at(t, end - len(w), w) for w in options)
-
-
-def _is_num(x):
-    return isinstance(x, float)
-
 
 def _metres_per_unit(t, i):
     if i >= len(t) or _is_num(t[i]) or (i + 1 < len(t) and t[i + 1] == "per"):
@@ -134,14 +103,6 @@ def parse(prompt):
     return c
 
 
-def count_before(t, i):
-    """CountWord of t[i - 1]: "two" or 2 -> 2 (1..100), else 0."""
-    prev = t[i - 1] if i > 0 else None
-    if _is_num(prev):
-        return int(prev) if 1 <= prev <= 100 and prev == int(prev) else 0
-    return _COUNT_WORDS.index(prev) + 1 if prev in _COUNT_WORDS else 0
-
-
 def _order(t):
     for i, w in enumerate(t):
         order, last = None, i
@@ -183,18 +144,6 @@ def factors(c, targets, mismatch_factor, velocity_tolerance_mps, order_factor,
     return f
 
 
-def lower_outside_order(targets, f, bad, keep, order_factor, candidate_ratio, eligible, key):
-    """engine/post/check_verdict.h's LowerOutsideOrder: scales f in place."""
-    if not targets:
-        return
-    best = max(t["score"] * x for t, x in zip(targets, f))
-    cand = [i for i, t in enumerate(targets) if eligible(t) and not bad[i]
-            and t["score"] * f[i] >= candidate_ratio * best]
-    cand.sort(key=lambda i: key(targets[i]))  # stable, as std::stable_sort
-    for i in cand[max(keep, 1):]:
-        f[i] *= order_factor
-
-
 def rescore(record, prompt, params, min_score=0.001):
     """A prediction record as the daemon would answer it with the check: scores scaled,
     sorted again, cut at min_score (the mAP protocol's, as scripts/daemon-eval asks)."""
@@ -203,22 +152,7 @@ def rescore(record, prompt, params, min_score=0.001):
     if not targets or (c["order"] is None and c["motion"] is None
                        and "max_range_m" not in c and "min_range_m" not in c):
         return record
-    f = factors(c, targets, **params)
-    scaled = [dict(t, score=t["score"] * x) for t, x in zip(targets, f)]
-    scaled.sort(key=lambda t: -t["score"])
-    return dict(record, targets=[t for t in scaled if t["score"] > min_score])
-
-
-def score_groups(entries, records, ids, group="group"):
-    """AP50 / AP50-95 in percent of records ({id: record}) on all entries and on those in ids."""
-    res = {}
-    for name, subset in (("all", entries), (group, [e for e in entries if e["id"] in ids])):
-        use = [dict(e, dt_boxes=[t["box"] for t in records[e["id"]]["targets"]],
-                    dt_scores=[t["score"] for t in records[e["id"]]["targets"]])
-               if e["id"] in records else dict(e, dt_boxes=[], dt_scores=[]) for e in subset]
-        o = M.score_samples(use)["overall"]
-        res[name] = {k: None if o[k] is None else 100 * o[k] for k in ("ap50", "ap50_95")}
-    return res
+    return scaled_record(record, factors(c, targets, **params), min_score)
 
 
 def _model_config(path):
@@ -227,26 +161,14 @@ def _model_config(path):
     return json.loads(load_safetensors(path, as_torch=False)[1]["config"])
 
 
-def _fmt(v):
-    return "n/a" if v is None else f"{v:.2f}"
-
-
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--data", required=True)
-    p.add_argument("--split", default="test")
-    p.add_argument("--predictions", required=True, help="the daemon's answers, radar check off")
+    p = argument_parser(__doc__, "radar check", "four")
     p.add_argument("--model", help="a .safetensors model whose radar check values to use")
-    p.add_argument("--out", help="write the rescored predictions (engine's values) here")
-    p.add_argument("--sweep", action="store_true", help="also a grid over the four values")
-    p.add_argument("--json")
     a = p.parse_args(argv)
-    try:
-        preds = M.read_predictions(a.predictions)
-        entries, _, _, warnings = M.sample_entries(preds, a.data, a.split)
-    except (OSError, ValueError) as e:
-        print(f"radar_check.py: {e}", file=sys.stderr)
+    inputs = read_inputs(a, "radar_check.py")
+    if inputs is None:
         return 1
+    preds, entries, anns = inputs
     params = DEFAULTS
     if a.model:
         try:
@@ -254,38 +176,26 @@ def main(argv=None):
         except (OSError, ValueError, KeyError) as e:
             print(f"radar_check.py: --model {a.model}: {e}", file=sys.stderr)
             return 1
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
-    anns = {e["id"]: D.read_annotation(a.data, e["id"]) for e in entries}
     radar_ids = {i for i, ann in anns.items() if query_flags(ann.get("query"))["radar_dependent"]}
 
     def run(params):
         return {i: rescore(preds[i], anns[i]["prompt"], params) for i in preds if i in anns}
 
-    rows = [("off", None, score_groups(entries, preds, radar_ids, "radar_dependent"))]
+    def scores(records):
+        return score_groups(entries, records, radar_ids, "radar_dependent")
+
     checked = run(params)
-    rows.append(("model" if a.model else "engine", params, score_groups(entries, checked, radar_ids, "radar_dependent")))
+    rows = [("off", None, scores(preds)), ("model" if a.model else "engine", params, scores(checked))]
     if a.sweep:
         for mf, tol, of, ratio in itertools.product((0.03, 0.1, 0.3), (0.15, 0.3, 0.5),
                                                     (0.1, 0.3, 0.5, 1.0), (0.05, 0.1, 0.2)):
             params = dict(mismatch_factor=mf, velocity_tolerance_mps=tol, order_factor=of,
                           order_candidate_ratio=ratio)
-            rows.append(("sweep", params, score_groups(entries, run(params), radar_ids, "radar_dependent")))
+            rows.append(("sweep", params, scores(run(params))))
     print(f"{a.split}: {len(entries)} prompts, {len(radar_ids)} radar-dependent")
-    print("           mismatch  v tol  order  ratio    AP50  AP50-95  radar AP50  radar AP50-95")
-    for name, params, r in rows:
-        v = ("", "", "", "") if params is None else (params["mismatch_factor"],
-                                                      params["velocity_tolerance_mps"],
-                                                      params["order_factor"],
-                                                      params["order_candidate_ratio"])
-        f = [_fmt(r[g][k]) for g in ("all", "radar_dependent") for k in ("ap50", "ap50_95")]
-        print(f"  {name:7s} {v[0]!s:>9} {v[1]!s:>6} {v[2]!s:>6} {v[3]!s:>6}  "
-              f"{f[0]:>6}  {f[1]:>7}  {f[2]:>10}  {f[3]:>13}")
-    if a.out:
-        M.write_predictions(a.out, checked.values())
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump([dict(name=n, params=pr, **r) for n, pr, r in rows], f, indent=1)
+    report(a, rows, (("mismatch_factor", "mismatch"), ("velocity_tolerance_mps", "v tol"),
+                     ("order_factor", "order"), ("order_candidate_ratio", "ratio")),
+           "radar", checked)
     return 0
 
 

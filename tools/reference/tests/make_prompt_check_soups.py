@@ -85,6 +85,14 @@ def documents():
                                          "cases": position_cases()}}
 
 
+def committed_and_generated(name):
+    """The committed soup file `name` and what this script writes there now (as JSON
+    round-trips it), for the tests that keep the file current."""
+    with open(os.path.join(OUT_DIR, name)) as f:
+        committed = json.load(f)
+    return committed, json.loads(json.dumps(documents()[name]))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out-dir", default=OUT_DIR)

@@ -46,10 +46,8 @@ class ParseTest(unittest.TestCase):
 class SoupTest(unittest.TestCase):
     def test_the_committed_soup_is_the_generators_output(self):
         import make_prompt_check_soups as S
-        with open(os.path.join(S.OUT_DIR, "radar_check_soup.json")) as f:
-            self.assertEqual(json.load(f),
-                             json.loads(json.dumps(S.documents()["radar_check_soup.json"])),
-                             "radar_check_soup.json is stale: run make_prompt_check_soups.py")
+        self.assertEqual(*S.committed_and_generated("radar_check_soup.json"),
+                         "radar_check_soup.json is stale: run make_prompt_check_soups.py")
 
 
 class FactorsTest(unittest.TestCase):
