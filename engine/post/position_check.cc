@@ -1,61 +1,97 @@
 #include "engine/post/position_check.h"
 
 #include <array>
+#include <string>
 
 #include "engine/post/prompt_words.h"
 
 namespace potamoi::engine::post {
 namespace {
 
-struct SidePhrase {
-  Words words;
-  ImageSide side;
-};
+// The side a word names: port and starboard are the vessel's left and right, the
+// camera's too when it looks ahead, as a USV's bow camera does.
+ImageSide SideWord(const PromptToken& t, bool* lateral) {
+  const std::string& w = t.word;
+  *lateral = true;
+  if (w == "left" || w == "port") return ImageSide::kLeft;
+  if (w == "right" || w == "starboard") return ImageSide::kRight;
+  *lateral = false;
+  if (w == "middle" || w == "center" || w == "centre") return ImageSide::kCenter;
+  return ImageSide::kNone;
+}
 
-const std::array<SidePhrase, 16> kSidePhrases = {{
-    {{"on", "the", "left"}, ImageSide::kLeft},
-    {{"on", "our", "left"}, ImageSide::kLeft},
-    {{"to", "the", "left"}, ImageSide::kLeft},
-    {{"to", "our", "left"}, ImageSide::kLeft},
-    {{"in", "the", "left"}, ImageSide::kLeft},
-    {{"on", "the", "right"}, ImageSide::kRight},
-    {{"on", "our", "right"}, ImageSide::kRight},
-    {{"to", "the", "right"}, ImageSide::kRight},
-    {{"to", "our", "right"}, ImageSide::kRight},
-    {{"in", "the", "right"}, ImageSide::kRight},
-    {{"in", "the", "middle"}, ImageSide::kCenter},
-    {{"in", "the", "center"}, ImageSide::kCenter},
-    {{"in", "the", "centre"}, ImageSide::kCenter},
-    {{"straight", "ahead"}, ImageSide::kCenter},
-    {{"dead", "ahead"}, ImageSide::kCenter},
-    {{"directly", "ahead"}, ImageSide::kCenter},
-}};
+// The words before a side word that make it a place: "on the left", "to our right",
+// "on the far left", "in the middle". Port and starboard, also nouns of harbours, need
+// "our" ("off our port bow"), a following side / bow / beam ("on the starboard side") or
+// "to" alone ("the ship to port"). Returns where the phrase starts, or npos.
+const std::array<Words, 7> kLateral = {Words{"on", "the"}, Words{"on", "our"}, Words{"to", "the"},
+                                       Words{"to", "our"}, Words{"in", "the"}, Words{"off", "the"},
+                                       Words{"off", "our"}};
 
-bool NamesTheView(const PromptTokens& t, size_t i) {
-  if (!WordIs(t, i, "the") && !WordIs(t, i, "our")) return false;
+size_t PhraseStart(const PromptTokens& t, size_t side_at, bool lateral) {
+  constexpr size_t kNone = std::string::npos;
+  if (!lateral) return WordsBefore(t, side_at, {"in", "the"}) ? side_at - 2 : kNone;
+  const bool nautical = WordIs(t, side_at, "port") || WordIs(t, side_at, "starboard");
+  size_t end = side_at;
+  if (!nautical && end > 0 && WordIs(t, end - 1, "far")) --end;  // "on the far left"
+  if (nautical && WordsBefore(t, end, {"to"})) return end - 1;   // "to port"
+  for (Words w : kLateral) {
+    if (!WordsBefore(t, end, w)) continue;
+    const bool ours = *(w.begin() + 1) == "our";
+    const bool part_of_us = WordIs(t, side_at + 1, "side") || WordIs(t, side_at + 1, "bow") ||
+                            WordIs(t, side_at + 1, "beam");
+    if (nautical && (*w.begin() == "in" || !(ours || part_of_us))) return kNone;
+    return end - w.size();
+  }
+  return kNone;
+}
+
+// t[i...] after "of" names the view or ourselves ("of the view", "of us", "of our bow"):
+// the frame's side, not another object's.
+bool OursOrTheView(const PromptTokens& t, size_t i) {
+  if (WordIs(t, i, "us") || WordIs(t, i, "me") || WordIs(t, i, "our")) return true;
+  if (!WordIs(t, i, "the")) return false;
   for (std::string_view w : {"view", "image", "frame", "picture", "screen", "camera", "scene"})
     if (WordIs(t, i + 1, w)) return true;
   return false;
 }
 
-// The phrase at t[i, end) is about the frame, not relative to something named after "of"
-// ("to the left of the bridge"); "left side", "left part", "left half" may come between.
+// The phrase ending before t[end] is about the frame, not relative to something named
+// after "of" ("to the left of the bridge"); "side", "part", "half", "bow", "beam" may
+// come between ("the left side of the view", "off the port bow").
 bool AboutTheFrame(const PromptTokens& t, size_t end) {
   size_t i = end;
   if (WordIs(t, i, "hand")) ++i;  // "left-hand side"
-  if (WordIs(t, i, "side") || WordIs(t, i, "part") || WordIs(t, i, "half")) ++i;
-  return !WordIs(t, i, "of") || NamesTheView(t, i + 1);
+  for (std::string_view w : {"side", "part", "half", "bow", "beam"}) {
+    if (WordIs(t, i, w)) {
+      ++i;
+      break;
+    }
+  }
+  return !WordIs(t, i, "of") || OursOrTheView(t, i + 1);
 }
 
 ImageSide ParseSide(const PromptTokens& t) {
   ImageSide found = ImageSide::kNone;
+  const auto add = [&found](ImageSide side) {
+    if (found != ImageSide::kNone && found != side) return false;  // they disagree
+    found = side;
+    return true;
+  };
   for (size_t i = 0; i < t.size(); ++i) {
-    for (const SidePhrase& p : kSidePhrases) {
-      if (!WordsAt(t, i, p.words) || WordsBefore(t, i, {"not"})) continue;
-      if (!AboutTheFrame(t, i + p.words.size())) continue;
-      if (found != ImageSide::kNone && found != p.side) return ImageSide::kNone;
-      found = p.side;
+    if (WordIs(t, i, "ahead") && i > 0 &&
+        (WordIs(t, i - 1, "straight") || WordIs(t, i - 1, "dead") ||
+         WordIs(t, i - 1, "directly"))) {
+      if (!WordsBefore(t, i - 1, {"not"}) && AboutTheFrame(t, i + 1) && !add(ImageSide::kCenter))
+        return ImageSide::kNone;
+      continue;
     }
+    bool lateral = false;
+    const ImageSide side = SideWord(t[i], &lateral);
+    if (side == ImageSide::kNone) continue;
+    const size_t start = PhraseStart(t, i, lateral);
+    if (start == std::string::npos || WordsBefore(t, start, {"not"})) continue;
+    if (AboutTheFrame(t, i + 1) && !add(side)) return ImageSide::kNone;
   }
   return found;
 }

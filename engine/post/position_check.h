@@ -9,12 +9,15 @@
 // unlikely to be "the boat on the left", and "the leftmost" is an order the boxes give
 // directly. Like the radar check, it lowers scores and never adds a box.
 //
-// Recognised (English, case-insensitive): "on / to / in the left" and "on / to our left"
-// (also "... left side", "... left part of the view"), the same with right; "in the
-// middle / center / centre", "straight / dead / directly ahead" (not "right ahead": "on the right
-// ahead of us" is the right); not right after "not", and not when "of" follows and names something
-// other than the view ("to the left of the bridge" is relative to the bridge); regions that
-// disagree cancel. Order: leftmost / rightmost ("left-most"), with a count ("the two leftmost").
+// Recognised (English, case-insensitive): "on / to / in / off the left", "on / to / off
+// our left", "on the far left" (also "... left side", "... left part of the view", "... of
+// us"), the same with right; port and starboard for left and right (a bow camera's
+// sides): "to port", "off our port bow", "on the starboard side", not "in the port"; "in
+// the middle / center / centre", "straight / dead / directly ahead" (not "right ahead":
+// "on the right ahead of us" is the right); not right after "not", and not when "of"
+// follows and names something other than the view or us ("to the left of the bridge" is
+// relative to the bridge); regions that disagree cancel. Order: leftmost / rightmost
+// ("left-most"), with a count ("the two leftmost").
 //
 // The regions are the thirds of the frame's width by the box's centre, the convention of
 // the synthetic WaterVG generator (tools/synth); a real annotation's may differ.

@@ -27,25 +27,43 @@ from query_groups import query_flags  # noqa: E402
 
 # engine/post/position_check.h's PositionCheckParams.
 DEFAULTS = dict(mismatch_factor=0.1, order_factor=0.3, order_candidate_ratio=0.1)
-_SIDES = [(("on", "the", "left"), "left"), (("on", "our", "left"), "left"),
-          (("to", "the", "left"), "left"), (("to", "our", "left"), "left"),
-          (("in", "the", "left"), "left"), (("on", "the", "right"), "right"),
-          (("on", "our", "right"), "right"), (("to", "the", "right"), "right"),
-          (("to", "our", "right"), "right"), (("in", "the", "right"), "right"),
-          (("in", "the", "middle"), "center"), (("in", "the", "center"), "center"),
-          (("in", "the", "centre"), "center"), (("straight", "ahead"), "center"),
-          (("dead", "ahead"), "center"), (("directly", "ahead"), "center")]
+_SIDE_WORDS = {"left": "left", "port": "left", "right": "right", "starboard": "right",
+               "middle": "center", "center": "center", "centre": "center"}
+_LATERAL = (("on", "the"), ("on", "our"), ("to", "the"), ("to", "our"), ("in", "the"),
+            ("off", "the"), ("off", "our"))
 _VIEW = ("view", "image", "frame", "picture", "screen", "camera", "scene")
+
+
+def _phrase_start(t, i):
+    """PhraseStart: where the place phrase ending with the side word t[i] starts, or None."""
+    if _SIDE_WORDS[t[i]] == "center":
+        return i - 2 if at(t, i - 2, ("in", "the")) else None
+    nautical = t[i] in ("port", "starboard")
+    end = i - 1 if not nautical and i > 0 and t[i - 1] == "far" else i
+    if nautical and at(t, end - 1, ("to",)):
+        return end - 1
+    for w in _LATERAL:
+        if not at(t, end - 2, w):
+            continue
+        part_of_us = i + 1 < len(t) and t[i + 1] in ("side", "bow", "beam")
+        if nautical and (w[0] == "in" or not (w[1] == "our" or part_of_us)):
+            return None
+        return end - 2
+    return None
+
+
+def _ours_or_the_view(t, i):
+    if i < len(t) and t[i] in ("us", "me", "our"):
+        return True
+    return i + 1 < len(t) and t[i] == "the" and t[i + 1] in _VIEW
 
 
 def _about_the_frame(t, i):
     if i < len(t) and t[i] == "hand":
         i += 1
-    if i < len(t) and t[i] in ("side", "part", "half"):
+    if i < len(t) and t[i] in ("side", "part", "half", "bow", "beam"):
         i += 1
-    if not (i < len(t) and t[i] == "of"):
-        return True
-    return i + 2 < len(t) and t[i + 1] in ("the", "our") and t[i + 2] in _VIEW
+    return not (i < len(t) and t[i] == "of") or _ours_or_the_view(t, i + 1)
 
 
 def parse(prompt):
@@ -53,16 +71,19 @@ def parse(prompt):
     None, "order_count"}; ParsePositionConstraints' rules."""
     t = tokens(prompt)
     side = None
-    for i in range(len(t)):
-        for words, s in _SIDES:
-            if not at(t, i, words) or at(t, i - 1, ("not",)):
-                continue
-            if not _about_the_frame(t, i + len(words)):
-                continue
-            if side is not None and side != s:
-                side = "conflict"
-            elif side != "conflict":
-                side = s
+
+    def add(s):
+        nonlocal side
+        side = s if side in (None, s) else "conflict"
+
+    for i, w in enumerate(t):
+        if w == "ahead" and i > 0 and t[i - 1] in ("straight", "dead", "directly"):
+            if not at(t, i - 2, ("not",)) and _about_the_frame(t, i + 1):
+                add("center")
+        elif isinstance(w, str) and w in _SIDE_WORDS:
+            start = _phrase_start(t, i)
+            if start is not None and not at(t, start - 1, ("not",)) and _about_the_frame(t, i + 1):
+                add(_SIDE_WORDS[w])
     c = {"side": None if side == "conflict" else side, "order": None, "order_count": 1}
     for i, w in enumerate(t):
         nxt = t[i + 1] if i + 1 < len(t) else None

@@ -32,10 +32,12 @@ RADAR_WORDS = ("within less than closer nearer no not more farther further under
 # Whole phrases as well as words: a region needs three words in a row.
 POSITION_WORDS = ("on to in the our left right middle center centre straight dead directly "
                   "ahead of view image frame bridge side part half hand not leftmost rightmost "
-                  "most two three 4 boat buoy us , . ! ? -").split() + [
+                  "most two three 4 boat buoy us me far port starboard off bow beam , . ! ? -"
+                  ).split() + [
     "on the left", "on our right", "to the left", "to our right", "in the right", "in the middle",
     "in the centre", "straight ahead", "dead ahead", "of the view", "of the bridge", "of our view",
-    "left-hand side", "left most", "not on the left"] * 2
+    "left-hand side", "left most", "not on the left", "on the far left", "off our port",
+    "to starboard", "on the port side", "in the port", "of us"] * 2
 NUMBERS = ("0", "1", "2.5", "10", "30", "100", "0.5", "1.5.5", "007", "30m", "12.")
 
 
