@@ -20,14 +20,14 @@ ImageSide SideWord(const PromptToken& t, bool* lateral) {
   return ImageSide::kNone;
 }
 
-// The words before a side word that make it a place: "on the left", "to our right",
-// "on the far left", "in the middle". Port and starboard, also nouns of harbours, need
-// "our" ("off our port bow"), a following side / bow / beam ("on the starboard side") or
-// "to" alone ("the ship to port"). Returns where the phrase starts, or npos.
 const std::array<Words, 7> kLateral = {Words{"on", "the"}, Words{"on", "our"}, Words{"to", "the"},
                                        Words{"to", "our"}, Words{"in", "the"}, Words{"off", "the"},
                                        Words{"off", "our"}};
 
+// The words before a side word that make it a place: "on the left", "to our right",
+// "on the far left", "in the middle". Port and starboard, also nouns of harbours, need
+// "our" ("off our port bow"), a following side / bow / beam ("on the starboard side") or
+// "to" alone ("the ship to port"). Returns where the phrase starts, or npos.
 size_t PhraseStart(const PromptTokens& t, size_t side_at, bool lateral) {
   constexpr size_t kNone = std::string::npos;
   if (!lateral) return WordsBefore(t, side_at, {"in", "the"}) ? side_at - 2 : kNone;
