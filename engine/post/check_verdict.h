@@ -15,20 +15,20 @@ struct CheckVerdict {
 };
 
 // Under an order, the candidates are the targets that are `eligible(i)`, have no mismatch
-// and score (times their factor) at least `candidate_ratio` x the best; those after the
+// and score (`score(i)` times their factor) at least `candidate_ratio` x the best; those
+// after the
 // `keep` first by `less(a, b)` (stable: the network's order among equals) get
 // `order_factor`. Why a ratio: boxes far below the best are not in the running, and
 // letting them in would lower the best box for a duplicate's sake.
-template <class Eligible, class Less>
-void LowerOutsideOrder(std::span<const float> scores, int keep, float order_factor,
-                       float candidate_ratio, Eligible eligible, Less less,
-                       std::span<CheckVerdict> verdicts) {
+template <class Score, class Eligible, class Less>
+void LowerOutsideOrder(int keep, float order_factor, float candidate_ratio, Score score,
+                       Eligible eligible, Less less, std::span<CheckVerdict> verdicts) {
   float best = 0;
-  for (size_t i = 0; i < scores.size(); ++i) best = std::max(best, scores[i] * verdicts[i].factor);
+  for (size_t i = 0; i < verdicts.size(); ++i) best = std::max(best, score(i) * verdicts[i].factor);
   std::vector<size_t> candidates;
-  for (size_t i = 0; i < scores.size(); ++i) {
+  for (size_t i = 0; i < verdicts.size(); ++i) {
     if (eligible(i) && !verdicts[i].mismatch &&
-        scores[i] * verdicts[i].factor >= candidate_ratio * best)
+        score(i) * verdicts[i].factor >= candidate_ratio * best)
       candidates.push_back(i);
   }
   const size_t k = static_cast<size_t>(std::max(keep, 1));

@@ -136,17 +136,15 @@ std::vector<PositionVerdict> CheckPositions(const PositionConstraints& constrain
                                             float frame_width, const PositionCheckParams& params) {
   const size_t n = targets.size();
   std::vector<PositionVerdict> v(n);
-  std::vector<float> scores(n);
   for (size_t i = 0; i < n; ++i) {
-    scores[i] = targets[i].score;
     v[i].mismatch = Contradicts(constraints.side, targets[i], frame_width);
     if (v[i].mismatch) v[i].factor = params.mismatch_factor;
   }
   if (constraints.order == SideOrder::kNone) return v;
   const bool leftmost = constraints.order == SideOrder::kLeftmost;
   LowerOutsideOrder(
-      scores, constraints.order_count, params.order_factor, params.order_candidate_ratio,
-      [](size_t) { return true; },
+      constraints.order_count, params.order_factor, params.order_candidate_ratio,
+      [&](size_t i) { return targets[i].score; }, [](size_t) { return true; },
       [&](size_t a, size_t b) {
         const float ca = targets[a].x1 + targets[a].x2, cb = targets[b].x1 + targets[b].x2;
         return leftmost ? ca < cb : ca > cb;

@@ -175,16 +175,15 @@ std::vector<RadarVerdict> CheckRadarAnswers(const RadarConstraints& constraints,
                                             const RadarCheckParams& params) {
   const size_t n = targets.size();
   std::vector<RadarVerdict> v(n);
-  std::vector<float> scores(n);
   for (size_t i = 0; i < n; ++i) {
-    scores[i] = targets[i].score;
     v[i].mismatch = Contradicts(constraints, targets[i], params.velocity_tolerance_mps);
     if (v[i].mismatch) v[i].factor = params.mismatch_factor;
   }
   if (constraints.order == RangeOrder::kNone) return v;
   const bool nearest = constraints.order == RangeOrder::kNearest;
   LowerOutsideOrder(
-      scores, constraints.order_count, params.order_factor, params.order_candidate_ratio,
+      constraints.order_count, params.order_factor, params.order_candidate_ratio,
+      [&](size_t i) { return targets[i].score; },
       [&](size_t i) { return targets[i].point_count > 0; },
       [&](size_t a, size_t b) {
         return nearest ? targets[a].range_m < targets[b].range_m
