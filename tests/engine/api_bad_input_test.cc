@@ -229,17 +229,20 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   ASSERT_TRUE(order_off.ok() && order_on.ok());
   const auto& off = (*order_off)[0].targets;
   ASSERT_FALSE(off.empty());
-  // The candidates score at least a tenth of the best; the leftmost of them keeps its score.
-  float leftmost_centre = 1e9f;
-  for (const GroundedTarget& t : off) {
-    if (t.score >= 0.1f * off[0].score)
-      leftmost_centre = std::min(leftmost_centre, t.box[0] + t.box[2]);
+  // The candidates score at least a tenth of the best; the leftmost of them (the first
+  // in the answer's order among equal centres) keeps its score.
+  size_t kept = off.size();
+  for (size_t i = 0; i < off.size(); ++i) {
+    const float centre = off[i].box[0] + off[i].box[2];
+    if (off[i].score >= 0.1f * off[0].score &&
+        (kept == off.size() || centre < off[kept].box[0] + off[kept].box[2]))
+      kept = i;
   }
   std::vector<GroundedTarget> expected_order;
   int lowered = 0;
-  for (GroundedTarget t : off) {
-    t.position_outside_order =
-        t.score >= 0.1f * off[0].score && t.box[0] + t.box[2] > leftmost_centre;
+  for (size_t i = 0; i < off.size(); ++i) {
+    GroundedTarget t = off[i];
+    t.position_outside_order = t.score >= 0.1f * off[0].score && i != kept;
     lowered += t.position_outside_order;
     if (t.position_outside_order) t.score *= 0.3f;
     if (t.score > o.score_threshold) expected_order.push_back(t);
