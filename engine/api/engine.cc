@@ -350,7 +350,8 @@ void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o,
       for (const GroundedTarget& t : targets)
         position_answers_.push_back({t.score, t.box[0], t.box[2]});
       position_lowered = ApplyVerdicts(
-          post::CheckPositions(c, position_answers_, static_cast<float>(s.original_width)),
+          post::CheckPositions(c, position_answers_, static_cast<float>(s.original_width),
+                               model_->cfg().rec.position_check),
           &GroundedTarget::position_mismatch, &GroundedTarget::position_outside_order, &targets);
     }
   }

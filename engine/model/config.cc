@@ -312,6 +312,14 @@ absl::Status CheckConsistency(const ModelConfig& c) {
   POTAMOI_RETURN_IF_ERROR(
       Need(rc.order_candidate_ratio >= 0 && rc.order_candidate_ratio <= 1,
            "config key 'rec_head.radar_order_candidate_ratio' must be in [0, 1]"));
+  const post::PositionCheckParams& pc = c.rec.position_check;
+  POTAMOI_RETURN_IF_ERROR(Need(pc.mismatch_factor > 0 && pc.mismatch_factor <= 1,
+                               "config key 'rec_head.position_mismatch_factor' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(Need(pc.order_factor > 0 && pc.order_factor <= 1,
+                               "config key 'rec_head.position_order_factor' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(pc.order_candidate_ratio >= 0 && pc.order_candidate_ratio <= 1,
+           "config key 'rec_head.position_order_candidate_ratio' must be in [0, 1]"));
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
@@ -400,6 +408,11 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("radar_order_factor", &rc.order_factor));
     POTAMOI_RETURN_IF_ERROR(
         o.OptionalFloat("radar_order_candidate_ratio", &rc.order_candidate_ratio));
+    post::PositionCheckParams& pc = c.rec.position_check;
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("position_mismatch_factor", &pc.mismatch_factor));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("position_order_factor", &pc.order_factor));
+    POTAMOI_RETURN_IF_ERROR(
+        o.OptionalFloat("position_order_candidate_ratio", &pc.order_candidate_ratio));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "engine/post/position_check.h"
 #include "engine/post/radar_check.h"
 #include "nlohmann/json.hpp"
 
@@ -73,6 +74,10 @@ struct RecHeadConfig {
   // radar_velocity_tolerance_mps, radar_order_factor, radar_order_candidate_ratio; chosen
   // with tools/reference/radar_check.py --sweep).
   post::RadarCheckParams radar_check;
+  // The position check's (engine/post/position_check.h), likewise (rec_head.
+  // position_mismatch_factor, position_order_factor, position_order_candidate_ratio;
+  // chosen with tools/reference/position_check.py --sweep).
+  post::PositionCheckParams position_check;
 };
 
 struct ResHeadConfig {

@@ -52,7 +52,8 @@ struct PositionAnswer {
 };
 
 // Chosen on the same 2,500-prompt validation set as the radar check's values; the
-// surface is flat around them (docs/engine.md).
+// surface is flat around them (docs/engine.md). A model file may carry its own
+// (rec_head.position_*; docs/model-format.md §5).
 struct PositionCheckParams {
   // Score factor of a target whose box centre lies outside the prompt's third.
   float mismatch_factor = 0.1f;

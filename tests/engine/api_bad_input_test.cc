@@ -260,10 +260,11 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   EXPECT_GT(lowered, 0) << "one candidate only: the test checks nothing";
 }
 
-// A model file may carry its own radar check values (rec_head.radar_*, as export.py
-// --radar-check writes them); out-of-range ones are a load error that names the key.
-TEST_F(ApiBadInput, RadarCheckValuesComeFromTheModel) {
-  TempDir dir("radar_check_values");
+// A model file may carry its own radar and position check values (rec_head.radar_*,
+// position_*, as export.py --radar-check / --position-check write them); out-of-range
+// ones are a load error that names the key.
+TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
+  TempDir dir("check_values");
   const auto rewrite = [&](const std::string& name, float value) {
     const std::string path = dir.path() + "/" + name + ".safetensors";
     EXPECT_TRUE(
@@ -272,34 +273,48 @@ TEST_F(ApiBadInput, RadarCheckValuesComeFromTheModel) {
         }).ok());
     return path;
   };
-  auto model = LoadModel(rewrite("radar_mismatch_factor", 0.5f), {});
-  ASSERT_TRUE(model.ok()) << model.status();
-  Engine engine(*model, EngineOptions{.n_threads = 1, .max_batch_size = 1});
-  GroundInput in = Good();
-  in.prompt = "the red buoy within 5 meters";
-  auto s = engine.Prepare(in);
-  ASSERT_TRUE(s.ok()) << s.status();
-  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .radar_check = false};
-  auto unchecked = engine.Run({&*s, 1}, o);
-  o.radar_check = true;
-  auto checked = engine.Run({&*s, 1}, o);
-  ASSERT_TRUE(checked.ok() && unchecked.ok());
-  int halved = 0;
-  for (const GroundedTarget& t : (*checked)[0].targets) {
-    if (!t.radar_mismatch) continue;
-    ++halved;
-    const bool found = std::any_of(
-        (*unchecked)[0].targets.begin(), (*unchecked)[0].targets.end(),
-        [&](const GroundedTarget& u) { return u.box == t.box && u.score * 0.5f == t.score; });
-    EXPECT_TRUE(found) << "a marked target's score is not half its unchecked one";
+  struct Case {
+    std::string key, prompt;
+    bool RunOptions::*check;
+    bool GroundedTarget::*mismatch;
+  };
+  for (const Case& c : {Case{"radar_mismatch_factor", "the red buoy within 5 meters",
+                             &RunOptions::radar_check, &GroundedTarget::radar_mismatch},
+                        Case{"position_mismatch_factor", "the red buoy on the left",
+                             &RunOptions::position_check, &GroundedTarget::position_mismatch}}) {
+    auto model = LoadModel(rewrite(c.key, 0.5f), {});
+    ASSERT_TRUE(model.ok()) << model.status();
+    Engine engine(*model, EngineOptions{.n_threads = 1, .max_batch_size = 1});
+    GroundInput in = Good();
+    in.prompt = c.prompt;
+    auto s = engine.Prepare(in);
+    ASSERT_TRUE(s.ok()) << s.status();
+    RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
+    o.radar_check = o.position_check = false;
+    auto unchecked = engine.Run({&*s, 1}, o);
+    o.*c.check = true;
+    auto checked = engine.Run({&*s, 1}, o);
+    ASSERT_TRUE(checked.ok() && unchecked.ok());
+    int halved = 0;
+    for (const GroundedTarget& t : (*checked)[0].targets) {
+      if (!(t.*c.mismatch)) continue;
+      ++halved;
+      const bool found = std::any_of(
+          (*unchecked)[0].targets.begin(), (*unchecked)[0].targets.end(),
+          [&](const GroundedTarget& u) { return u.box == t.box && u.score * 0.5f == t.score; });
+      EXPECT_TRUE(found) << c.key << ": a marked target's score is not half its unchecked one";
+    }
+    EXPECT_GT(halved, 0) << c.key;
   }
-  EXPECT_GT(halved, 0);
 
   for (const auto& [name, bad] :
        std::vector<std::pair<std::string, float>>{{"radar_mismatch_factor", 0.0f},
                                                   {"radar_order_factor", 1.5f},
                                                   {"radar_velocity_tolerance_mps", -1.0f},
-                                                  {"radar_order_candidate_ratio", 2.0f}}) {
+                                                  {"radar_order_candidate_ratio", 2.0f},
+                                                  {"position_mismatch_factor", 1.5f},
+                                                  {"position_order_factor", 0.0f},
+                                                  {"position_order_candidate_ratio", -1.0f}}) {
     auto refused = LoadModel(rewrite(name, bad), {});
     EXPECT_EQ(refused.status().code(), kInvalid) << name;
     EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr(name));

@@ -22,7 +22,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import torch  # noqa: E402
 
 from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference  # noqa: E402
-from potamoi_ref.config import RADAR_CHECK_DEFAULTS, load_config, validate_config  # noqa: E402
+from potamoi_ref.config import (POSITION_CHECK_DEFAULTS, RADAR_CHECK_DEFAULTS, load_config,  # noqa: E402
+                                validate_config)
 from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
 from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes  # noqa: E402
 
@@ -60,17 +61,27 @@ def main(argv=None):
                          "rec_head.radar_KEY (KEY: " + ", ".join(RADAR_CHECK_DEFAULTS) +
                          "; default: the checkpoint's, else the engine's); "
                          "tools/reference/radar_check.py --sweep picks them on a validation set")
+    ap.add_argument("--position-check", nargs="+", metavar="KEY=VALUE", default=[],
+                    help="the daemon's position check values, stored in the config as "
+                         "rec_head.position_KEY (KEY: " + ", ".join(POSITION_CHECK_DEFAULTS) +
+                         "; default: the checkpoint's, else the engine's); "
+                         "tools/reference/position_check.py --sweep picks them")
     a = ap.parse_args(argv)
-    radar_values = {}
-    for item in a.radar_check:
-        key, _, value = item.partition("=")
-        try:
-            if key not in RADAR_CHECK_DEFAULTS:
-                raise ValueError(f"unknown key '{key}'")
-            radar_values[key] = float(value)
-        except ValueError as e:
-            ap.error(f"--radar-check {item}: {e} (expected KEY=VALUE, KEY one of "
-                     f"{', '.join(RADAR_CHECK_DEFAULTS)})")
+    check_values = {}  # config key in rec_head -> value
+
+    def read_values(option, items, prefix, known):
+        for item in items:
+            key, _, value = item.partition("=")
+            try:
+                if key not in known:
+                    raise ValueError(f"unknown key '{key}'")
+                check_values[prefix + key] = float(value)
+            except ValueError as e:
+                ap.error(f"{option} {item}: {e} (expected KEY=VALUE, KEY one of "
+                         f"{', '.join(known)})")
+
+    read_values("--radar-check", a.radar_check, "radar_", RADAR_CHECK_DEFAULTS)
+    read_values("--position-check", a.position_check, "position_", POSITION_CHECK_DEFAULTS)
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
     if a.checkpoint and a.checkpoint.endswith(".safetensors"):
@@ -92,9 +103,8 @@ def main(argv=None):
         cfg["rec_head"]["nms_iou_threshold"] = a.nms_iou
     if a.score_threshold is not None:
         cfg["rec_head"]["score_threshold"] = a.score_threshold
-    for key, value in radar_values.items():
-        cfg["rec_head"]["radar_" + key] = value
-    if radar_values or any(v is not None for v in (a.mask_threshold, a.nms_iou, a.score_threshold)):
+    cfg["rec_head"].update(check_values)
+    if check_values or any(v is not None for v in (a.mask_threshold, a.nms_iou, a.score_threshold)):
         try:
             validate_config(cfg)
         except ValueError as e:

@@ -5,14 +5,16 @@ values on a validation set without a daemon run per value:
 
   EVAL_FLAGS="--position-check off" scripts/daemon-eval MODEL DS SPLIT OFF
   /usr/bin/python3 tools/reference/position_check.py --data DS --split SPLIT \\
-      --predictions OFF.jsonl [--out CHECKED.jsonl] [--sweep] [--json OUT]
+      --predictions OFF.jsonl [--model MODEL] [--out CHECKED.jsonl] [--sweep] [--json OUT]
 
 Prints AP50 / AP50-95 overall and on the position prompts (query_groups.py's "position"
 group: an image region or left/rightmost) without and with the check at the engine's
-values; --sweep adds a grid over its three. The frame width comes from each sample's
-image. Kept in step with the C++ by hand: the phrase table
-tests/engine/position_check_phrases.json holds both parsers, and scripts/stage-checks
-compares this file's rescoring of the check-off answers with the daemon's own.
+values (or MODEL's: a .safetensors file's rec_head.position_* keys); --sweep adds a grid
+over its three; store chosen ones with export.py --position-check KEY=VALUE ... The frame
+width comes from each sample's annotation. Kept in step with the C++ by hand: the phrase
+table tests/engine/position_check_phrases.json and the word soup hold both parsers, and
+scripts/stage-checks compares this file's rescoring of the check-off answers with the
+daemon's own.
 """
 
 import itertools
@@ -21,12 +23,13 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from potamoi_ref.config import POSITION_CHECK_DEFAULTS, position_check_params  # noqa: E402
 from prompt_checks import (argument_parser, at, count_before, lower_outside_order,  # noqa: E402
-                           read_inputs, report, scaled_record, score_groups, tokens)
+                           model_values, read_inputs, report, scaled_record, score_groups,
+                           tokens)
 from query_groups import query_flags  # noqa: E402
 
-# engine/post/position_check.h's PositionCheckParams.
-DEFAULTS = dict(mismatch_factor=0.1, order_factor=0.3, order_candidate_ratio=0.1)
+DEFAULTS = POSITION_CHECK_DEFAULTS
 _SIDE_WORDS = {"left": "left", "port": "left", "right": "right", "starboard": "right",
                "middle": "center", "center": "center", "centre": "center"}
 _LATERAL = (("on", "the"), ("on", "our"), ("to", "the"), ("to", "our"), ("in", "the"),
@@ -125,7 +128,8 @@ def rescore(record, prompt, width, params, min_score=0.001):
 def main(argv=None):
     a = argument_parser(__doc__, "position check", "three").parse_args(argv)
     inputs = read_inputs(a, "position_check.py")
-    if inputs is None:
+    params = model_values(a, "position_check.py", DEFAULTS, position_check_params)
+    if inputs is None or params is None:
         return 1
     preds, entries, anns = inputs
     widths = {i: ann["image_size"][1] for i, ann in anns.items()}
@@ -138,8 +142,8 @@ def main(argv=None):
     def scores(records):
         return score_groups(entries, records, position_ids, "position")
 
-    checked = run(DEFAULTS)
-    rows = [("off", None, scores(preds)), ("engine", DEFAULTS, scores(checked))]
+    checked = run(params)
+    rows = [("off", None, scores(preds)), ("model" if a.model else "engine", params, scores(checked))]
     if a.sweep:
         for mf, of, ratio in itertools.product((0.03, 0.1, 0.2, 0.3), (0.1, 0.2, 0.3, 0.5, 1.0),
                                                (0.05, 0.1, 0.2)):

@@ -92,8 +92,22 @@ def argument_parser(doc, check, n_values):
     p.add_argument("--predictions", required=True, help=f"the daemon's answers, {check} off")
     p.add_argument("--out", help="write the rescored predictions (engine's values) here")
     p.add_argument("--sweep", action="store_true", help=f"also a grid over the {n_values} values")
+    p.add_argument("--model", help=f"a .safetensors model whose {check} values to use")
     p.add_argument("--json")
     return p
+
+
+def model_values(a, script, defaults, params_of):
+    """The check's values: --model's (params_of(config)) or the engine's defaults; None
+    after printing why when the model cannot be read."""
+    if not a.model:
+        return defaults
+    from potamoi_ref.safetensors_io import load_safetensors  # imports torch: only for --model
+    try:
+        return params_of(json.loads(load_safetensors(a.model, as_torch=False)[1]["config"]))
+    except (OSError, ValueError, KeyError) as e:
+        print(f"{script}: --model {a.model}: {e}", file=sys.stderr)
+        return None
 
 
 def read_inputs(a, script):

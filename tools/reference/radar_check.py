@@ -16,7 +16,6 @@ daemon's own (AP50 within 0.05 when they agree).
 """
 
 import itertools
-import json
 import os
 import sys
 
@@ -24,8 +23,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref.config import RADAR_CHECK_DEFAULTS as DEFAULTS, radar_check_params  # noqa: E402
 from prompt_checks import (argument_parser, at as _at, before as _before, count_before,  # noqa: E402
-                           is_num as _is_num, lower_outside_order, read_inputs, report,
-                           scaled_record, score_groups, tokens as _tokens)
+                           is_num as _is_num, lower_outside_order, model_values, read_inputs,
+                           report, scaled_record, score_groups, tokens as _tokens)
 from query_groups import query_flags  # noqa: E402
 
 _UNITS = {"m": 1, "meter": 1, "meters": 1, "metre": 1, "metres": 1, "km": 1000,
@@ -155,27 +154,13 @@ def rescore(record, prompt, params, min_score=0.001):
     return scaled_record(record, factors(c, targets, **params), min_score)
 
 
-def _model_config(path):
-    """The config of an exported .safetensors model."""
-    from potamoi_ref.safetensors_io import load_safetensors  # imports torch: only for --model
-    return json.loads(load_safetensors(path, as_torch=False)[1]["config"])
-
-
 def main(argv=None):
-    p = argument_parser(__doc__, "radar check", "four")
-    p.add_argument("--model", help="a .safetensors model whose radar check values to use")
-    a = p.parse_args(argv)
+    a = argument_parser(__doc__, "radar check", "four").parse_args(argv)
     inputs = read_inputs(a, "radar_check.py")
-    if inputs is None:
+    params = model_values(a, "radar_check.py", DEFAULTS, radar_check_params)
+    if inputs is None or params is None:
         return 1
     preds, entries, anns = inputs
-    params = DEFAULTS
-    if a.model:
-        try:
-            params = radar_check_params(_model_config(a.model))
-        except (OSError, ValueError, KeyError) as e:
-            print(f"radar_check.py: --model {a.model}: {e}", file=sys.stderr)
-            return 1
     radar_ids = {i for i, ann in anns.items() if query_flags(ann.get("query"))["radar_dependent"]}
 
     def run(params):

@@ -100,6 +100,10 @@ OPTIONAL = {
         "radar_velocity_tolerance_mps": "float",
         "radar_order_factor": "float",
         "radar_order_candidate_ratio": "float",
+        # Its position check (engine/post/position_check.h).
+        "position_mismatch_factor": "float",
+        "position_order_factor": "float",
+        "position_order_candidate_ratio": "float",
     },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
@@ -112,6 +116,9 @@ ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
 # engine/post/radar_check.h's RadarCheckParams defaults, under their config names.
 RADAR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "velocity_tolerance_mps": 0.3,
                         "order_factor": 0.3, "order_candidate_ratio": 0.1}
+# engine/post/position_check.h's PositionCheckParams defaults, likewise.
+POSITION_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "order_factor": 0.3,
+                           "order_candidate_ratio": 0.1}
 
 
 def arw_scaled_softmax(cfg):
@@ -139,6 +146,13 @@ def radar_check_params(cfg):
     radar_check.factors() takes them."""
     rec = cfg["rec_head"]
     return {k: float(rec.get("radar_" + k, v)) for k, v in RADAR_CHECK_DEFAULTS.items()}
+
+
+def position_check_params(cfg):
+    """The position check's values of a model (config rec_head.position_*, else the
+    defaults), as position_check.factors() takes them."""
+    rec = cfg["rec_head"]
+    return {k: float(rec.get("position_" + k, v)) for k, v in POSITION_CHECK_DEFAULTS.items()}
 
 
 class ConfigError(ValueError):
@@ -211,13 +225,13 @@ def _check_consistency(c):
         need(ie["dims"][i + 1] % hh == 0, f"mhsca.heads[{i}] must divide image_encoder.dims[{i + 1}]")
     need(0 < nms_iou_threshold(c) <= 1, "config key 'rec_head.nms_iou_threshold' must be in (0, 1]")
     need(0 < score_threshold(c) < 1, "config key 'rec_head.score_threshold' must be in (0, 1)")
-    rc = radar_check_params(c)
-    for key in ("mismatch_factor", "order_factor"):
-        need(0 < rc[key] <= 1, f"config key 'rec_head.radar_{key}' must be in (0, 1]")
-    need(0 <= rc["velocity_tolerance_mps"] <= 100,
+    for prefix, values in (("radar_", radar_check_params(c)), ("position_", position_check_params(c))):
+        for key in ("mismatch_factor", "order_factor"):
+            need(0 < values[key] <= 1, f"config key 'rec_head.{prefix}{key}' must be in (0, 1]")
+        need(0 <= values["order_candidate_ratio"] <= 1,
+             f"config key 'rec_head.{prefix}order_candidate_ratio' must be in [0, 1]")
+    need(0 <= radar_check_params(c)["velocity_tolerance_mps"] <= 100,
          "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]")
-    need(0 <= rc["order_candidate_ratio"] <= 1,
-         "config key 'rec_head.radar_order_candidate_ratio' must be in [0, 1]")
     rh = c["res_head"]
     t = mask_threshold(c)
     need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")

@@ -108,6 +108,19 @@ class ConfigTest(unittest.TestCase):
             with self.assertRaisesRegex(ConfigError, key):
                 validate_config(d)
 
+    def test_optional_position_check_values(self):
+        from potamoi_ref.config import POSITION_CHECK_DEFAULTS, position_check_params
+        c = load_config("tiny")
+        self.assertEqual(position_check_params(c), POSITION_CHECK_DEFAULTS)
+        c["rec_head"]["position_mismatch_factor"] = 0.5
+        self.assertEqual(position_check_params(validate_config(c))["mismatch_factor"], 0.5)
+        for key, bad in (("position_mismatch_factor", 0), ("position_order_factor", 1.5),
+                         ("position_order_candidate_ratio", -1), ("position_order_factor", "1")):
+            d = load_config("tiny")
+            d["rec_head"][key] = bad
+            with self.assertRaisesRegex(ConfigError, key):
+                validate_config(d)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

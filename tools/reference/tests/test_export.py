@@ -139,6 +139,18 @@ class ExportTest(unittest.TestCase):
                     export_cli.main(["--checkpoint", out_s, "--out",
                                      os.path.join(d, "bad3.safetensors"), "--radar-check", bad])
             self.assertFalse(os.path.exists(os.path.join(d, "bad3.safetensors")))
+            out_p = os.path.join(d, "position.safetensors")
+            export_cli.main(["--checkpoint", out_r, "--out", out_p, "--position-check",
+                             "mismatch_factor=0.2", "--radar-check", "mismatch_factor=0.05"])
+            p_rec = json.loads(load_safetensors(out_p)[1]["config"])["rec_head"]
+            self.assertEqual((p_rec["position_mismatch_factor"], p_rec["radar_mismatch_factor"],
+                              p_rec["radar_order_factor"]), (0.2, 0.05, 0.5))
+            self.assertNotIn("position_order_factor", p_rec)
+            for bad in ("velocity_tolerance_mps=0.2", "order_factor=1.5"):
+                with self.assertRaises(SystemExit):
+                    export_cli.main(["--checkpoint", out_s, "--out",
+                                     os.path.join(d, "bad4.safetensors"), "--position-check", bad])
+            self.assertFalse(os.path.exists(os.path.join(d, "bad4.safetensors")))
             self.assertEqual(s_cfg["rec_head"]["nms_iou_threshold"], 0.45)
             self.assertEqual(n_cfg["res_head"]["mask_threshold"], 0.3)
             self.assertEqual(sorted(n_tensors), sorted(t_tensors))

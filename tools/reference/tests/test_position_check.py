@@ -6,12 +6,15 @@ import sys
 import tempfile
 import unittest
 
+import numpy as np
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 
 from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
+from potamoi_ref.safetensors_io import save_safetensors  # noqa: E402
 import position_check as P  # noqa: E402
 from test_data import write_tiny_dataset  # noqa: E402
 
@@ -92,6 +95,18 @@ class MainTest(unittest.TestCase):
             self.assertEqual(len(M.read_predictions(out)), len(records))
             self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions",
                                      os.path.join(tmp, "missing.jsonl")]), 1)
+            # A model file's own values: rows say "model" and carry them.
+            model = os.path.join(tmp, "m.safetensors")
+            cfg = {"rec_head": {"position_order_factor": 0.5}}
+            save_safetensors(model, {"w": np.zeros(2, np.float32)}, {"config": json.dumps(cfg)})
+            self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions", path,
+                                     "--model", model, "--json", js]), 0)
+            with open(js) as f:
+                row = json.load(f)[1]
+            self.assertEqual((row["name"], row["params"]["order_factor"],
+                              row["params"]["mismatch_factor"]), ("model", 0.5, 0.1))
+            self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions", path,
+                                     "--model", path]), 1)  # not a model file
 
 
 if __name__ == "__main__":
