@@ -6,17 +6,13 @@ import sys
 import tempfile
 import unittest
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 
-from potamoi_ref import data as D  # noqa: E402
 from potamoi_ref import metrics as M  # noqa: E402
-from potamoi_ref.safetensors_io import save_safetensors  # noqa: E402
 import position_check as P  # noqa: E402
-from test_data import write_tiny_dataset  # noqa: E402
+from check_mirror_cases import exact_answers, expect_model_values  # noqa: E402
 
 PHRASES = os.path.join(HERE, "..", "..", "..", "tests", "engine", "position_check_phrases.json")
 
@@ -77,14 +73,8 @@ class FactorsTest(unittest.TestCase):
 class MainTest(unittest.TestCase):
     def test_scores_a_predictions_file_and_writes_the_rescored_one(self):
         with tempfile.TemporaryDirectory() as tmp:
-            write_tiny_dataset(tmp, n_train=4, n_val=1)
-            records = []
-            for sid in D.read_split(tmp, "train"):
-                gt = D.gt_boxes(D.read_annotation(tmp, sid)).tolist()
-                records.append({"id": sid, "targets": [{"box": b, "score": 0.5} for b in gt],
-                                "mask": None})
-            path, out, js = (os.path.join(tmp, n) for n in ("p.jsonl", "o.jsonl", "r.json"))
-            M.write_predictions(path, records)
+            path, records = exact_answers(tmp)
+            out, js = os.path.join(tmp, "o.jsonl"), os.path.join(tmp, "r.json")
             self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions", path,
                                      "--out", out, "--json", js, "--sweep"]), 0)
             with open(js) as f:
@@ -95,18 +85,8 @@ class MainTest(unittest.TestCase):
             self.assertEqual(len(M.read_predictions(out)), len(records))
             self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions",
                                      os.path.join(tmp, "missing.jsonl")]), 1)
-            # A model file's own values: rows say "model" and carry them.
-            model = os.path.join(tmp, "m.safetensors")
-            cfg = {"rec_head": {"position_order_factor": 0.5}}
-            save_safetensors(model, {"w": np.zeros(2, np.float32)}, {"config": json.dumps(cfg)})
-            self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions", path,
-                                     "--model", model, "--json", js]), 0)
-            with open(js) as f:
-                row = json.load(f)[1]
-            self.assertEqual((row["name"], row["params"]["order_factor"],
-                              row["params"]["mismatch_factor"]), ("model", 0.5, 0.1))
-            self.assertEqual(P.main(["--data", tmp, "--split", "train", "--predictions", path,
-                                     "--model", path]), 1)  # not a model file
+            expect_model_values(self, P.main, tmp, path, "position_order_factor", "order_factor",
+                                0.5, 0.1)
 
 
 if __name__ == "__main__":
