@@ -91,6 +91,8 @@ ImageSide ParseSide(const PromptTokens& t) {
     if (side == ImageSide::kNone) continue;
     const size_t start = PhraseStart(t, i, lateral);
     if (start == std::string::npos || WordsBefore(t, start, {"not"})) continue;
+    // "farthest to the left" is an order (ParseOrder), not the left third.
+    if (WordsBefore(t, start, {"farthest"}) || WordsBefore(t, start, {"furthest"})) continue;
     if (AboutTheFrame(t, i + 1) && !add(side)) return ImageSide::kNone;
   }
   return found;
@@ -103,6 +105,11 @@ void ParseOrder(const PromptTokens& t, PositionConstraints* c) {
     if (w == "leftmost" || (w == "left" && WordIs(t, i + 1, "most"))) order = SideOrder::kLeftmost;
     if (w == "rightmost" || (w == "right" && WordIs(t, i + 1, "most")))
       order = SideOrder::kRightmost;
+    if (w == "farthest" || w == "furthest") {  // "the furthest left", "farthest to the right"
+      const size_t side = WordsAt(t, i + 1, {"to", "the"}) ? i + 3 : i + 1;
+      if (WordIs(t, side, "left")) order = SideOrder::kLeftmost;
+      if (WordIs(t, side, "right")) order = SideOrder::kRightmost;
+    }
     if (order == SideOrder::kNone) continue;
     c->order = order;
     const int count = i > 0 ? CountWord(t[i - 1]) : 0;

@@ -17,7 +17,8 @@
 // "on the right ahead of us" is the right); not right after "not", and not when "of"
 // follows and names something other than the view or us ("to the left of the bridge" is
 // relative to the bridge); regions that disagree cancel. Order: leftmost / rightmost
-// ("left-most"), with a count ("the two leftmost").
+// ("left-most", "the furthest left", "farthest to the right"), with a count ("the two
+// leftmost").
 //
 // The regions are the thirds of the frame's width by the box's centre, the convention of
 // the synthetic WaterVG generator (tools/synth); a real annotation's may differ.

@@ -134,7 +134,10 @@ void ParseOrder(const PromptTokens& t, RadarConstraints* c) {
     }
     if (order == RangeOrder::kNone) continue;
     // "the boat nearest to the bridge" orders by another distance than the radar's.
-    if (WordIs(t, last + 1, "to") || WordIs(t, last + 1, "from")) continue;
+    // "farthest left" is a place in the frame (position_check.h), not a range.
+    if (WordIs(t, last + 1, "to") || WordIs(t, last + 1, "from") || WordIs(t, last + 1, "left") ||
+        WordIs(t, last + 1, "right"))
+      continue;
     c->order = order;
     const int count = first > 0 ? CountWord(t[first - 1]) : 0;
     c->order_count = count > 0 ? count : 1;

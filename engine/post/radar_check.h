@@ -19,7 +19,8 @@
 // or coming our way / coming at us / heading for us / closing in; moving / heading /
 // sailing / going away, receding; stationary / not moving / standing still / at rest /
 // static / motionless / anchored / moored; order: nearest / closest, farthest / furthest /
-// most distant, optionally with a count ("the two nearest"), not "nearest to <something>".
+// most distant, optionally with a count ("the two nearest"), not "nearest to <something>"
+// nor "furthest left" (a place in the frame: position_check.h).
 // Speeds ("faster than 2 m/s", "the fastest") and crossing are parsed as nothing: one radial
 // velocity cannot check them.
 #pragma once

@@ -85,6 +85,8 @@ def parse(prompt):
                 add("center")
         elif isinstance(w, str) and w in _SIDE_WORDS:
             start = _phrase_start(t, i)
+            if (start is not None and start > 0 and t[start - 1] in ("farthest", "furthest")):
+                continue  # "farthest to the left" is an order, not the left third
             if start is not None and not at(t, start - 1, ("not",)) and _about_the_frame(t, i + 1):
                 add(_SIDE_WORDS[w])
     c = {"side": None if side == "conflict" else side, "order": None, "order_count": 1}
@@ -92,6 +94,10 @@ def parse(prompt):
         nxt = t[i + 1] if i + 1 < len(t) else None
         order = ("leftmost" if w == "leftmost" or (w == "left" and nxt == "most") else
                  "rightmost" if w == "rightmost" or (w == "right" and nxt == "most") else None)
+        if w in ("farthest", "furthest"):  # "the furthest left", "farthest to the right"
+            side = i + 3 if at(t, i + 1, ("to", "the")) else i + 1
+            if side < len(t) and t[side] in ("left", "right"):
+                order = t[side] + "most"
         if order:
             c["order"], c["order_count"] = order, count_before(t, i) or 1
             break

@@ -111,7 +111,7 @@ def _order(t):
             order = "farthest"
         elif w == "most" and _at(t, i + 1, ("distant",)):
             order, last = "farthest", i + 1
-        if order is None or (last + 1 < len(t) and t[last + 1] in ("to", "from")):
+        if order is None or (last + 1 < len(t) and t[last + 1] in ("to", "from", "left", "right")):
             continue
         return order, count_before(t, i) or 1
     return None, 1

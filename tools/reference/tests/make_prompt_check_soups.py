@@ -32,7 +32,8 @@ RADAR_WORDS = ("within less than closer nearer no not more farther further under
 # Whole phrases as well as words: a region needs three words in a row.
 POSITION_WORDS = ("on to in the our left right middle center centre straight dead directly "
                   "ahead of view image frame bridge side part half hand not leftmost rightmost "
-                  "most two three 4 boat buoy us me far port starboard off bow beam , . ! ? -"
+                  "most two three 4 boat buoy us me far port starboard off bow beam furthest "
+                  "farthest , . ! ? -"
                   ).split() + [
     "on the left", "on our right", "to the left", "to our right", "in the right", "in the middle",
     "in the centre", "straight ahead", "dead ahead", "of the view", "of the bridge", "of our view",
