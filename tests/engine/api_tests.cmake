@@ -25,6 +25,8 @@ potamoi_cc_test(NAME post_radar_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/radar_
   DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
   ENV "POTAMOI_RADAR_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/radar_check_phrases.json"
       "POTAMOI_RADAR_CHECK_SOUP=${CMAKE_CURRENT_LIST_DIR}/radar_check_soup.json")
+potamoi_cc_test(NAME post_prompt_words_test SRCS ${CMAKE_CURRENT_LIST_DIR}/prompt_words_test.cc
+  DEPS potamoi::engine_post LABELS engine)
 potamoi_cc_test(NAME post_position_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/position_check_test.cc
   DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
   ENV "POTAMOI_POSITION_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/position_check_phrases.json"
