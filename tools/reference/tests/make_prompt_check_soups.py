@@ -49,33 +49,29 @@ def soup(rng, words, number_share):
     return text.upper() if rng.random() < 0.1 else text
 
 
-def radar_cases(n=300, seed=0):
+def cases(parse, words, number_share, seed, keys, n=300):
+    """n soup prompts and what `parse` reads from each: its `keys` that are present and
+    not None, and order_count when it is not 1."""
     rng = random.Random(seed)
     out = []
     for _ in range(n):
-        prompt = soup(rng, RADAR_WORDS, 0.2)
-        c = R.parse(prompt)
+        prompt = soup(rng, words, number_share)
+        c = parse(prompt)
         e = {"prompt": prompt}
-        e.update({k: c[k] for k in ("max_range_m", "min_range_m") if k in c})
-        e.update({k: c[k] for k in ("motion", "order") if c[k] is not None})
+        e.update({k: c[k] for k in keys if c.get(k) is not None})
         if c["order_count"] != 1:
             e["order_count"] = c["order_count"]
         out.append(e)
     return out
 
 
-def position_cases(n=300, seed=1):
-    rng = random.Random(seed)
-    out = []
-    for _ in range(n):
-        prompt = soup(rng, POSITION_WORDS, 0.05)
-        c = P.parse(prompt)
-        e = {"prompt": prompt}
-        e.update({k: c[k] for k in ("side", "order") if c[k] is not None})
-        if c["order_count"] != 1:
-            e["order_count"] = c["order_count"]
-        out.append(e)
-    return out
+def radar_cases():
+    return cases(R.parse, RADAR_WORDS, 0.2, 0,
+                 ("max_range_m", "min_range_m", "motion", "order"))
+
+
+def position_cases():
+    return cases(P.parse, POSITION_WORDS, 0.05, 1, ("side", "order"))
 
 
 def documents():
