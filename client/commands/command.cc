@@ -99,6 +99,10 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
                   "check targets' place in the frame against the prompt's \"on the left\", "
                   "\"leftmost\"...: on (default) or off")
       ->check(CLI::IsMember({"on", "off"}));
+  app->add_option("--color-check", flags->color_check,
+                  "check targets' pixels against the colour the prompt names: on (default) or "
+                  "off")
+      ->check(CLI::IsMember({"on", "off"}));
 }
 
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
@@ -118,6 +122,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
   o.set_radar_check(flags.radar_check == "off" ? v1::RADAR_CHECK_OFF : v1::RADAR_CHECK_ON);
   o.set_position_check(flags.position_check == "off" ? v1::POSITION_CHECK_OFF
                                                      : v1::POSITION_CHECK_ON);
+  o.set_color_check(flags.color_check == "off" ? v1::COLOR_CHECK_OFF : v1::COLOR_CHECK_ON);
   return o;
 }
 

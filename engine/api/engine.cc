@@ -14,6 +14,7 @@
 #include "engine/base/thread_pool.h"
 #include "engine/model/model.h"
 #include "engine/post/box_decode.h"
+#include "engine/post/color_check.h"
 #include "engine/post/mask_decode.h"
 #include "engine/post/position_check.h"
 #include "engine/post/radar_check.h"
@@ -108,6 +109,7 @@ class EngineImpl {
   std::vector<post::RadarReturn> radar_returns_;
   std::vector<post::RadarAnswer> radar_answers_;
   std::vector<post::PositionAnswer> position_answers_;
+  std::vector<post::ColorAnswer> color_answers_;
   double last_text_ms_ = 0, last_post_ms_ = 0;
   bool has_run_ = false;
 };
@@ -184,6 +186,10 @@ absl::StatusOr<PreparedSample> EngineImpl::Prepare(const GroundInput& input) con
     s.original_height = rgb.rows;
     s.image.resize(sample_floats_);
     st.normalizer->Run(rgb, g, &resized, s.image.data());
+    // The colour check reads the frame as the model sees it (resized, unpadded), so its
+    // cost does not grow with the camera's resolution.
+    if (const post::ColorName c = post::ParseColor(s.prompt); c != post::ColorName::kNone)
+      s.color_map = post::MapColor(resized.empty() ? rgb : resized, c, g.scale_x, g.scale_y);
     if (!model_->vision_only() || !input.points.empty()) {
       pre::RvpResult radar;
       if (!input.points.empty()) {
@@ -223,6 +229,13 @@ absl::Status EngineImpl::CheckSample(const PreparedSample& s, size_t i) const {
   }
   if (s.original_width <= 0 || s.original_height <= 0) {
     return bad(absl::StrCat("original size ", s.original_width, "x", s.original_height));
+  }
+  const post::ColorMap& m = s.color_map;
+  if (m.width < 0 || m.height < 0 ||
+      m.hits.size() != static_cast<size_t>(m.width) * static_cast<size_t>(m.height) ||
+      (!m.empty() &&
+       !(m.scale_x > 0 && m.scale_y > 0 && std::isfinite(m.scale_x) && std::isfinite(m.scale_y)))) {
+    return bad("color_map: its size or scale does not match its pixels");
   }
   return absl::OkStatus();
 }
@@ -304,14 +317,15 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
-  if ((o.radar_check && has_radar) || (o.position_check && !r->targets.empty()))
+  if ((o.radar_check && has_radar) ||
+      ((o.position_check || (o.color_check && !s.color_map.empty())) && !r->targets.empty()))
     ApplyPromptChecks(s, o, has_radar, min_score, r);
 }
 
 namespace {
 
-// One check's verdicts on the targets, in their order: scores scaled, its two flags set.
-// Returns how many it lowered.
+// One check's verdicts on the targets, in their order: scores scaled, its flags set
+// (outside_order may be null for a check without an order). Returns how many it lowered.
 int ApplyVerdicts(const std::vector<post::CheckVerdict>& verdicts, bool GroundedTarget::*mismatch,
                   bool GroundedTarget::*outside_order, std::vector<GroundedTarget>* targets) {
   int lowered = 0;
@@ -319,7 +333,7 @@ int ApplyVerdicts(const std::vector<post::CheckVerdict>& verdicts, bool Grounded
     GroundedTarget& t = (*targets)[i];
     t.score *= verdicts[i].factor;
     t.*mismatch = verdicts[i].mismatch;
-    t.*outside_order = verdicts[i].outside_order;
+    if (outside_order != nullptr) t.*outside_order = verdicts[i].outside_order;
     lowered += verdicts[i].factor < 1;
   }
   return lowered;
@@ -328,12 +342,13 @@ int ApplyVerdicts(const std::vector<post::CheckVerdict>& verdicts, bool Grounded
 }  // namespace
 
 // Scores scaled by the radar check's verdicts, then by the position check's (whose order
-// candidates are chosen on the scores the radar check left), re-sorted (stable: the
-// network's order among equals) and cut at the score threshold again.
+// candidates are chosen on the scores the radar check left), then by the colour check's
+// (likewise), re-sorted (stable: the network's order among equals) and cut at the score
+// threshold again.
 void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o, bool has_radar,
                                    float min_score, GroundOutput* r) {
   std::vector<GroundedTarget>& targets = r->targets;
-  int radar_lowered = 0, position_lowered = 0;
+  int radar_lowered = 0, position_lowered = 0, color_lowered = 0;
   if (o.radar_check && has_radar) {
     if (const post::RadarConstraints c = post::ParseRadarConstraints(s.prompt); !c.empty()) {
       radar_answers_.clear();
@@ -355,9 +370,17 @@ void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o,
           &GroundedTarget::position_mismatch, &GroundedTarget::position_outside_order, &targets);
     }
   }
+  if (o.color_check && !s.color_map.empty()) {
+    color_answers_.clear();
+    for (const GroundedTarget& t : targets) color_answers_.push_back({t.score, t.box});
+    color_lowered =
+        ApplyVerdicts(post::CheckColors(s.color_map, color_answers_, model_->cfg().rec.color_check),
+                      &GroundedTarget::color_mismatch, nullptr, &targets);
+  }
   r->radar_check_lowered += radar_lowered;
   r->position_check_lowered += position_lowered;
-  if (radar_lowered + position_lowered == 0) return;
+  r->color_check_lowered += color_lowered;
+  if (radar_lowered + position_lowered + color_lowered == 0) return;
   std::stable_sort(
       targets.begin(), targets.end(),
       [](const GroundedTarget& a, const GroundedTarget& b) { return a.score > b.score; });

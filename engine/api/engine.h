@@ -20,6 +20,7 @@
 
 #include "absl/status/statusor.h"
 #include "data/rle.h"
+#include "engine/post/color_check.h"
 
 namespace potamoi::engine {
 
@@ -83,6 +84,9 @@ struct RunOptions {
   // Check each target's box against the prompt's "on the left / right / in the middle"
   // and leftmost / rightmost (engine/post/position_check.h), after the radar check.
   bool position_check = true;
+  // Check each target's pixels against the colour the prompt names ("the red boat") and
+  // lower the scores of those in another colour (engine/post/color_check.h), last.
+  bool color_check = true;
 };
 
 // Longest image side accepted, whatever the pixel cap: masks are decoded back at the
@@ -115,6 +119,9 @@ struct PreparedSample {
   };
   std::vector<ProjectedPoint> projected_points;
   int points_dropped = 0;
+  // The frame's pixels of the prompt's colour, when it names one (the colour check);
+  // empty otherwise.
+  post::ColorMap color_map;
   double preprocess_ms = 0;
 };
 
@@ -132,6 +139,9 @@ struct GroundedTarget {
   // The position check lowered it (RunOptions::position_check): its box is outside the
   // third of the frame the prompt names, or not among the k leftmost / rightmost.
   bool position_mismatch = false, position_outside_order = false;
+  // The colour check lowered it (RunOptions::color_check): its pixels are of another
+  // colour than the prompt names.
+  bool color_mismatch = false;
   data::RleMask mask;  // only with MaskMode::kPerTarget
 };
 
@@ -143,6 +153,7 @@ struct GroundOutput {
   // Targets whose score the radar check lowered, those it then cut at the threshold too.
   int radar_check_lowered = 0;
   int position_check_lowered = 0;  // the same for the position check
+  int color_check_lowered = 0;     // and for the colour check
   double preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0;
 };
 

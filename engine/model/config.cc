@@ -320,6 +320,15 @@ absl::Status CheckConsistency(const ModelConfig& c) {
   POTAMOI_RETURN_IF_ERROR(
       Need(pc.order_candidate_ratio >= 0 && pc.order_candidate_ratio <= 1,
            "config key 'rec_head.position_order_candidate_ratio' must be in [0, 1]"));
+  const post::ColorCheckParams& cc = c.rec.color_check;
+  POTAMOI_RETURN_IF_ERROR(Need(cc.mismatch_factor > 0 && cc.mismatch_factor <= 1,
+                               "config key 'rec_head.color_mismatch_factor' must be in (0, 1]"));
+  for (const auto& [key, value] :
+       {std::pair{"color_share_ratio", cc.share_ratio}, std::pair{"color_min_share", cc.min_share},
+        std::pair{"color_candidate_ratio", cc.candidate_ratio}}) {
+    POTAMOI_RETURN_IF_ERROR(Need(value >= 0 && value <= 1, std::string("config key 'rec_head.") +
+                                                               key + "' must be in [0, 1]"));
+  }
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
@@ -413,6 +422,11 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("position_order_factor", &pc.order_factor));
     POTAMOI_RETURN_IF_ERROR(
         o.OptionalFloat("position_order_candidate_ratio", &pc.order_candidate_ratio));
+    post::ColorCheckParams& cc = c.rec.color_check;
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_mismatch_factor", &cc.mismatch_factor));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_share_ratio", &cc.share_ratio));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_min_share", &cc.min_share));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_candidate_ratio", &cc.candidate_ratio));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   {

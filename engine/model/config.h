@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "engine/post/color_check.h"
 #include "engine/post/position_check.h"
 #include "engine/post/radar_check.h"
 #include "nlohmann/json.hpp"
@@ -78,6 +79,10 @@ struct RecHeadConfig {
   // position_mismatch_factor, position_order_factor, position_order_candidate_ratio;
   // chosen with tools/reference/position_check.py --sweep).
   post::PositionCheckParams position_check;
+  // The colour check's (engine/post/color_check.h), likewise (rec_head.color_mismatch_factor,
+  // color_share_ratio, color_min_share, color_candidate_ratio; chosen with
+  // tools/reference/color_check.py --sweep).
+  post::ColorCheckParams color_check;
 };
 
 struct ResHeadConfig {

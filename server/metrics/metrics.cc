@@ -126,6 +126,10 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                                        "Targets whose score the position check lowered: their "
                                        "box lay outside the third of the frame the prompt "
                                        "named, or outside its leftmost / rightmost order.");
+  color_check_lowered_ = NewCounter(r, "potamoi_color_check_lowered_targets_total",
+                                    "Targets whose score the colour check lowered: their "
+                                    "box held clearly less of the colour the prompt named "
+                                    "than the best candidates'.");
   model_macs_per_sample_ = NewGauge(r, "potamoi_model_macs_per_sample",
                                     "Multiply-accumulates per sample of the loaded model.");
   model_parameters_ = NewGauge(r, "potamoi_model_parameters", "Parameters of the loaded model.");

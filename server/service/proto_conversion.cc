@@ -291,6 +291,10 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
                          "options.position_check", "POSITION_CHECK", &r.position_check);
       !s.ok())
     return s;
+  if (auto s = ReadOnOff(o.color_check(), v1::COLOR_CHECK_ON, v1::COLOR_CHECK_OFF,
+                         "options.color_check", "COLOR_CHECK", &r.color_check);
+      !s.ok())
+    return s;
   return r;
 }
 
@@ -320,6 +324,7 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
     target->set_radar_outside_order(g.radar_outside_order);
     target->set_position_mismatch(g.position_mismatch);
     target->set_position_outside_order(g.position_outside_order);
+    target->set_color_mismatch(g.color_mismatch);
     if (g.radar_point_count > 0) {
       target->set_range_m(g.range_m);
       target->set_radial_velocity_mps(g.radial_velocity_mps);

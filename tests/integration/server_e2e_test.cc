@@ -162,6 +162,9 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        [](auto& r) { r.mutable_options()->set_position_check(static_cast<v1::PositionCheck>(3)); },
        "options.position_check: unknown value 3 (expected POSITION_CHECK_ON or "
        "POSITION_CHECK_OFF)"},
+      {"unknown color check",
+       [](auto& r) { r.mutable_options()->set_color_check(static_cast<v1::ColorCheck>(3)); },
+       "options.color_check: unknown value 3 (expected COLOR_CHECK_ON or COLOR_CHECK_OFF)"},
   };
   for (const Case& c : cases) {
     v1::GroundRequest req = RawRequest();
