@@ -12,6 +12,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
 #include "tests/engine/api_test_util.h"
 #include "tests/engine/model_rewrite.h"
 
@@ -54,6 +55,25 @@ class ApiBadInput : public ::testing::Test {
     in.prompt = "the red buoy on the left";
     return in;
   }
+  // A 192 x 108 frame of grey water with a red block on the left and a blue one on the
+  // right, for the colour check.
+  GroundInput RedAndBlue(uint8_t gain = 255) {
+    frame_.assign(size_t{192} * 108 * 3, 0);
+    for (int y = 0; y < 108; ++y) {
+      for (int x = 0; x < 192; ++x) {
+        const bool red = x >= 10 && x < 70 && y >= 30 && y < 80;
+        const bool blue = x >= 120 && x < 180 && y >= 30 && y < 80;
+        const std::array<int, 3> c = red    ? std::array{200, 40, 40}
+                                     : blue ? std::array{30, 85, 170}
+                                            : std::array{110, 120, 125};
+        for (int k = 0; k < 3; ++k) frame_[(size_t{192} * y + x) * 3 + k] = c[k] * gain / 255;
+      }
+    }
+    GroundInput in = Good();
+    in.image = {PixelFormat::kRgb8, frame_, 192, 108};
+    in.prompt = "the red boat";
+    return in;
+  }
   absl::StatusCode PrepareCode(const GroundInput& in) {
     return engine_->Prepare(in).status().code();
   }
@@ -63,6 +83,7 @@ class ApiBadInput : public ::testing::Test {
   std::shared_ptr<const Model> model_;
   std::unique_ptr<Engine> engine_;
   std::vector<RadarPoint> points_ = {{20, 1, 0.5f, 1, 10, -1}, {30, -2, 0, -1, 12, -1}};
+  std::vector<uint8_t> frame_;
 };
 
 TEST_F(ApiBadInput, GoodInputRuns) {
@@ -117,7 +138,7 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   in.prompt = "the red buoy within 5 meters";
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok()) << s.status();
-  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .color_check = false};
   auto checked = engine_->Run({&*s, 1}, o);
   o.radar_check = false;
   auto unchecked = engine_->Run({&*s, 1}, o);
@@ -191,7 +212,10 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   GroundInput in = Good();  // "the red buoy on the left"
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok()) << s.status();
-  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .radar_check = false};
+  RunOptions o{.score_threshold = 1e-4f,
+               .mask_mode = MaskMode::kNone,
+               .radar_check = false,
+               .color_check = false};
   auto checked = engine_->Run({&*s, 1}, o);
   o.position_check = false;
   auto unchecked = engine_->Run({&*s, 1}, o);
@@ -260,8 +284,77 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   EXPECT_GT(lowered, 0) << "one candidate only: the test checks nothing";
 }
 
-// A model file may carry its own radar and position check values (rec_head.radar_*,
-// position_*, as export.py --radar-check / --position-check write them); out-of-range
+// "the red boat": the targets whose boxes hold clearly less red than the best candidates'
+// get a tenth of their score, as post::CheckColors judges them on the frame resized to the
+// model's input (the wiring is tested here, the rule in color_check_test); a prompt that
+// names no colour, or a frame too dark for colours, lowers nothing.
+TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
+  GroundInput in = RedAndBlue();
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  const post::ColorMap& map = s->color_map;
+  ASSERT_FALSE(map.empty());
+  EXPECT_DOUBLE_EQ(map.scale_x, map.width / 192.0);
+  EXPECT_DOUBLE_EQ(map.scale_y, map.height / 108.0);
+  cv::Mat frame(108, 192, CV_8UC3, frame_.data()), content;
+  cv::resize(frame, content, cv::Size(map.width, map.height), 0, 0, cv::INTER_LINEAR);
+  EXPECT_EQ(post::MapColor(content, post::ColorName::kRed, map.scale_x, map.scale_y).hits,
+            map.hits);
+
+  RunOptions o{.score_threshold = 1e-4f,
+               .mask_mode = MaskMode::kNone,
+               .radar_check = false,
+               .position_check = false};
+  auto checked = engine_->Run({&*s, 1}, o);
+  o.color_check = false;
+  auto unchecked = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(checked.ok() && unchecked.ok());
+  std::vector<post::ColorAnswer> answers;
+  for (const GroundedTarget& t : (*unchecked)[0].targets) answers.push_back({t.score, t.box});
+  const std::vector<post::ColorVerdict> verdicts = post::CheckColors(map, answers);
+  std::vector<GroundedTarget> expected;
+  int lowered = 0;
+  for (size_t i = 0; i < answers.size(); ++i) {
+    GroundedTarget t = (*unchecked)[0].targets[i];
+    EXPECT_FALSE(t.color_mismatch);
+    t.color_mismatch = verdicts[i].mismatch;
+    lowered += t.color_mismatch;
+    t.score *= verdicts[i].factor;
+    if (t.score > o.score_threshold) expected.push_back(t);
+  }
+  std::stable_sort(expected.begin(), expected.end(),
+                   [](const auto& x, const auto& y) { return x.score > y.score; });
+  const auto& after = (*checked)[0].targets;
+  ASSERT_EQ(after.size(), expected.size());
+  for (size_t i = 0; i < after.size(); ++i) {
+    EXPECT_EQ(after[i].box, expected[i].box) << i;
+    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
+    EXPECT_EQ(after[i].color_mismatch, expected[i].color_mismatch) << i;
+  }
+  EXPECT_GT(lowered, 0) << "no target lowered: the test checks nothing";
+  EXPECT_LT(lowered, static_cast<int>(answers.size())) << "every target lowered";
+  EXPECT_EQ((*checked)[0].color_check_lowered, lowered);
+  EXPECT_EQ((*unchecked)[0].color_check_lowered, 0);
+
+  in.prompt = "the boat";
+  auto plain = engine_->Prepare(in);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_TRUE(plain->color_map.empty());
+  auto dark = engine_->Prepare(RedAndBlue(/*gain=*/40));
+  ASSERT_TRUE(dark.ok());
+  o.color_check = true;
+  auto dark_checked = engine_->Run({&*dark, 1}, o);
+  ASSERT_TRUE(dark_checked.ok());
+  EXPECT_EQ((*dark_checked)[0].color_check_lowered, 0);
+
+  PreparedSample broken = *s;
+  broken.color_map.hits.pop_back();
+  EXPECT_EQ(engine_->Run({&broken, 1}, o).status().code(), kInvalid);
+}
+
+// A model file may carry its own radar, position and colour check values (rec_head.radar_*,
+// position_*, color_*, as export.py --radar-check / --position-check / --color-check write
+// them); out-of-range
 // ones are a load error that names the key.
 TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
   TempDir dir("check_values");
@@ -277,20 +370,23 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
     std::string key, prompt;
     bool RunOptions::*check;
     bool GroundedTarget::*mismatch;
+    bool red_and_blue = false;  // the colour check's frame instead of the fixture's
   };
   for (const Case& c : {Case{"radar_mismatch_factor", "the red buoy within 5 meters",
                              &RunOptions::radar_check, &GroundedTarget::radar_mismatch},
                         Case{"position_mismatch_factor", "the red buoy on the left",
-                             &RunOptions::position_check, &GroundedTarget::position_mismatch}}) {
+                             &RunOptions::position_check, &GroundedTarget::position_mismatch},
+                        Case{"color_mismatch_factor", "the red boat", &RunOptions::color_check,
+                             &GroundedTarget::color_mismatch, true}}) {
     auto model = LoadModel(rewrite(c.key, 0.5f), {});
     ASSERT_TRUE(model.ok()) << model.status();
     Engine engine(*model, EngineOptions{.n_threads = 1, .max_batch_size = 1});
-    GroundInput in = Good();
+    GroundInput in = c.red_and_blue ? RedAndBlue() : Good();
     in.prompt = c.prompt;
     auto s = engine.Prepare(in);
     ASSERT_TRUE(s.ok()) << s.status();
     RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
-    o.radar_check = o.position_check = false;
+    o.radar_check = o.position_check = o.color_check = false;
     auto unchecked = engine.Run({&*s, 1}, o);
     o.*c.check = true;
     auto checked = engine.Run({&*s, 1}, o);
@@ -314,7 +410,11 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
                                                   {"radar_order_candidate_ratio", 2.0f},
                                                   {"position_mismatch_factor", 1.5f},
                                                   {"position_order_factor", 0.0f},
-                                                  {"position_order_candidate_ratio", -1.0f}}) {
+                                                  {"position_order_candidate_ratio", -1.0f},
+                                                  {"color_mismatch_factor", 0.0f},
+                                                  {"color_share_ratio", 1.5f},
+                                                  {"color_min_share", -0.5f},
+                                                  {"color_candidate_ratio", 2.0f}}) {
     auto refused = LoadModel(rewrite(name, bad), {});
     EXPECT_EQ(refused.status().code(), kInvalid) << name;
     EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr(name));

@@ -71,6 +71,7 @@ class ApiParity : public ::testing::Test {
     o.mask_mode = MaskMode::kPerTarget;
     o.radar_check = false;  // the reference decodes the network's scores; the checks are ours
     o.position_check = false;
+    o.color_check = false;
     return o;
   }
   static void ExpectMatchesReference(const GroundOutput& out, int b) {

@@ -357,6 +357,48 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   ASSERT_TRUE(scrape.ok());
   EXPECT_GE(MetricValue(scrape->body, "potamoi_position_check_lowered_targets_total"), misplaced);
 
+  // The colour check over the wire: "the red ship" on a grey frame with a red square on
+  // the left and a blue one on the right lowers tenfold, and marks, the boxes that hold
+  // clearly less red than the best candidates; COLOR_CHECK_OFF does not.
+  v1::GroundRequest red = RawRequest(96, 64, "the red ship");
+  std::string& pixels = *red.mutable_image()->mutable_raw()->mutable_pixels();
+  for (int y = 16; y < 48; ++y) {
+    for (int x = 0; x < 96; ++x) {
+      const char* rgb = x >= 8 && x < 40    ? "\xc8\x28\x28"
+                        : x >= 56 && x < 88 ? "\x1e\x55\xaa"
+                                            : nullptr;
+      if (rgb != nullptr) pixels.replace((static_cast<size_t>(y) * 96 + x) * 3, 3, rgb, 3);
+    }
+  }
+  red.mutable_options()->set_score_threshold(0.001f);
+  red.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  const auto ground_red = [&](v1::ColorCheck check) {
+    red.mutable_options()->set_color_check(check);
+    grpc::ClientContext c;
+    v1::GroundResponse r;
+    EXPECT_TRUE(stub->Ground(&c, red, &r).ok());
+    return r;
+  };
+  const v1::GroundResponse colored = ground_red(v1::COLOR_CHECK_UNSPECIFIED);  // on
+  const v1::GroundResponse uncolored = ground_red(v1::COLOR_CHECK_OFF);
+  int other_colour = 0;
+  for (const v1::Target& t : uncolored.targets()) EXPECT_FALSE(t.color_mismatch());
+  for (const v1::Target& t : colored.targets()) {
+    if (!t.color_mismatch()) continue;
+    ++other_colour;
+    const bool found = std::any_of(
+        uncolored.targets().begin(), uncolored.targets().end(), [&](const v1::Target& u) {
+          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
+                 std::abs(u.score() * 0.1f - t.score()) <= 1e-6f * u.score();
+        });
+    EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
+  }
+  EXPECT_GT(other_colour, 0) << "no box judged another colour: the check was not exercised";
+  EXPECT_LT(other_colour, colored.targets_size()) << "every box judged another colour";
+  scrape = HttpGet(d.metrics_port, "/metrics");
+  ASSERT_TRUE(scrape.ok());
+  EXPECT_GE(MetricValue(scrape->body, "potamoi_color_check_lowered_targets_total"), other_colour);
+
   grpc::ClientContext ctx;
   v1::GroundRequest bad = RawRequest();
   bad.mutable_image()->set_encoded("not an image");

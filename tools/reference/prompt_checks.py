@@ -1,7 +1,8 @@
 """What the Python mirrors of the daemon's prompt checks (radar_check.py,
-position_check.py) share, as the engine's checks share engine/post/prompt_words.h and
-check_verdict.h: the prompt's tokens, the order rule, rescoring a prediction record, and
-the command line that scores a check on a validation set."""
+position_check.py, color_check.py) share, as the engine's checks share
+engine/post/prompt_words.h and check_verdict.h: the prompt's tokens, the order rule,
+rescoring a prediction record, and the command line that scores a check on a validation
+set."""
 
 import argparse
 import json
@@ -85,7 +86,7 @@ def score_groups(entries, records, ids, group="group"):
 
 
 def argument_parser(doc, check, n_values):
-    """The options both mirrors take (--data --split --predictions --out --sweep --json)."""
+    """The options every mirror takes (--data --split --predictions --out --sweep --json)."""
     p = argparse.ArgumentParser(description=doc.split("\n")[0])
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="test")

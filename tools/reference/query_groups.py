@@ -13,6 +13,7 @@ Groups:
   camera_only      neither (category, colour, size, image region, left/rightmost, count)
   position         an image region (left / centre / right) or the left/rightmost
                    superlative: what the position check reads
+  color            a colour filter: what the colour check reads
 Metrics as metrics.score_predictions (AP on the group's pooled detections, mIoU on its own
 confusion matrix), in percent, and size_recall.py's per-target tests: located (some box at
 IoU >= 0.5, any score), top_k (one of the prompt's k best boxes), and selected = top_k /
@@ -33,7 +34,7 @@ from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  
 from potamoi_ref import metrics as M  # noqa: E402
 from size_recall import target_hits  # noqa: E402
 
-GROUPS = ("distance", "motion", "radar_dependent", "camera_only", "position")
+GROUPS = ("distance", "motion", "radar_dependent", "camera_only", "position", "color")
 
 
 def query_flags(q):
@@ -43,7 +44,8 @@ def query_flags(q):
     motion = "motion" in q or "min_speed_mps" in q or sup == "fastest"
     return {"distance": dist, "motion": motion, "radar_dependent": dist or motion,
             "camera_only": not (dist or motion),
-            "position": "image_region" in q or sup in ("leftmost", "rightmost")}
+            "position": "image_region" in q or sup in ("leftmost", "rightmost"),
+            "color": "color" in q}
 
 
 def group_ids(root, split):

@@ -104,6 +104,11 @@ OPTIONAL = {
         "position_mismatch_factor": "float",
         "position_order_factor": "float",
         "position_order_candidate_ratio": "float",
+        # Its colour check (engine/post/color_check.h).
+        "color_mismatch_factor": "float",
+        "color_share_ratio": "float",
+        "color_min_share": "float",
+        "color_candidate_ratio": "float",
     },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
@@ -119,6 +124,9 @@ RADAR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "velocity_tolerance_mps": 0.3,
 # engine/post/position_check.h's PositionCheckParams defaults, likewise.
 POSITION_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "order_factor": 0.3,
                            "order_candidate_ratio": 0.1}
+# engine/post/color_check.h's ColorCheckParams defaults, likewise.
+COLOR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "share_ratio": 0.25, "min_share": 0.2,
+                        "candidate_ratio": 0.1}
 
 
 def arw_scaled_softmax(cfg):
@@ -153,6 +161,13 @@ def position_check_params(cfg):
     defaults), as position_check.factors() takes them."""
     rec = cfg["rec_head"]
     return {k: float(rec.get("position_" + k, v)) for k, v in POSITION_CHECK_DEFAULTS.items()}
+
+
+def color_check_params(cfg):
+    """The colour check's values of a model (config rec_head.color_*, else the defaults),
+    as color_check.factors() takes them."""
+    rec = cfg["rec_head"]
+    return {k: float(rec.get("color_" + k, v)) for k, v in COLOR_CHECK_DEFAULTS.items()}
 
 
 class ConfigError(ValueError):
@@ -230,6 +245,10 @@ def _check_consistency(c):
             need(0 < values[key] <= 1, f"config key 'rec_head.{prefix}{key}' must be in (0, 1]")
         need(0 <= values["order_candidate_ratio"] <= 1,
              f"config key 'rec_head.{prefix}order_candidate_ratio' must be in [0, 1]")
+    cc = color_check_params(c)
+    need(0 < cc["mismatch_factor"] <= 1, "config key 'rec_head.color_mismatch_factor' must be in (0, 1]")
+    for key in ("share_ratio", "min_share", "candidate_ratio"):
+        need(0 <= cc[key] <= 1, f"config key 'rec_head.color_{key}' must be in [0, 1]")
     need(0 <= radar_check_params(c)["velocity_tolerance_mps"] <= 100,
          "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]")
     rh = c["res_head"]

@@ -1,6 +1,6 @@
 """What the tests of the prompt checks' Python mirrors (test_radar_check.py,
-test_position_check.py) run alike: a tiny dataset answered exactly, and a mirror's
-command line with --model."""
+test_position_check.py, test_color_check.py) run alike: a tiny dataset answered exactly,
+and a mirror's command line with --model."""
 import json
 import os
 

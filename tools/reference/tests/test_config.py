@@ -121,6 +121,22 @@ class ConfigTest(unittest.TestCase):
             with self.assertRaisesRegex(ConfigError, key):
                 validate_config(d)
 
+    def test_optional_color_check_values(self):
+        from potamoi_ref.config import COLOR_CHECK_DEFAULTS, color_check_params
+        c = load_config("tiny")
+        self.assertEqual(color_check_params(c), COLOR_CHECK_DEFAULTS)  # absent: the engine's
+        for key, good in (("color_mismatch_factor", 1.0), ("color_share_ratio", 0.0),
+                          ("color_min_share", 1.0), ("color_candidate_ratio", 0.3)):
+            d = load_config("tiny")
+            d["rec_head"][key] = good
+            self.assertEqual(color_check_params(validate_config(d))[key[len("color_"):]], good)
+        for key, bad in (("color_mismatch_factor", 0), ("color_share_ratio", 1.5),
+                         ("color_min_share", -1), ("color_candidate_ratio", "1")):
+            d = load_config("tiny")
+            d["rec_head"][key] = bad
+            with self.assertRaisesRegex(ConfigError, key):
+                validate_config(d)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

@@ -151,6 +151,18 @@ class ExportTest(unittest.TestCase):
                     export_cli.main(["--checkpoint", out_s, "--out",
                                      os.path.join(d, "bad4.safetensors"), "--position-check", bad])
             self.assertFalse(os.path.exists(os.path.join(d, "bad4.safetensors")))
+            out_c = os.path.join(d, "color.safetensors")
+            export_cli.main(["--checkpoint", out_p, "--out", out_c, "--color-check",
+                             "share_ratio=0.4", "min_share=0.15"])
+            c_rec = json.loads(load_safetensors(out_c)[1]["config"])["rec_head"]
+            self.assertEqual((c_rec["color_share_ratio"], c_rec["color_min_share"],
+                              c_rec["position_mismatch_factor"]), (0.4, 0.15, 0.2))
+            self.assertNotIn("color_mismatch_factor", c_rec)
+            for bad in ("order_factor=0.5", "share_ratio=1.5", "mismatch_factor=0"):
+                with self.assertRaises(SystemExit):
+                    export_cli.main(["--checkpoint", out_s, "--out",
+                                     os.path.join(d, "bad5.safetensors"), "--color-check", bad])
+            self.assertFalse(os.path.exists(os.path.join(d, "bad5.safetensors")))
             self.assertEqual(s_cfg["rec_head"]["nms_iou_threshold"], 0.45)
             self.assertEqual(n_cfg["res_head"]["mask_threshold"], 0.3)
             self.assertEqual(sorted(n_tensors), sorted(t_tensors))
