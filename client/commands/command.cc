@@ -103,6 +103,10 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
                   "check targets' pixels against the colour the prompt names: on (default) or "
                   "off")
       ->check(CLI::IsMember({"on", "off"}));
+  app->add_option("--count-check", flags->count_check,
+                  "lower the targets after the k best when the prompt names k (\"the boat\": "
+                  "one): on (default) or off")
+      ->check(CLI::IsMember({"on", "off"}));
 }
 
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
@@ -123,6 +127,7 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
   o.set_position_check(flags.position_check == "off" ? v1::POSITION_CHECK_OFF
                                                      : v1::POSITION_CHECK_ON);
   o.set_color_check(flags.color_check == "off" ? v1::COLOR_CHECK_OFF : v1::COLOR_CHECK_ON);
+  o.set_count_check(flags.count_check == "off" ? v1::COUNT_CHECK_OFF : v1::COUNT_CHECK_ON);
   return o;
 }
 

@@ -50,6 +50,7 @@ struct GroundOptionFlags {
   std::string radar_check = "on";     // on | off
   std::string position_check = "on";  // on | off
   std::string color_check = "on";     // on | off
+  std::string count_check = "on";     // on | off
   float mask_threshold = 0;           // 0: the model's
   float nms_iou = 0;
 };

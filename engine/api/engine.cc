@@ -15,6 +15,7 @@
 #include "engine/model/model.h"
 #include "engine/post/box_decode.h"
 #include "engine/post/color_check.h"
+#include "engine/post/count_check.h"
 #include "engine/post/mask_decode.h"
 #include "engine/post/position_check.h"
 #include "engine/post/radar_check.h"
@@ -110,6 +111,7 @@ class EngineImpl {
   std::vector<post::RadarAnswer> radar_answers_;
   std::vector<post::PositionAnswer> position_answers_;
   std::vector<post::ColorAnswer> color_answers_;
+  std::vector<float> count_scores_;
   double last_text_ms_ = 0, last_post_ms_ = 0;
   bool has_run_ = false;
 };
@@ -317,22 +319,20 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
     }
     if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
-  if ((o.radar_check && has_radar) ||
-      ((o.position_check || (o.color_check && !s.color_map.empty())) && !r->targets.empty()))
-    ApplyPromptChecks(s, o, has_radar, min_score, r);
+  if (!r->targets.empty()) ApplyPromptChecks(s, o, has_radar, min_score, r);
 }
 
 namespace {
 
-// One check's verdicts on the targets, in their order: scores scaled, its flags set
-// (outside_order may be null for a check without an order). Returns how many it lowered.
+// One check's verdicts on the targets, in their order: scores scaled, its flags set (a
+// null flag: the check has no such verdict). Returns how many it lowered.
 int ApplyVerdicts(const std::vector<post::CheckVerdict>& verdicts, bool GroundedTarget::*mismatch,
                   bool GroundedTarget::*outside_order, std::vector<GroundedTarget>* targets) {
   int lowered = 0;
   for (size_t i = 0; i < targets->size(); ++i) {
     GroundedTarget& t = (*targets)[i];
     t.score *= verdicts[i].factor;
-    t.*mismatch = verdicts[i].mismatch;
+    if (mismatch != nullptr) t.*mismatch = verdicts[i].mismatch;
     if (outside_order != nullptr) t.*outside_order = verdicts[i].outside_order;
     lowered += verdicts[i].factor < 1;
   }
@@ -343,12 +343,12 @@ int ApplyVerdicts(const std::vector<post::CheckVerdict>& verdicts, bool Grounded
 
 // Scores scaled by the radar check's verdicts, then by the position check's (whose order
 // candidates are chosen on the scores the radar check left), then by the colour check's
-// (likewise), re-sorted (stable: the network's order among equals) and cut at the score
-// threshold again.
+// (likewise), then by the count check's (on the scores all three left), re-sorted (stable:
+// the network's order among equals) and cut at the score threshold again.
 void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o, bool has_radar,
                                    float min_score, GroundOutput* r) {
   std::vector<GroundedTarget>& targets = r->targets;
-  int radar_lowered = 0, position_lowered = 0, color_lowered = 0;
+  int radar_lowered = 0, position_lowered = 0, color_lowered = 0, count_lowered = 0;
   if (o.radar_check && has_radar) {
     if (const post::RadarConstraints c = post::ParseRadarConstraints(s.prompt); !c.empty()) {
       radar_answers_.clear();
@@ -377,10 +377,21 @@ void EngineImpl::ApplyPromptChecks(const PreparedSample& s, const RunOptions& o,
         ApplyVerdicts(post::CheckColors(s.color_map, color_answers_, model_->cfg().rec.color_check),
                       &GroundedTarget::color_mismatch, nullptr, &targets);
   }
+  if (o.count_check) {
+    if (const int k = post::ParseTargetCount(s.prompt);
+        k > 0 && targets.size() > static_cast<size_t>(k)) {
+      count_scores_.clear();
+      for (const GroundedTarget& t : targets) count_scores_.push_back(t.score);
+      count_lowered =
+          ApplyVerdicts(post::CheckCount(k, count_scores_, model_->cfg().rec.count_check), nullptr,
+                        &GroundedTarget::beyond_count, &targets);
+    }
+  }
   r->radar_check_lowered += radar_lowered;
   r->position_check_lowered += position_lowered;
   r->color_check_lowered += color_lowered;
-  if (radar_lowered + position_lowered + color_lowered == 0) return;
+  r->count_check_lowered += count_lowered;
+  if (radar_lowered + position_lowered + color_lowered + count_lowered == 0) return;
   std::stable_sort(
       targets.begin(), targets.end(),
       [](const GroundedTarget& a, const GroundedTarget& b) { return a.score > b.score; });

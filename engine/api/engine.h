@@ -85,8 +85,11 @@ struct RunOptions {
   // and leftmost / rightmost (engine/post/position_check.h), after the radar check.
   bool position_check = true;
   // Check each target's pixels against the colour the prompt names ("the red boat") and
-  // lower the scores of those in another colour (engine/post/color_check.h), last.
+  // lower the scores of those in another colour (engine/post/color_check.h).
   bool color_check = true;
+  // Lower the scores of the targets after the k best when the prompt names k targets
+  // ("the boat": one; "the two nearest buoys": two; engine/post/count_check.h), last.
+  bool count_check = true;
 };
 
 // Longest image side accepted, whatever the pixel cap: masks are decoded back at the
@@ -142,6 +145,9 @@ struct GroundedTarget {
   // The colour check lowered it (RunOptions::color_check): its pixels are of another
   // colour than the prompt names.
   bool color_mismatch = false;
+  // The count check lowered it (RunOptions::count_check): it is not among the k best
+  // targets of a prompt that names k.
+  bool beyond_count = false;
   data::RleMask mask;  // only with MaskMode::kPerTarget
 };
 
@@ -154,6 +160,7 @@ struct GroundOutput {
   int radar_check_lowered = 0;
   int position_check_lowered = 0;  // the same for the position check
   int color_check_lowered = 0;     // and for the colour check
+  int count_check_lowered = 0;     // and for the count check
   double preprocess_ms = 0, inference_ms = 0, postprocess_ms = 0;
 };
 

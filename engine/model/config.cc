@@ -329,6 +329,9 @@ absl::Status CheckConsistency(const ModelConfig& c) {
     POTAMOI_RETURN_IF_ERROR(Need(value >= 0 && value <= 1, std::string("config key 'rec_head.") +
                                                                key + "' must be in [0, 1]"));
   }
+  const float beyond = c.rec.count_check.beyond_factor;
+  POTAMOI_RETURN_IF_ERROR(Need(beyond > 0 && beyond <= 1,
+                               "config key 'rec_head.count_beyond_factor' must be in (0, 1]"));
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
@@ -427,6 +430,8 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_share_ratio", &cc.share_ratio));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_min_share", &cc.min_share));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("color_candidate_ratio", &cc.candidate_ratio));
+    POTAMOI_RETURN_IF_ERROR(
+        o.OptionalFloat("count_beyond_factor", &c.rec.count_check.beyond_factor));
     POTAMOI_RETURN_IF_ERROR(o.Finish());
   }
   {

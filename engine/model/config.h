@@ -12,6 +12,7 @@
 
 #include "absl/status/statusor.h"
 #include "engine/post/color_check.h"
+#include "engine/post/count_check.h"
 #include "engine/post/position_check.h"
 #include "engine/post/radar_check.h"
 #include "nlohmann/json.hpp"
@@ -83,6 +84,9 @@ struct RecHeadConfig {
   // color_share_ratio, color_min_share, color_candidate_ratio; chosen with
   // tools/reference/color_check.py --sweep).
   post::ColorCheckParams color_check;
+  // The count check's (engine/post/count_check.h), likewise (rec_head.count_beyond_factor;
+  // chosen with tools/reference/count_check.py --sweep).
+  post::CountCheckParams count_check;
 };
 
 struct ResHeadConfig {

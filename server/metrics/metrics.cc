@@ -130,6 +130,9 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                                     "Targets whose score the colour check lowered: their "
                                     "box held clearly less of the colour the prompt named "
                                     "than the best candidates'.");
+  count_check_lowered_ = NewCounter(r, "potamoi_count_check_lowered_targets_total",
+                                    "Targets whose score the count check lowered: the prompt "
+                                    "named k targets and they were not among the k best.");
   model_macs_per_sample_ = NewGauge(r, "potamoi_model_macs_per_sample",
                                     "Multiply-accumulates per sample of the loaded model.");
   model_parameters_ = NewGauge(r, "potamoi_model_parameters", "Parameters of the loaded model.");

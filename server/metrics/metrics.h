@@ -82,6 +82,7 @@ class Metrics final : public Collectable {
   Counter& radar_check_lowered() { return *radar_check_lowered_; }
   Counter& position_check_lowered() { return *position_check_lowered_; }
   Counter& color_check_lowered() { return *color_check_lowered_; }
+  Counter& count_check_lowered() { return *count_check_lowered_; }
   Gauge& model_macs_per_sample() { return *model_macs_per_sample_; }
   Gauge& model_parameters() { return *model_parameters_; }
   Gauge& ModelInfo(const std::string& name, const std::string& version);
@@ -128,6 +129,7 @@ class Metrics final : public Collectable {
   Counter* radar_check_lowered_;
   Counter* position_check_lowered_;
   Counter* color_check_lowered_;
+  Counter* count_check_lowered_;
   Gauge* model_macs_per_sample_;
   Gauge* model_parameters_;
   Gauge* model_ready_;

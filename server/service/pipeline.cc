@@ -336,6 +336,8 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
       metrics_->position_check_lowered().Increment(result.output.position_check_lowered);
     if (result.output.color_check_lowered > 0)
       metrics_->color_check_lowered().Increment(result.output.color_check_lowered);
+    if (result.output.count_check_lowered > 0)
+      metrics_->count_check_lowered().Increment(result.output.count_check_lowered);
     job->Finish(std::move(result));
   }
 }

@@ -295,6 +295,10 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
                          "options.color_check", "COLOR_CHECK", &r.color_check);
       !s.ok())
     return s;
+  if (auto s = ReadOnOff(o.count_check(), v1::COUNT_CHECK_ON, v1::COUNT_CHECK_OFF,
+                         "options.count_check", "COUNT_CHECK", &r.count_check);
+      !s.ok())
+    return s;
   return r;
 }
 
@@ -325,6 +329,7 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
     target->set_position_mismatch(g.position_mismatch);
     target->set_position_outside_order(g.position_outside_order);
     target->set_color_mismatch(g.color_mismatch);
+    target->set_beyond_count(g.beyond_count);
     if (g.radar_point_count > 0) {
       target->set_range_m(g.range_m);
       target->set_radial_velocity_mps(g.radial_velocity_mps);

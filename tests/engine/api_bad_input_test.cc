@@ -138,7 +138,10 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   in.prompt = "the red buoy within 5 meters";
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok()) << s.status();
-  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .color_check = false};
+  RunOptions o{.score_threshold = 1e-4f,
+               .mask_mode = MaskMode::kNone,
+               .color_check = false,
+               .count_check = false};
   auto checked = engine_->Run({&*s, 1}, o);
   o.radar_check = false;
   auto unchecked = engine_->Run({&*s, 1}, o);
@@ -215,7 +218,8 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   RunOptions o{.score_threshold = 1e-4f,
                .mask_mode = MaskMode::kNone,
                .radar_check = false,
-               .color_check = false};
+               .color_check = false,
+               .count_check = false};
   auto checked = engine_->Run({&*s, 1}, o);
   o.position_check = false;
   auto unchecked = engine_->Run({&*s, 1}, o);
@@ -304,7 +308,8 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
   RunOptions o{.score_threshold = 1e-4f,
                .mask_mode = MaskMode::kNone,
                .radar_check = false,
-               .position_check = false};
+               .position_check = false,
+               .count_check = false};
   auto checked = engine_->Run({&*s, 1}, o);
   o.color_check = false;
   auto unchecked = engine_->Run({&*s, 1}, o);
@@ -352,6 +357,46 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
   EXPECT_EQ(engine_->Run({&broken, 1}, o).status().code(), kInvalid);
 }
 
+// "the two red buoys" names two targets: those after the two best get half their score;
+// "the red buoys" names no number and changes nothing.
+TEST_F(ApiBadInput, CountCheckLowersTheTargetsAfterTheNamedNumber) {
+  GroundInput in = Good();
+  in.prompt = "the two red buoys";
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .color_check = false};
+  auto checked = engine_->Run({&*s, 1}, o);
+  o.count_check = false;
+  auto unchecked = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(checked.ok() && unchecked.ok());
+  const auto& before = (*unchecked)[0].targets;  // best first
+  ASSERT_GT(before.size(), 2u) << "two targets or fewer: the check has nothing to lower";
+  std::vector<GroundedTarget> expected;
+  for (size_t i = 0; i < before.size(); ++i) {
+    GroundedTarget t = before[i];
+    EXPECT_FALSE(t.beyond_count);
+    t.beyond_count = i >= 2;
+    if (t.beyond_count) t.score *= 0.5f;
+    if (t.score > o.score_threshold) expected.push_back(t);
+  }
+  const auto& after = (*checked)[0].targets;
+  ASSERT_EQ(after.size(), expected.size());
+  for (size_t i = 0; i < after.size(); ++i) {
+    EXPECT_EQ(after[i].box, expected[i].box) << i;
+    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
+    EXPECT_EQ(after[i].beyond_count, expected[i].beyond_count) << i;
+  }
+  EXPECT_EQ((*checked)[0].count_check_lowered, static_cast<int>(before.size()) - 2);
+
+  in.prompt = "the red buoys";
+  auto plural = engine_->Prepare(in);
+  ASSERT_TRUE(plural.ok());
+  o.count_check = true;
+  auto plural_checked = engine_->Run({&*plural, 1}, o);
+  ASSERT_TRUE(plural_checked.ok());
+  EXPECT_EQ((*plural_checked)[0].count_check_lowered, 0);
+}
+
 // A model file may carry its own radar, position and colour check values (rec_head.radar_*,
 // position_*, color_*, as export.py --radar-check / --position-check / --color-check write
 // them); out-of-range
@@ -371,14 +416,17 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
     bool RunOptions::*check;
     bool GroundedTarget::*mismatch;
     bool red_and_blue = false;  // the colour check's frame instead of the fixture's
+    float factor = 0.5f;        // the value written, and the expected score factor
   };
   for (const Case& c : {Case{"radar_mismatch_factor", "the red buoy within 5 meters",
                              &RunOptions::radar_check, &GroundedTarget::radar_mismatch},
                         Case{"position_mismatch_factor", "the red buoy on the left",
                              &RunOptions::position_check, &GroundedTarget::position_mismatch},
                         Case{"color_mismatch_factor", "the red boat", &RunOptions::color_check,
-                             &GroundedTarget::color_mismatch, true}}) {
-    auto model = LoadModel(rewrite(c.key, 0.5f), {});
+                             &GroundedTarget::color_mismatch, true},
+                        Case{"count_beyond_factor", "the red buoy", &RunOptions::count_check,
+                             &GroundedTarget::beyond_count, false, 0.25f}}) {
+    auto model = LoadModel(rewrite(c.key, c.factor), {});
     ASSERT_TRUE(model.ok()) << model.status();
     Engine engine(*model, EngineOptions{.n_threads = 1, .max_batch_size = 1});
     GroundInput in = c.red_and_blue ? RedAndBlue() : Good();
@@ -386,7 +434,7 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
     auto s = engine.Prepare(in);
     ASSERT_TRUE(s.ok()) << s.status();
     RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
-    o.radar_check = o.position_check = o.color_check = false;
+    o.radar_check = o.position_check = o.color_check = o.count_check = false;
     auto unchecked = engine.Run({&*s, 1}, o);
     o.*c.check = true;
     auto checked = engine.Run({&*s, 1}, o);
@@ -397,8 +445,9 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
       ++halved;
       const bool found = std::any_of(
           (*unchecked)[0].targets.begin(), (*unchecked)[0].targets.end(),
-          [&](const GroundedTarget& u) { return u.box == t.box && u.score * 0.5f == t.score; });
-      EXPECT_TRUE(found) << c.key << ": a marked target's score is not half its unchecked one";
+          [&](const GroundedTarget& u) { return u.box == t.box && u.score * c.factor == t.score; });
+      EXPECT_TRUE(found) << c.key << ": a marked target's score is not " << c.factor
+                         << " x its unchecked one";
     }
     EXPECT_GT(halved, 0) << c.key;
   }
@@ -414,7 +463,8 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
                                                   {"color_mismatch_factor", 0.0f},
                                                   {"color_share_ratio", 1.5f},
                                                   {"color_min_share", -0.5f},
-                                                  {"color_candidate_ratio", 2.0f}}) {
+                                                  {"color_candidate_ratio", 2.0f},
+                                                  {"count_beyond_factor", 0.0f}}) {
     auto refused = LoadModel(rewrite(name, bad), {});
     EXPECT_EQ(refused.status().code(), kInvalid) << name;
     EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr(name));

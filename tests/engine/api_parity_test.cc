@@ -72,6 +72,7 @@ class ApiParity : public ::testing::Test {
     o.radar_check = false;  // the reference decodes the network's scores; the checks are ours
     o.position_check = false;
     o.color_check = false;
+    o.count_check = false;
     return o;
   }
   static void ExpectMatchesReference(const GroundOutput& out, int b) {

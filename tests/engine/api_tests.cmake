@@ -35,6 +35,9 @@ potamoi_cc_test(NAME post_color_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/color_
   DEPS potamoi::engine_post nlohmann_json::nlohmann_json opencv_core opencv_imgproc LABELS engine
   ENV "POTAMOI_COLOR_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/color_check_phrases.json"
       "POTAMOI_COLOR_CHECK_PIXELS=${CMAKE_CURRENT_LIST_DIR}/color_check_pixels.json")
+potamoi_cc_test(NAME post_count_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/count_check_test.cc
+  DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
+  ENV "POTAMOI_COUNT_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/count_check_phrases.json")
 
 # Tests that need the network (engine_model) and the facade.
 if(TARGET engine_api)

@@ -165,6 +165,9 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
       {"unknown color check",
        [](auto& r) { r.mutable_options()->set_color_check(static_cast<v1::ColorCheck>(3)); },
        "options.color_check: unknown value 3 (expected COLOR_CHECK_ON or COLOR_CHECK_OFF)"},
+      {"unknown count check",
+       [](auto& r) { r.mutable_options()->set_count_check(static_cast<v1::CountCheck>(3)); },
+       "options.count_check: unknown value 3 (expected COUNT_CHECK_ON or COUNT_CHECK_OFF)"},
   };
   for (const Case& c : cases) {
     v1::GroundRequest req = RawRequest();

@@ -296,6 +296,7 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   }
   radar.mutable_options()->set_score_threshold(0.001f);
   radar.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  radar.mutable_options()->set_count_check(v1::COUNT_CHECK_OFF);  // "the ship": it would rank too
   const auto ground = [&](v1::RadarCheck check) {
     radar.mutable_options()->set_radar_check(check);
     grpc::ClientContext c;
@@ -329,6 +330,7 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   v1::GroundRequest right = RawRequest(96, 64, "the ship on the right");
   right.mutable_options()->set_score_threshold(0.001f);
   right.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  right.mutable_options()->set_count_check(v1::COUNT_CHECK_OFF);
   const auto ground_right = [&](v1::PositionCheck check) {
     right.mutable_options()->set_position_check(check);
     grpc::ClientContext c;
@@ -372,6 +374,7 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   }
   red.mutable_options()->set_score_threshold(0.001f);
   red.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  red.mutable_options()->set_count_check(v1::COUNT_CHECK_OFF);
   const auto ground_red = [&](v1::ColorCheck check) {
     red.mutable_options()->set_color_check(check);
     grpc::ClientContext c;
@@ -398,6 +401,43 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   scrape = HttpGet(d.metrics_port, "/metrics");
   ASSERT_TRUE(scrape.ok());
   EXPECT_GE(MetricValue(scrape->body, "potamoi_color_check_lowered_targets_total"), other_colour);
+
+  // The count check over the wire: "the ship" names one, so every target after the best
+  // gets half its score and is marked; COUNT_CHECK_OFF leaves them. "the ships" names no
+  // number and changes nothing.
+  v1::GroundRequest one = RawRequest(96, 64, "the ship");
+  one.mutable_options()->set_score_threshold(0.001f);
+  one.mutable_options()->set_mask_output(v1::MASK_OUTPUT_NONE);
+  const auto ground_one = [&](v1::CountCheck check, const std::string& prompt) {
+    one.mutable_options()->set_count_check(check);
+    one.set_prompt(prompt);
+    grpc::ClientContext c;
+    v1::GroundResponse r;
+    EXPECT_TRUE(stub->Ground(&c, one, &r).ok());
+    return r;
+  };
+  const v1::GroundResponse counted = ground_one(v1::COUNT_CHECK_UNSPECIFIED, "the ship");  // on
+  const v1::GroundResponse uncounted = ground_one(v1::COUNT_CHECK_OFF, "the ship");
+  const v1::GroundResponse plural = ground_one(v1::COUNT_CHECK_ON, "the ships");
+  ASSERT_GT(uncounted.targets_size(), 1) << "one target: the check has nothing to lower";
+  EXPECT_FALSE(counted.targets(0).beyond_count());
+  EXPECT_EQ(counted.targets(0).score(), uncounted.targets(0).score());
+  int beyond = 0;
+  for (int i = 1; i < counted.targets_size(); ++i) {
+    const v1::Target& t = counted.targets(i);
+    EXPECT_TRUE(t.beyond_count()) << i;
+    beyond += t.beyond_count();
+    const bool found = std::any_of(
+        uncounted.targets().begin(), uncounted.targets().end(), [&](const v1::Target& u) {
+          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
+                 std::abs(u.score() * 0.5f - t.score()) <= 1e-6f * u.score();
+        });
+    EXPECT_TRUE(found) << "a target after the best does not have half its unchecked score";
+  }
+  for (const v1::Target& t : plural.targets()) EXPECT_FALSE(t.beyond_count());
+  scrape = HttpGet(d.metrics_port, "/metrics");
+  ASSERT_TRUE(scrape.ok());
+  EXPECT_GE(MetricValue(scrape->body, "potamoi_count_check_lowered_targets_total"), beyond);
 
   grpc::ClientContext ctx;
   v1::GroundRequest bad = RawRequest();

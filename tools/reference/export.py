@@ -22,8 +22,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import torch  # noqa: E402
 
 from potamoi_ref.checkpoint import export_inference, load_checkpoint, load_inference  # noqa: E402
-from potamoi_ref.config import (COLOR_CHECK_DEFAULTS, POSITION_CHECK_DEFAULTS,  # noqa: E402
-                                RADAR_CHECK_DEFAULTS, load_config, validate_config)
+from potamoi_ref.config import (COLOR_CHECK_DEFAULTS, COUNT_CHECK_DEFAULTS,  # noqa: E402
+                                POSITION_CHECK_DEFAULTS, RADAR_CHECK_DEFAULTS, load_config,
+                                validate_config)
 from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
 from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes  # noqa: E402
 
@@ -71,6 +72,11 @@ def main(argv=None):
                          "rec_head.color_KEY (KEY: " + ", ".join(COLOR_CHECK_DEFAULTS) +
                          "; default: the checkpoint's, else the engine's); "
                          "tools/reference/color_check.py --sweep picks them")
+    ap.add_argument("--count-check", nargs="+", metavar="KEY=VALUE", default=[],
+                    help="the daemon's count check value, stored in the config as "
+                         "rec_head.count_KEY (KEY: " + ", ".join(COUNT_CHECK_DEFAULTS) +
+                         "; default: the checkpoint's, else the engine's); "
+                         "tools/reference/count_check.py --sweep picks it")
     a = ap.parse_args(argv)
     check_values = {}  # config key in rec_head -> value
 
@@ -88,6 +94,7 @@ def main(argv=None):
     read_values("--radar-check", a.radar_check, "radar_", RADAR_CHECK_DEFAULTS)
     read_values("--position-check", a.position_check, "position_", POSITION_CHECK_DEFAULTS)
     read_values("--color-check", a.color_check, "color_", COLOR_CHECK_DEFAULTS)
+    read_values("--count-check", a.count_check, "count_", COUNT_CHECK_DEFAULTS)
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
     if a.checkpoint and a.checkpoint.endswith(".safetensors"):

@@ -109,6 +109,8 @@ OPTIONAL = {
         "color_share_ratio": "float",
         "color_min_share": "float",
         "color_candidate_ratio": "float",
+        # Its count check (engine/post/count_check.h).
+        "count_beyond_factor": "float",
     },
     "res_head": {
         "mask_threshold": "float",     # foreground probability above which a pixel is fg
@@ -127,6 +129,8 @@ POSITION_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "order_factor": 0.3,
 # engine/post/color_check.h's ColorCheckParams defaults, likewise.
 COLOR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "share_ratio": 0.25, "min_share": 0.2,
                         "candidate_ratio": 0.1}
+# engine/post/count_check.h's CountCheckParams default, likewise.
+COUNT_CHECK_DEFAULTS = {"beyond_factor": 0.5}
 
 
 def arw_scaled_softmax(cfg):
@@ -168,6 +172,13 @@ def color_check_params(cfg):
     as color_check.factors() takes them."""
     rec = cfg["rec_head"]
     return {k: float(rec.get("color_" + k, v)) for k, v in COLOR_CHECK_DEFAULTS.items()}
+
+
+def count_check_params(cfg):
+    """The count check's value of a model (config rec_head.count_beyond_factor, else the
+    default), as count_check.factors() takes it."""
+    rec = cfg["rec_head"]
+    return {k: float(rec.get("count_" + k, v)) for k, v in COUNT_CHECK_DEFAULTS.items()}
 
 
 class ConfigError(ValueError):
@@ -249,6 +260,8 @@ def _check_consistency(c):
     need(0 < cc["mismatch_factor"] <= 1, "config key 'rec_head.color_mismatch_factor' must be in (0, 1]")
     for key in ("share_ratio", "min_share", "candidate_ratio"):
         need(0 <= cc[key] <= 1, f"config key 'rec_head.color_{key}' must be in [0, 1]")
+    need(0 < count_check_params(c)["beyond_factor"] <= 1,
+         "config key 'rec_head.count_beyond_factor' must be in (0, 1]")
     need(0 <= radar_check_params(c)["velocity_tolerance_mps"] <= 100,
          "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]")
     rh = c["res_head"]

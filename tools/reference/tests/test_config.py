@@ -137,6 +137,19 @@ class ConfigTest(unittest.TestCase):
             with self.assertRaisesRegex(ConfigError, key):
                 validate_config(d)
 
+    def test_optional_count_check_value(self):
+        from potamoi_ref.config import COUNT_CHECK_DEFAULTS, count_check_params
+        c = load_config("tiny")
+        self.assertEqual(count_check_params(c), COUNT_CHECK_DEFAULTS)  # absent: the engine's
+        d = load_config("tiny")
+        d["rec_head"]["count_beyond_factor"] = 1.0
+        self.assertEqual(count_check_params(validate_config(d))["beyond_factor"], 1.0)
+        for bad in (0, 1.5, "1"):
+            d = load_config("tiny")
+            d["rec_head"]["count_beyond_factor"] = bad
+            with self.assertRaisesRegex(ConfigError, "count_beyond_factor"):
+                validate_config(d)
+
     def test_json_round_trip(self):
         c = load_config("nano")
         self.assertEqual(validate_config(json.loads(json.dumps(c))), c)

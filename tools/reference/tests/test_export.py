@@ -163,6 +163,16 @@ class ExportTest(unittest.TestCase):
                     export_cli.main(["--checkpoint", out_s, "--out",
                                      os.path.join(d, "bad5.safetensors"), "--color-check", bad])
             self.assertFalse(os.path.exists(os.path.join(d, "bad5.safetensors")))
+            out_n = os.path.join(d, "count.safetensors")
+            export_cli.main(["--checkpoint", out_c, "--out", out_n, "--count-check",
+                             "beyond_factor=0.4"])
+            n_rec = json.loads(load_safetensors(out_n)[1]["config"])["rec_head"]
+            self.assertEqual((n_rec["count_beyond_factor"], n_rec["color_share_ratio"]), (0.4, 0.4))
+            for bad in ("share_ratio=0.5", "beyond_factor=0", "beyond_factor=x"):
+                with self.assertRaises(SystemExit):
+                    export_cli.main(["--checkpoint", out_s, "--out",
+                                     os.path.join(d, "bad6.safetensors"), "--count-check", bad])
+            self.assertFalse(os.path.exists(os.path.join(d, "bad6.safetensors")))
             self.assertEqual(s_cfg["rec_head"]["nms_iou_threshold"], 0.45)
             self.assertEqual(n_cfg["res_head"]["mask_threshold"], 0.3)
             self.assertEqual(sorted(n_tensors), sorted(t_tensors))
