@@ -57,31 +57,22 @@ def main(argv=None):
                     help="score threshold requests get when they name none, stored in the config "
                          "(rec_head.score_threshold; default: the checkpoint's, else 0.25); "
                          "tools/reference/calibrate_score.py picks one on a validation split")
-    ap.add_argument("--radar-check", nargs="+", metavar="KEY=VALUE", default=[],
-                    help="the daemon's radar check values, stored in the config as "
-                         "rec_head.radar_KEY (KEY: " + ", ".join(RADAR_CHECK_DEFAULTS) +
-                         "; default: the checkpoint's, else the engine's); "
-                         "tools/reference/radar_check.py --sweep picks them on a validation set")
-    ap.add_argument("--position-check", nargs="+", metavar="KEY=VALUE", default=[],
-                    help="the daemon's position check values, stored in the config as "
-                         "rec_head.position_KEY (KEY: " + ", ".join(POSITION_CHECK_DEFAULTS) +
-                         "; default: the checkpoint's, else the engine's); "
-                         "tools/reference/position_check.py --sweep picks them")
-    ap.add_argument("--color-check", nargs="+", metavar="KEY=VALUE", default=[],
-                    help="the daemon's colour check values, stored in the config as "
-                         "rec_head.color_KEY (KEY: " + ", ".join(COLOR_CHECK_DEFAULTS) +
-                         "; default: the checkpoint's, else the engine's); "
-                         "tools/reference/color_check.py --sweep picks them")
-    ap.add_argument("--count-check", nargs="+", metavar="KEY=VALUE", default=[],
-                    help="the daemon's count check value, stored in the config as "
-                         "rec_head.count_KEY (KEY: " + ", ".join(COUNT_CHECK_DEFAULTS) +
-                         "; default: the checkpoint's, else the engine's); "
-                         "tools/reference/count_check.py --sweep picks it")
+    # The daemon's prompt checks: (option, config prefix, keys and defaults, its mirror).
+    checks = (("radar", "radar_", RADAR_CHECK_DEFAULTS, "radar_check.py"),
+              ("position", "position_", POSITION_CHECK_DEFAULTS, "position_check.py"),
+              ("color", "color_", COLOR_CHECK_DEFAULTS, "color_check.py"),
+              ("count", "count_", COUNT_CHECK_DEFAULTS, "count_check.py"))
+    for name, prefix, known, mirror in checks:
+        ap.add_argument(f"--{name}-check", nargs="+", metavar="KEY=VALUE", default=[],
+                        help=f"the daemon's {name} check values, stored in the config as "
+                             f"rec_head.{prefix}KEY (KEY: {', '.join(known)}; default: the "
+                             f"checkpoint's, else the engine's); tools/reference/{mirror} "
+                             "--sweep picks them on a validation set")
     a = ap.parse_args(argv)
     check_values = {}  # config key in rec_head -> value
-
-    def read_values(option, items, prefix, known):
-        for item in items:
+    for name, prefix, known, _ in checks:
+        option = f"--{name}-check"
+        for item in getattr(a, f"{name}_check"):
             key, _, value = item.partition("=")
             try:
                 if key not in known:
@@ -90,11 +81,6 @@ def main(argv=None):
             except ValueError as e:
                 ap.error(f"{option} {item}: {e} (expected KEY=VALUE, KEY one of "
                          f"{', '.join(known)})")
-
-    read_values("--radar-check", a.radar_check, "radar_", RADAR_CHECK_DEFAULTS)
-    read_values("--position-check", a.position_check, "position_", POSITION_CHECK_DEFAULTS)
-    read_values("--color-check", a.color_check, "color_", COLOR_CHECK_DEFAULTS)
-    read_values("--count-check", a.count_check, "count_", COUNT_CHECK_DEFAULTS)
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
     if a.checkpoint and a.checkpoint.endswith(".safetensors"):

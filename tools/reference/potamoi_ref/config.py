@@ -153,32 +153,27 @@ def score_threshold(cfg):
     return float(cfg["rec_head"].get("score_threshold", SCORE_THRESHOLD_DEFAULT))
 
 
-def radar_check_params(cfg):
-    """The radar check's values of a model (config rec_head.radar_*, else the defaults), as
-    radar_check.factors() takes them."""
+def _check_params(cfg, prefix, defaults):
+    """A prompt check's values of a model: config rec_head.<prefix><key>, else the default."""
     rec = cfg["rec_head"]
-    return {k: float(rec.get("radar_" + k, v)) for k, v in RADAR_CHECK_DEFAULTS.items()}
+    return {k: float(rec.get(prefix + k, v)) for k, v in defaults.items()}
+
+
+# Each as its mirror's factors() takes them (radar_check.py, position_check.py, ...).
+def radar_check_params(cfg):
+    return _check_params(cfg, "radar_", RADAR_CHECK_DEFAULTS)
 
 
 def position_check_params(cfg):
-    """The position check's values of a model (config rec_head.position_*, else the
-    defaults), as position_check.factors() takes them."""
-    rec = cfg["rec_head"]
-    return {k: float(rec.get("position_" + k, v)) for k, v in POSITION_CHECK_DEFAULTS.items()}
+    return _check_params(cfg, "position_", POSITION_CHECK_DEFAULTS)
 
 
 def color_check_params(cfg):
-    """The colour check's values of a model (config rec_head.color_*, else the defaults),
-    as color_check.factors() takes them."""
-    rec = cfg["rec_head"]
-    return {k: float(rec.get("color_" + k, v)) for k, v in COLOR_CHECK_DEFAULTS.items()}
+    return _check_params(cfg, "color_", COLOR_CHECK_DEFAULTS)
 
 
 def count_check_params(cfg):
-    """The count check's value of a model (config rec_head.count_beyond_factor, else the
-    default), as count_check.factors() takes it."""
-    rec = cfg["rec_head"]
-    return {k: float(rec.get("count_" + k, v)) for k, v in COUNT_CHECK_DEFAULTS.items()}
+    return _check_params(cfg, "count_", COUNT_CHECK_DEFAULTS)
 
 
 class ConfigError(ValueError):
