@@ -25,6 +25,27 @@ using ::potamoi::engine::testing::TempDir;
 
 constexpr auto kInvalid = absl::StatusCode::kInvalidArgument;
 
+// The answer the engine gives after a prompt check: the unchecked targets as the check
+// should leave them, sorted again (stable) and cut at the score threshold.
+std::vector<GroundedTarget> SortedAndCut(std::vector<GroundedTarget> targets, float threshold) {
+  std::stable_sort(
+      targets.begin(), targets.end(),
+      [](const GroundedTarget& x, const GroundedTarget& y) { return x.score > y.score; });
+  std::erase_if(targets, [threshold](const GroundedTarget& t) { return !(t.score > threshold); });
+  return targets;
+}
+
+// `got` holds the boxes, scores and `flags` of `want`, in its order.
+void ExpectTargets(const std::vector<GroundedTarget>& got, const std::vector<GroundedTarget>& want,
+                   std::initializer_list<bool GroundedTarget::*> flags) {
+  ASSERT_EQ(got.size(), want.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].box, want[i].box) << i;
+    EXPECT_FLOAT_EQ(got[i].score, want[i].score) << i;
+    for (bool GroundedTarget::*flag : flags) EXPECT_EQ(got[i].*flag, want[i].*flag) << i;
+  }
+}
+
 class ApiBadInput : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -147,26 +168,19 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   auto unchecked = engine_->Run({&*s, 1}, o);
   ASSERT_TRUE(checked.ok() && unchecked.ok());
   const auto& before = (*unchecked)[0].targets;
-  std::vector<GroundedTarget> expected;  // the unchecked answer, lowered by hand
+  std::vector<GroundedTarget> lowered_by_hand = before;
   int with_points = 0;
-  for (GroundedTarget t : before) {
+  for (GroundedTarget& t : lowered_by_hand) {
     EXPECT_FALSE(t.radar_mismatch);
     t.radar_mismatch = t.radar_point_count > 0;
     with_points += t.radar_mismatch;
     if (t.radar_mismatch) t.score *= 0.1f;
-    if (t.score > o.score_threshold) expected.push_back(t);
   }
-  std::stable_sort(expected.begin(), expected.end(),
-                   [](const auto& x, const auto& y) { return x.score > y.score; });
+  const std::vector<GroundedTarget> expected = SortedAndCut(lowered_by_hand, o.score_threshold);
   const auto& after = (*checked)[0].targets;
-  ASSERT_EQ(after.size(), expected.size());
-  int lowered = 0;
-  for (size_t i = 0; i < after.size(); ++i) {
-    EXPECT_EQ(after[i].box, expected[i].box) << i;
-    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
-    EXPECT_EQ(after[i].radar_mismatch, expected[i].radar_mismatch) << i;
-    lowered += after[i].radar_mismatch;
-  }
+  ExpectTargets(after, expected, {&GroundedTarget::radar_mismatch});
+  const auto lowered = std::count_if(after.begin(), after.end(),
+                                     [](const GroundedTarget& t) { return t.radar_mismatch; });
   EXPECT_GT(lowered, 0) << "no target has a radar answer: the test checks nothing";
   EXPECT_EQ((*checked)[0].radar_check_lowered, with_points);  // those cut included
   EXPECT_EQ((*unchecked)[0].radar_check_lowered, 0);
@@ -225,25 +239,16 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   auto unchecked = engine_->Run({&*s, 1}, o);
   ASSERT_TRUE(checked.ok() && unchecked.ok());
   const float width = static_cast<float>(s->original_width);
-  std::vector<GroundedTarget> expected;  // the unchecked answer, lowered by hand
+  std::vector<GroundedTarget> lowered_by_hand = (*unchecked)[0].targets;
   int outside = 0;
-  for (GroundedTarget t : (*unchecked)[0].targets) {
+  for (GroundedTarget& t : lowered_by_hand) {
     EXPECT_FALSE(t.position_mismatch);
     t.position_mismatch = 0.5f * (t.box[0] + t.box[2]) >= width / 3;
     outside += t.position_mismatch;
     if (t.position_mismatch) t.score *= 0.1f;
-    if (t.score > o.score_threshold) expected.push_back(t);
   }
-  std::stable_sort(expected.begin(), expected.end(),
-                   [](const auto& x, const auto& y) { return x.score > y.score; });
-  const auto& after = (*checked)[0].targets;
-  ASSERT_EQ(after.size(), expected.size());
-  for (size_t i = 0; i < after.size(); ++i) {
-    EXPECT_EQ(after[i].box, expected[i].box) << i;
-    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
-    EXPECT_EQ(after[i].position_mismatch, expected[i].position_mismatch) << i;
-    EXPECT_FALSE(after[i].position_outside_order) << i;
-  }
+  ExpectTargets((*checked)[0].targets, SortedAndCut(lowered_by_hand, o.score_threshold),
+                {&GroundedTarget::position_mismatch, &GroundedTarget::position_outside_order});
   EXPECT_GT(outside, 0) << "no target outside the left third: the test checks nothing";
   EXPECT_EQ((*checked)[0].position_check_lowered, outside);
   EXPECT_EQ((*unchecked)[0].position_check_lowered, 0);
@@ -266,25 +271,16 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
         (kept == off.size() || centre < off[kept].box[0] + off[kept].box[2]))
       kept = i;
   }
-  std::vector<GroundedTarget> expected_order;
+  std::vector<GroundedTarget> ordered_by_hand = off;
   int lowered = 0;
   for (size_t i = 0; i < off.size(); ++i) {
-    GroundedTarget t = off[i];
+    GroundedTarget& t = ordered_by_hand[i];
     t.position_outside_order = t.score >= 0.1f * off[0].score && i != kept;
     lowered += t.position_outside_order;
     if (t.position_outside_order) t.score *= 0.3f;
-    if (t.score > o.score_threshold) expected_order.push_back(t);
   }
-  std::stable_sort(expected_order.begin(), expected_order.end(),
-                   [](const auto& x, const auto& y) { return x.score > y.score; });
-  const auto& on = (*order_on)[0].targets;
-  ASSERT_EQ(on.size(), expected_order.size());
-  for (size_t i = 0; i < on.size(); ++i) {
-    EXPECT_EQ(on[i].box, expected_order[i].box) << i;
-    EXPECT_FLOAT_EQ(on[i].score, expected_order[i].score) << i;
-    EXPECT_EQ(on[i].position_outside_order, expected_order[i].position_outside_order) << i;
-    EXPECT_FALSE(on[i].position_mismatch) << i;
-  }
+  ExpectTargets((*order_on)[0].targets, SortedAndCut(ordered_by_hand, o.score_threshold),
+                {&GroundedTarget::position_outside_order, &GroundedTarget::position_mismatch});
   EXPECT_GT(lowered, 0) << "one candidate only: the test checks nothing";
 }
 
@@ -317,25 +313,17 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
   std::vector<post::ColorAnswer> answers;
   for (const GroundedTarget& t : (*unchecked)[0].targets) answers.push_back({t.score, t.box});
   const std::vector<post::ColorVerdict> verdicts = post::CheckColors(map, answers);
-  std::vector<GroundedTarget> expected;
+  std::vector<GroundedTarget> lowered_by_hand = (*unchecked)[0].targets;
   int lowered = 0;
   for (size_t i = 0; i < answers.size(); ++i) {
-    GroundedTarget t = (*unchecked)[0].targets[i];
+    GroundedTarget& t = lowered_by_hand[i];
     EXPECT_FALSE(t.color_mismatch);
     t.color_mismatch = verdicts[i].mismatch;
     lowered += t.color_mismatch;
     t.score *= verdicts[i].factor;
-    if (t.score > o.score_threshold) expected.push_back(t);
   }
-  std::stable_sort(expected.begin(), expected.end(),
-                   [](const auto& x, const auto& y) { return x.score > y.score; });
-  const auto& after = (*checked)[0].targets;
-  ASSERT_EQ(after.size(), expected.size());
-  for (size_t i = 0; i < after.size(); ++i) {
-    EXPECT_EQ(after[i].box, expected[i].box) << i;
-    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
-    EXPECT_EQ(after[i].color_mismatch, expected[i].color_mismatch) << i;
-  }
+  ExpectTargets((*checked)[0].targets, SortedAndCut(lowered_by_hand, o.score_threshold),
+                {&GroundedTarget::color_mismatch});
   EXPECT_GT(lowered, 0) << "no target lowered: the test checks nothing";
   EXPECT_LT(lowered, static_cast<int>(answers.size())) << "every target lowered";
   EXPECT_EQ((*checked)[0].color_check_lowered, lowered);
@@ -371,21 +359,15 @@ TEST_F(ApiBadInput, CountCheckLowersTheTargetsAfterTheNamedNumber) {
   ASSERT_TRUE(checked.ok() && unchecked.ok());
   const auto& before = (*unchecked)[0].targets;  // best first
   ASSERT_GT(before.size(), 2u) << "two targets or fewer: the check has nothing to lower";
-  std::vector<GroundedTarget> expected;
+  std::vector<GroundedTarget> lowered_by_hand = before;
   for (size_t i = 0; i < before.size(); ++i) {
-    GroundedTarget t = before[i];
+    GroundedTarget& t = lowered_by_hand[i];
     EXPECT_FALSE(t.beyond_count);
     t.beyond_count = i >= 2;
     if (t.beyond_count) t.score *= 0.5f;
-    if (t.score > o.score_threshold) expected.push_back(t);
   }
-  const auto& after = (*checked)[0].targets;
-  ASSERT_EQ(after.size(), expected.size());
-  for (size_t i = 0; i < after.size(); ++i) {
-    EXPECT_EQ(after[i].box, expected[i].box) << i;
-    EXPECT_FLOAT_EQ(after[i].score, expected[i].score) << i;
-    EXPECT_EQ(after[i].beyond_count, expected[i].beyond_count) << i;
-  }
+  ExpectTargets((*checked)[0].targets, SortedAndCut(lowered_by_hand, o.score_threshold),
+                {&GroundedTarget::beyond_count});
   EXPECT_EQ((*checked)[0].count_check_lowered, static_cast<int>(before.size()) - 2);
 
   in.prompt = "the red buoys";
