@@ -30,6 +30,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// `unchecked` holds a target with `t`'s box whose score times `factor` is `t`'s: the one a
+// prompt check lowered to `t`.
+bool HasScaledTwin(const v1::GroundResponse& unchecked, const v1::Target& t, float factor) {
+  return std::any_of(unchecked.targets().begin(), unchecked.targets().end(),
+                     [&](const v1::Target& u) {
+                       return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
+                              std::abs(u.score() * factor - t.score()) <= 1e-6f * u.score();
+                     });
+}
+
 std::string Env(const char* name) {
   const char* v = std::getenv(name);
   return v == nullptr ? "" : v;
@@ -312,12 +322,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     if (!t.radar_mismatch()) continue;
     ++marked;
     EXPECT_GT(t.radar_point_count(), 0u);
-    const bool found = std::any_of(
-        unchecked.targets().begin(), unchecked.targets().end(), [&](const v1::Target& u) {
-          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
-                 std::abs(u.score() * 0.1f - t.score()) <= 1e-6f * u.score();
-        });
-    EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
+    EXPECT_TRUE(HasScaledTwin(unchecked, t, 0.1f))
+        << "a marked target's score is not a tenth of its unchecked score";
   }
   EXPECT_GT(marked, 0) << "no box holds a radar point: the check was not exercised";
   auto scrape = HttpGet(d.metrics_port, "/metrics");
@@ -347,12 +353,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     EXPECT_EQ(t.position_mismatch(), left_of_right_third);
     if (!t.position_mismatch()) continue;
     ++misplaced;
-    const bool found =
-        std::any_of(unplaced.targets().begin(), unplaced.targets().end(), [&](const v1::Target& u) {
-          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
-                 std::abs(u.score() * 0.1f - t.score()) <= 1e-6f * u.score();
-        });
-    EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
+    EXPECT_TRUE(HasScaledTwin(unplaced, t, 0.1f))
+        << "a marked target's score is not a tenth of its unchecked score";
   }
   EXPECT_GT(misplaced, 0) << "no box left of the right third: the check was not exercised";
   scrape = HttpGet(d.metrics_port, "/metrics");
@@ -389,12 +391,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
   for (const v1::Target& t : colored.targets()) {
     if (!t.color_mismatch()) continue;
     ++other_colour;
-    const bool found = std::any_of(
-        uncolored.targets().begin(), uncolored.targets().end(), [&](const v1::Target& u) {
-          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
-                 std::abs(u.score() * 0.1f - t.score()) <= 1e-6f * u.score();
-        });
-    EXPECT_TRUE(found) << "a marked target's score is not a tenth of its unchecked score";
+    EXPECT_TRUE(HasScaledTwin(uncolored, t, 0.1f))
+        << "a marked target's score is not a tenth of its unchecked score";
   }
   EXPECT_GT(other_colour, 0) << "no box judged another colour: the check was not exercised";
   EXPECT_LT(other_colour, colored.targets_size()) << "every box judged another colour";
@@ -427,12 +425,8 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     const v1::Target& t = counted.targets(i);
     EXPECT_TRUE(t.beyond_count()) << i;
     beyond += t.beyond_count();
-    const bool found = std::any_of(
-        uncounted.targets().begin(), uncounted.targets().end(), [&](const v1::Target& u) {
-          return u.box().x1() == t.box().x1() && u.box().y2() == t.box().y2() &&
-                 std::abs(u.score() * 0.5f - t.score()) <= 1e-6f * u.score();
-        });
-    EXPECT_TRUE(found) << "a target after the best does not have half its unchecked score";
+    EXPECT_TRUE(HasScaledTwin(uncounted, t, 0.5f))
+        << "a target after the best does not have half its unchecked score";
   }
   for (const v1::Target& t : plural.targets()) EXPECT_FALSE(t.beyond_count());
   scrape = HttpGet(d.metrics_port, "/metrics");
