@@ -91,22 +91,26 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--radar-region", flags->radar_region,
                   "radar points a target's range comes from: box (default) or mask")
       ->check(CLI::IsMember({"box", "mask"}));
-  app->add_option("--radar-check", flags->radar_check,
-                  "check targets' radar range and motion against the prompt's: on (default) "
-                  "or off")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--position-check", flags->position_check,
-                  "check targets' place in the frame against the prompt's \"on the left\", "
-                  "\"leftmost\"...: on (default) or off")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--color-check", flags->color_check,
-                  "check targets' pixels against the colour the prompt names: on (default) or "
-                  "off")
-      ->check(CLI::IsMember({"on", "off"}));
-  app->add_option("--count-check", flags->count_check,
-                  "lower the targets after the k best when the prompt names k (\"the boat\": "
-                  "one): on (default) or off")
-      ->check(CLI::IsMember({"on", "off"}));
+  // The daemon's prompt checks, each on (the default) or off (docs/api.md).
+  struct Check {
+    const char* option;
+    std::string* flag;
+    const char* what;
+  };
+  for (const Check& c :
+       {Check{"--radar-check", &flags->radar_check,
+              "check targets' radar range and motion against the prompt's"},
+        Check{"--position-check", &flags->position_check,
+              "check targets' place in the frame against the prompt's \"on the left\", "
+              "\"leftmost\"..."},
+        Check{"--color-check", &flags->color_check,
+              "check targets' pixels against the colour the prompt names"},
+        Check{"--count-check", &flags->count_check,
+              "lower the targets after the k best when the prompt names k (\"the boat\": "
+              "one)"}}) {
+    app->add_option(c.option, *c.flag, std::string(c.what) + ": on (default) or off")
+        ->check(CLI::IsMember({"on", "off"}));
+  }
 }
 
 v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
