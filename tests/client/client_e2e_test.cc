@@ -272,6 +272,34 @@ TEST_F(ClientE2E, GroundFromFiles) {
   EXPECT_NE(r.err.find("--calib"), std::string::npos) << r.err;
 }
 
+// The prompt-check flags reach the daemon: "the boat on the left" names one target and the
+// left third, so with the checks on (the default) some of the many low-score boxes are
+// marked beyond the count and outside the third; --count-check off --position-check off
+// marks none.
+TEST_F(ClientE2E, PromptCheckFlagsTurnTheChecksOff) {
+  if (server_kind_ != "real") GTEST_SKIP() << "the fake daemon runs no prompt checks";
+  const std::string frame = FirstSample().substr(0, FirstSample().find('_'));
+  const std::string ground = "ground --image " +
+                             Quote((dataset() / "image" / (frame + ".jpg")).string()) +
+                             " --prompt 'the boat on the left' --score-threshold 0.001 --compact";
+  const auto marked = [](const Result& r, const char* flag) {
+    const Json answer = Json::parse(r.out);  // kept: a range-for over a temporary's member dangles
+    int n = 0;
+    for (const Json& t : answer["targets"]) n += t.value(flag, false);
+    return n;
+  };
+  const Result on = Client(ground);
+  ASSERT_EQ(on.rc, 0) << on.err;
+  ASSERT_GT(Json::parse(on.out)["targets"].size(), 1u) << on.out;
+  EXPECT_GT(marked(on, "beyond_count"), 0) << on.out;
+  EXPECT_GT(marked(on, "position_mismatch"), 0) << on.out;
+  const Result off = Client(ground + " --count-check off --position-check off");
+  ASSERT_EQ(off.rc, 0) << off.err;
+  EXPECT_EQ(marked(off, "beyond_count"), 0) << off.out;
+  EXPECT_EQ(marked(off, "position_mismatch"), 0) << off.out;
+  EXPECT_EQ(Client(ground + " --color-check maybe").rc, 2);  // a usage error
+}
+
 // Inputs the client cannot send are refused with what is wrong, before any request.
 TEST_F(ClientE2E, GroundRefusesUnusableInputsSayingWhy) {
   const fs::path empty = dir_ / "empty.jpg";
