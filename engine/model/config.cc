@@ -156,6 +156,14 @@ absl::Status Need(bool cond, absl::string_view msg) {
   return cond ? absl::OkStatus() : absl::InvalidArgumentError(msg);
 }
 
+// A prompt check's value under rec_head: a score factor in (0, 1] or a ratio in [0, 1].
+absl::Status NeedFactor(absl::string_view key, float v) {
+  return Need(v > 0 && v <= 1, absl::StrCat("config key 'rec_head.", key, "' must be in (0, 1]"));
+}
+absl::Status NeedRatio(absl::string_view key, float v) {
+  return Need(v >= 0 && v <= 1, absl::StrCat("config key 'rec_head.", key, "' must be in [0, 1]"));
+}
+
 absl::Status ParseImage(ObjectReader& r, ImageEncoderConfig* c) {
   POTAMOI_RETURN_IF_ERROR(r.IntList("layers", &c->layers));
   POTAMOI_RETURN_IF_ERROR(r.IntList("dims", &c->dims));
@@ -302,36 +310,22 @@ absl::Status CheckConsistency(const ModelConfig& c) {
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.score_threshold > 0 && c.rec.score_threshold < 1,
                                "config key 'rec_head.score_threshold' must be in (0, 1)"));
   const post::RadarCheckParams& rc = c.rec.radar_check;
-  POTAMOI_RETURN_IF_ERROR(Need(rc.mismatch_factor > 0 && rc.mismatch_factor <= 1,
-                               "config key 'rec_head.radar_mismatch_factor' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("radar_mismatch_factor", rc.mismatch_factor));
   POTAMOI_RETURN_IF_ERROR(
       Need(rc.velocity_tolerance_mps >= 0 && rc.velocity_tolerance_mps <= 100,
            "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]"));
-  POTAMOI_RETURN_IF_ERROR(Need(rc.order_factor > 0 && rc.order_factor <= 1,
-                               "config key 'rec_head.radar_order_factor' must be in (0, 1]"));
-  POTAMOI_RETURN_IF_ERROR(
-      Need(rc.order_candidate_ratio >= 0 && rc.order_candidate_ratio <= 1,
-           "config key 'rec_head.radar_order_candidate_ratio' must be in [0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("radar_order_factor", rc.order_factor));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("radar_order_candidate_ratio", rc.order_candidate_ratio));
   const post::PositionCheckParams& pc = c.rec.position_check;
-  POTAMOI_RETURN_IF_ERROR(Need(pc.mismatch_factor > 0 && pc.mismatch_factor <= 1,
-                               "config key 'rec_head.position_mismatch_factor' must be in (0, 1]"));
-  POTAMOI_RETURN_IF_ERROR(Need(pc.order_factor > 0 && pc.order_factor <= 1,
-                               "config key 'rec_head.position_order_factor' must be in (0, 1]"));
-  POTAMOI_RETURN_IF_ERROR(
-      Need(pc.order_candidate_ratio >= 0 && pc.order_candidate_ratio <= 1,
-           "config key 'rec_head.position_order_candidate_ratio' must be in [0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("position_mismatch_factor", pc.mismatch_factor));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("position_order_factor", pc.order_factor));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("position_order_candidate_ratio", pc.order_candidate_ratio));
   const post::ColorCheckParams& cc = c.rec.color_check;
-  POTAMOI_RETURN_IF_ERROR(Need(cc.mismatch_factor > 0 && cc.mismatch_factor <= 1,
-                               "config key 'rec_head.color_mismatch_factor' must be in (0, 1]"));
-  for (const auto& [key, value] :
-       {std::pair{"color_share_ratio", cc.share_ratio}, std::pair{"color_min_share", cc.min_share},
-        std::pair{"color_candidate_ratio", cc.candidate_ratio}}) {
-    POTAMOI_RETURN_IF_ERROR(Need(value >= 0 && value <= 1, std::string("config key 'rec_head.") +
-                                                               key + "' must be in [0, 1]"));
-  }
-  const float beyond = c.rec.count_check.beyond_factor;
-  POTAMOI_RETURN_IF_ERROR(Need(beyond > 0 && beyond <= 1,
-                               "config key 'rec_head.count_beyond_factor' must be in (0, 1]"));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("color_mismatch_factor", cc.mismatch_factor));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("color_share_ratio", cc.share_ratio));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("color_min_share", cc.min_share));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("color_candidate_ratio", cc.candidate_ratio));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("count_beyond_factor", c.rec.count_check.beyond_factor));
   const auto& rh = c.res;
   POTAMOI_RETURN_IF_ERROR(Need(rh.arm_out_chs.size() == 3 && rh.seg_head_inter_chs.size() == 3,
                                "res_head lists need 3 entries"));
