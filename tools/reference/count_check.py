@@ -22,8 +22,8 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref.config import COUNT_CHECK_DEFAULTS, count_check_params  # noqa: E402
-from prompt_checks import (COUNT_WORDS, argument_parser, is_num, model_values,  # noqa: E402
-                           read_inputs, report, scaled_record, score_groups, tokens)
+from prompt_checks import (argument_parser, count_word, model_values, read_inputs,  # noqa: E402
+                           report, scaled_record, score_groups, tokens)
 
 DEFAULTS = COUNT_CHECK_DEFAULTS
 COUNT_REACH = 6  # words a count may stand before its noun
@@ -41,13 +41,6 @@ _UNITS = ("m", "meter", "meters", "metre", "metres", "km", "m/s", "knots", "kn",
           "percent")
 
 
-def _count_word(x):
-    """CountWord: "two" or 2 -> 2 (1..100; words up to "ten"), else 0."""
-    if is_num(x):
-        return int(x) if 1 <= x <= 100 and x == int(x) else 0
-    return COUNT_WORDS.index(x) + 1 if x in COUNT_WORDS else 0
-
-
 def parse(prompt):
     """ParseTargetCount: k >= 1 targets, or 0 when the prompt does not say."""
     t = tokens(prompt)
@@ -56,8 +49,9 @@ def parse(prompt):
             continue
         for j in range(i - 1, max(i - COUNT_REACH, 0) - 1, -1):
             nxt = t[j + 1] if j + 1 < len(t) else None
-            if _count_word(t[j]) > 0 and nxt != "of" and nxt not in _UNITS:
-                return _count_word(t[j])
+            k = count_word(t[j])
+            if k > 0 and nxt != "of" and nxt not in _UNITS:
+                return k
         return 1 if w in _SINGULAR else 0
     return 0
 

@@ -45,12 +45,16 @@ def is_num(x):
     return isinstance(x, float)
 
 
+def count_word(x):
+    """CountWord: "two" or 2 -> 2 (1..100; words up to "ten"), else 0."""
+    if is_num(x):
+        return int(x) if 1 <= x <= 100 and x == int(x) else 0
+    return COUNT_WORDS.index(x) + 1 if x in COUNT_WORDS else 0
+
+
 def count_before(t, i):
-    """CountWord of t[i - 1]: "two" or 2 -> 2 (1..100), else 0."""
-    prev = t[i - 1] if i > 0 else None
-    if is_num(prev):
-        return int(prev) if 1 <= prev <= 100 and prev == int(prev) else 0
-    return COUNT_WORDS.index(prev) + 1 if prev in COUNT_WORDS else 0
+    """CountWord of t[i - 1], 0 at the start."""
+    return count_word(t[i - 1]) if i > 0 else 0
 
 
 def lower_outside_order(targets, f, bad, keep, order_factor, candidate_ratio, eligible, key):
