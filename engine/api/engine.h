@@ -53,6 +53,10 @@ struct GroundInput {
   std::span<const RadarPoint> points;
   Calibration calibration;
   std::string prompt;
+  // false: Prepare skips the colour check's pixel map (PreparedSample::color_map), which
+  // costs about 1.6 ms at 384 x 640, for a request that turns the colour check off; a Run
+  // that asks for the check on such a sample then leaves the scores as they are.
+  bool map_colors = true;
 };
 
 enum class MaskMode { kNone, kUnion, kPerTarget };

@@ -81,6 +81,7 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
       return s;
     absl::StatusOr<engine::RunOptions> run_options = ToRunOptions(request_->options());
     if (!run_options.ok()) return run_options.status();
+    input_.input.map_colors = run_options->color_check;
 
     JobSpec spec;
     spec.priority = batcher::Priority::kBulk;

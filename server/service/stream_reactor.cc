@@ -206,6 +206,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         spec.deadline = deadline_;
         spec.request_id = absl::StrCat(stream_id_, "/", slot->sequence);
         spec.run_options = run_options_;
+        slot->input->input.map_colors = run_options_.color_check;
         InferencePipeline* pipeline = service_->pipeline();
         spec.prepare = [pipeline, slot] { return pipeline->backend().Prepare(slot->input->input); };
         if (policy_ == v1::DROP_POLICY_LATEST_ONLY) {

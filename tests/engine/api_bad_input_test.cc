@@ -329,6 +329,19 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
   EXPECT_EQ((*checked)[0].color_check_lowered, lowered);
   EXPECT_EQ((*unchecked)[0].color_check_lowered, 0);
 
+  // A request with the check off skips the map; the check then leaves the scores alone.
+  in.map_colors = false;
+  auto unmapped = engine_->Prepare(in);
+  ASSERT_TRUE(unmapped.ok());
+  EXPECT_TRUE(unmapped->color_map.empty());
+  o.color_check = true;
+  auto unmapped_checked = engine_->Run({&*unmapped, 1}, o);
+  ASSERT_TRUE(unmapped_checked.ok());
+  ExpectTargets((*unmapped_checked)[0].targets, (*unchecked)[0].targets,
+                {&GroundedTarget::color_mismatch});
+  EXPECT_EQ((*unmapped_checked)[0].color_check_lowered, 0);
+  in.map_colors = true;
+
   in.prompt = "the boat";
   auto plain = engine_->Prepare(in);
   ASSERT_TRUE(plain.ok());
