@@ -190,8 +190,8 @@ absl::StatusOr<PreparedSample> EngineImpl::Prepare(const GroundInput& input) con
     st.normalizer->Run(rgb, g, &resized, s.image.data());
     // The colour check reads the frame as the model sees it (resized, unpadded), so its
     // cost does not grow with the camera's resolution.
-    if (const post::ColorName c = input.map_colors ? post::ParseColor(s.prompt)
-                                                   : post::ColorName::kNone;
+    if (const post::ColorName c =
+            input.map_colors ? post::ParseColor(s.prompt) : post::ColorName::kNone;
         c != post::ColorName::kNone)
       s.color_map = post::MapColor(resized.empty() ? rgb : resized, c, g.scale_x, g.scale_y);
     if (!model_->vision_only() || !input.points.empty()) {

@@ -316,6 +316,10 @@ absl::Status CheckConsistency(const ModelConfig& c) {
            "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]"));
   POTAMOI_RETURN_IF_ERROR(NeedFactor("radar_order_factor", rc.order_factor));
   POTAMOI_RETURN_IF_ERROR(NeedRatio("radar_order_candidate_ratio", rc.order_candidate_ratio));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("radar_slow_factor", rc.slow_factor));
+  POTAMOI_RETURN_IF_ERROR(
+      Need(rc.crossing_max_radial_mps >= 0 && rc.crossing_max_radial_mps <= 100,
+           "config key 'rec_head.radar_crossing_max_radial_mps' must be in [0, 100]"));
   const post::PositionCheckParams& pc = c.rec.position_check;
   POTAMOI_RETURN_IF_ERROR(NeedFactor("position_mismatch_factor", pc.mismatch_factor));
   POTAMOI_RETURN_IF_ERROR(NeedFactor("position_order_factor", pc.order_factor));
@@ -414,6 +418,9 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("radar_order_factor", &rc.order_factor));
     POTAMOI_RETURN_IF_ERROR(
         o.OptionalFloat("radar_order_candidate_ratio", &rc.order_candidate_ratio));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("radar_slow_factor", &rc.slow_factor));
+    POTAMOI_RETURN_IF_ERROR(
+        o.OptionalFloat("radar_crossing_max_radial_mps", &rc.crossing_max_radial_mps));
     post::PositionCheckParams& pc = c.rec.position_check;
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("position_mismatch_factor", &pc.mismatch_factor));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("position_order_factor", &pc.order_factor));

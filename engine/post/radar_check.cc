@@ -21,6 +21,33 @@ float MetresPerUnit(const PromptTokens& t, size_t i) {
   return WordIs(t, i + 1, "per") ? 0 : f;
 }
 
+// Metres per second per unit when t[i] starts a speed unit, else 0.
+float MpsPerUnit(const PromptTokens& t, size_t i) {
+  if (WordIs(t, i, "m/s") || WordIs(t, i, "mps")) return 1;
+  if (WordIs(t, i, "km/h") || WordIs(t, i, "kph")) return 1 / 3.6f;
+  if (WordIs(t, i, "knot") || WordIs(t, i, "knots")) return 0.5144f;
+  for (std::string_view unit : {"m", "meter", "meters", "metre", "metres"}) {
+    if (WordsAt(t, i, {unit, "per", "second"})) return 1;
+  }
+  for (std::string_view unit : {"km", "kilometer", "kilometers", "kilometre", "kilometres"}) {
+    if (WordsAt(t, i, {unit, "per", "hour"})) return 1 / 3.6f;
+  }
+  return 0;
+}
+
+const std::array<Words, 8> kFaster = {Words{"faster", "than"}, Words{"quicker", "than"},
+                                      Words{"more", "than"},   Words{"greater", "than"},
+                                      Words{"above"},          Words{"over"},
+                                      Words{"at", "least"},    Words{"exceeding"}};
+
+// "faster than 2 m/s", "at a speed above 5 knots": the lower bound of the speed.
+void ParseSpeed(const PromptTokens& t, RadarConstraints* c) {
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!t[i].number() || !AnyBefore(t, i, kFaster)) continue;
+    if (const float u = MpsPerUnit(t, i + 1); u > 0) c->min_speed_mps = t[i].value * u;
+  }
+}
+
 // Checked before the plain bounds: "no less than 30 m" is a lower bound.
 const std::array<Words, 4> kNegatedUpper = {
     Words{"no", "less", "than"}, Words{"not", "less", "than"}, Words{"no", "closer", "than"},
@@ -72,7 +99,7 @@ struct MotionPhrase {
   MotionConstraint motion;
 };
 
-const std::array<MotionPhrase, 27> kMotionPhrases = {{
+const std::array<MotionPhrase, 35> kMotionPhrases = {{
     {{"stationary"}, MotionConstraint::kStationary},
     {{"not", "moving"}, MotionConstraint::kStationary},
     {{"standing", "still"}, MotionConstraint::kStationary},
@@ -100,6 +127,14 @@ const std::array<MotionPhrase, 27> kMotionPhrases = {{
     {{"sailing", "away"}, MotionConstraint::kMovingAway},
     {{"going", "away"}, MotionConstraint::kMovingAway},
     {{"receding"}, MotionConstraint::kMovingAway},
+    {{"crossing"}, MotionConstraint::kCrossing},
+    {{"across", "our", "bow"}, MotionConstraint::kCrossing},
+    {{"across", "the", "bow"}, MotionConstraint::kCrossing},
+    {{"across", "our", "path"}, MotionConstraint::kCrossing},
+    {{"across", "our", "course"}, MotionConstraint::kCrossing},
+    {{"cross", "our", "bow"}, MotionConstraint::kCrossing},
+    {{"cross", "our", "path"}, MotionConstraint::kCrossing},
+    {{"crosses", "our", "path"}, MotionConstraint::kCrossing},
 }};
 
 // One motion, or none when the prompt names none or several that disagree. A directional
@@ -128,6 +163,7 @@ void ParseOrder(const PromptTokens& t, RadarConstraints* c) {
     const std::string& w = t[i].word;
     if (w == "nearest" || w == "closest") order = RangeOrder::kNearest;
     if (w == "farthest" || w == "furthest") order = RangeOrder::kFarthest;
+    if (w == "fastest" || w == "quickest" || w == "speediest") order = RangeOrder::kFastest;
     if (w == "most" && WordIs(t, i + 1, "distant")) {
       order = RangeOrder::kFarthest;
       last = i + 1;
@@ -145,7 +181,8 @@ void ParseOrder(const PromptTokens& t, RadarConstraints* c) {
   }
 }
 
-bool Contradicts(const RadarConstraints& c, const RadarAnswer& a, float tolerance) {
+bool Contradicts(const RadarConstraints& c, const RadarAnswer& a, const RadarCheckParams& p) {
+  const float tolerance = p.velocity_tolerance_mps;
   if (a.point_count <= 0) return false;
   if (c.max_range_m >= 0 && a.range_m > c.max_range_m) return true;
   if (c.min_range_m >= 0 && a.range_m < c.min_range_m) return true;
@@ -156,6 +193,8 @@ bool Contradicts(const RadarConstraints& c, const RadarAnswer& a, float toleranc
       return a.velocity_mps < tolerance;
     case MotionConstraint::kStationary:
       return std::abs(a.velocity_mps) >= tolerance;
+    case MotionConstraint::kCrossing:
+      return std::abs(a.velocity_mps) > p.crossing_max_radial_mps;
     case MotionConstraint::kNone:
       break;
   }
@@ -168,6 +207,7 @@ RadarConstraints ParseRadarConstraints(std::string_view prompt) {
   const PromptTokens tokens = LexPrompt(prompt);
   RadarConstraints c;
   ParseDistances(tokens, &c);
+  ParseSpeed(tokens, &c);
   c.motion = ParseMotion(tokens);
   ParseOrder(tokens, &c);
   return c;
@@ -178,19 +218,30 @@ std::vector<RadarVerdict> CheckRadarAnswers(const RadarConstraints& constraints,
                                             const RadarCheckParams& params) {
   const size_t n = targets.size();
   std::vector<RadarVerdict> v(n);
+  const bool wants_speed =
+      constraints.min_speed_mps >= 0 || constraints.order == RangeOrder::kFastest;
   for (size_t i = 0; i < n; ++i) {
-    v[i].mismatch = Contradicts(constraints, targets[i], params.velocity_tolerance_mps);
-    if (v[i].mismatch) v[i].factor = params.mismatch_factor;
+    const RadarAnswer& a = targets[i];
+    if (Contradicts(constraints, a, params)) {
+      v[i].mismatch = true;
+      v[i].factor = params.mismatch_factor;
+    } else if (wants_speed && a.point_count > 0 &&
+               std::abs(a.velocity_mps) < params.velocity_tolerance_mps) {
+      v[i].mismatch = true;
+      v[i].factor = params.slow_factor;
+    }
   }
   if (constraints.order == RangeOrder::kNone) return v;
-  const bool nearest = constraints.order == RangeOrder::kNearest;
+  const RangeOrder order = constraints.order;
   LowerOutsideOrder(
       constraints.order_count, params.order_factor, params.order_candidate_ratio,
       [&](size_t i) { return targets[i].score; },
       [&](size_t i) { return targets[i].point_count > 0; },
       [&](size_t a, size_t b) {
-        return nearest ? targets[a].range_m < targets[b].range_m
-                       : targets[a].range_m > targets[b].range_m;
+        const RadarAnswer &x = targets[a], &y = targets[b];
+        if (order == RangeOrder::kNearest) return x.range_m < y.range_m;
+        if (order == RangeOrder::kFarthest) return x.range_m > y.range_m;
+        return std::abs(x.velocity_mps) > std::abs(y.velocity_mps);
       },
       std::span<RadarVerdict>(v));
   return v;

@@ -20,9 +20,16 @@
 // sailing / going away, receding; stationary / not moving / standing still / at rest /
 // static / motionless / anchored / moored; order: nearest / closest, farthest / furthest /
 // most distant, optionally with a count ("the two nearest"), not "nearest to <something>"
-// nor "furthest left" (a place in the frame: position_check.h).
-// Speeds ("faster than 2 m/s", "the fastest") and crossing are parsed as nothing: one radial
-// velocity cannot check them.
+// nor "furthest left" (a place in the frame: position_check.h); crossing: crossing /
+// across our bow, path or course; speeds: "faster / quicker / more / greater than",
+// "above", "over", "at least", "exceeding" N m/s (mps, meters / metres per second, km/h,
+// kph, knots), and the order fastest / quickest / speediest ("the two fastest").
+// The radar measures the radial velocity only, the speed's component along the beam, so
+// speeds and crossing are checked by what one radial velocity does say: under a speed
+// bound or "the fastest" a target with |v| below the stationary tolerance most likely
+// stands still (a milder factor: a target crossing the beam looks the same); a crossing
+// target hardly moves along the beam, so "crossing" contradicts a fast radial velocity;
+// "the fastest" orders the candidates by |v|, a lower bound of each one's speed.
 #pragma once
 
 #include <span>
@@ -33,18 +40,20 @@
 
 namespace potamoi::engine::post {
 
-enum class MotionConstraint { kNone, kApproaching, kMovingAway, kStationary };
-enum class RangeOrder { kNone, kNearest, kFarthest };
+enum class MotionConstraint { kNone, kApproaching, kMovingAway, kStationary, kCrossing };
+// kFastest orders by |radial velocity|, the others by range.
+enum class RangeOrder { kNone, kNearest, kFarthest, kFastest };
 
 struct RadarConstraints {
   float max_range_m = -1, min_range_m = -1;  // < 0: none
+  float min_speed_mps = -1;                  // "faster than 2 m/s": 2; < 0: none
   MotionConstraint motion = MotionConstraint::kNone;
   RangeOrder order = RangeOrder::kNone;
   int order_count = 1;  // "the three nearest": 3
 
   bool empty() const {
-    return max_range_m < 0 && min_range_m < 0 && motion == MotionConstraint::kNone &&
-           order == RangeOrder::kNone;
+    return max_range_m < 0 && min_range_m < 0 && min_speed_mps < 0 &&
+           motion == MotionConstraint::kNone && order == RangeOrder::kNone;
   }
 };
 
@@ -70,6 +79,11 @@ struct RadarCheckParams {
   // outside the order_count best in range get `order_factor`.
   float order_factor = 0.3f;
   float order_candidate_ratio = 0.1f;
+  // Under a speed bound or "the fastest", the factor of a target with |v| below
+  // velocity_tolerance_mps (likely stationary, or crossing the beam).
+  float slow_factor = 0.3f;
+  // Under "crossing", a target with |v| above it moves along the beam: a mismatch.
+  float crossing_max_radial_mps = 0.8f;
 };
 
 // What the check does to one target (mismatch: its range or motion contradicts a bound;

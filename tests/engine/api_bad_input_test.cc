@@ -452,6 +452,8 @@ TEST_F(ApiBadInput, CheckValuesComeFromTheModel) {
                                                   {"radar_order_factor", 1.5f},
                                                   {"radar_velocity_tolerance_mps", -1.0f},
                                                   {"radar_order_candidate_ratio", 2.0f},
+                                                  {"radar_slow_factor", 0.0f},
+                                                  {"radar_crossing_max_radial_mps", -1.0f},
                                                   {"position_mismatch_factor", 1.5f},
                                                   {"position_order_factor", 0.0f},
                                                   {"position_order_candidate_ratio", -1.0f},

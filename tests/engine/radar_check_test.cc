@@ -22,6 +22,7 @@ MotionConstraint MotionNamed(const std::string& name) {
   if (name == "approaching") return MotionConstraint::kApproaching;
   if (name == "moving_away") return MotionConstraint::kMovingAway;
   if (name == "stationary") return MotionConstraint::kStationary;
+  if (name == "crossing") return MotionConstraint::kCrossing;
   ADD_FAILURE() << "unknown motion " << name;
   return MotionConstraint::kNone;
 }
@@ -32,11 +33,13 @@ void ExpectTable(const nlohmann::json& cases) {
     const RadarConstraints c = ParseRadarConstraints(prompt);
     EXPECT_FLOAT_EQ(c.max_range_m, e.value("max_range_m", -1.0f)) << prompt;
     EXPECT_FLOAT_EQ(c.min_range_m, e.value("min_range_m", -1.0f)) << prompt;
+    EXPECT_FLOAT_EQ(c.min_speed_mps, e.value("min_speed_mps", -1.0f)) << prompt;
     EXPECT_EQ(c.motion, e.contains("motion") ? MotionNamed(e["motion"]) : MotionConstraint::kNone)
         << prompt;
     const std::string order = e.value("order", "");
     EXPECT_EQ(c.order, order == "nearest"    ? RangeOrder::kNearest
                        : order == "farthest" ? RangeOrder::kFarthest
+                       : order == "fastest"  ? RangeOrder::kFastest
                                              : RangeOrder::kNone)
         << prompt;
     EXPECT_EQ(c.order_count, e.value("order_count", 1)) << prompt;
@@ -107,6 +110,29 @@ TEST(CheckRadarAnswers, StationaryAndMovingAway) {
             (std::vector<float>{1, p.mismatch_factor}));
   EXPECT_EQ(Check("the boat moving away", targets).factor,
             (std::vector<float>{p.mismatch_factor, 1}));
+}
+
+// One radial velocity bounds the speed from below: under a speed a radially still target
+// is likely stationary (the milder slow factor), one moving fast along the beam is not
+// crossing, and "the fastest" orders by |v|.
+TEST(CheckRadarAnswers, SpeedCrossingAndFastest) {
+  const RadarCheckParams p;
+  const std::vector<RadarAnswer> targets = {
+      {0.9f, 3, 40, 0.1f},   // radially still
+      {0.8f, 3, 30, -2.5f},  // approaching fast
+      {0.7f, 3, 20, 0.6f},   // slowly along the beam: a speed bound cannot tell
+      {0.6f, 0, 0, 0},       // no radar answer
+  };
+  const Verdicts faster = Check("the boat faster than 2 m/s", targets);
+  EXPECT_EQ(faster.factor, (std::vector<float>{p.slow_factor, 1, 1, 1}));
+  EXPECT_EQ(faster.mismatch, (std::vector<bool>{true, false, false, false}));
+  EXPECT_EQ(Check("the boat crossing our path", targets).factor,
+            (std::vector<float>{1, p.mismatch_factor, 1, 1}));
+  const Verdicts fastest = Check("the fastest boat", targets);
+  EXPECT_EQ(fastest.factor, (std::vector<float>{p.slow_factor, 1, p.order_factor, 1}));
+  EXPECT_EQ(fastest.outside_order, (std::vector<bool>{false, false, true, false}));
+  EXPECT_EQ(Check("the two fastest boats", targets).factor,
+            (std::vector<float>{p.slow_factor, 1, 1, 1}));
 }
 
 TEST(CheckRadarAnswers, OrderKeepsTheNearestCandidates) {

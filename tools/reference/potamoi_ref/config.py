@@ -100,6 +100,8 @@ OPTIONAL = {
         "radar_velocity_tolerance_mps": "float",
         "radar_order_factor": "float",
         "radar_order_candidate_ratio": "float",
+        "radar_slow_factor": "float",
+        "radar_crossing_max_radial_mps": "float",
         # Its position check (engine/post/position_check.h).
         "position_mismatch_factor": "float",
         "position_order_factor": "float",
@@ -122,7 +124,8 @@ SCORE_THRESHOLD_DEFAULT = 0.25   # YOLOv8's deployment default
 ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
 # engine/post/radar_check.h's RadarCheckParams defaults, under their config names.
 RADAR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "velocity_tolerance_mps": 0.3,
-                        "order_factor": 0.3, "order_candidate_ratio": 0.1}
+                        "order_factor": 0.3, "order_candidate_ratio": 0.1, "slow_factor": 0.3,
+                        "crossing_max_radial_mps": 0.8}
 # engine/post/position_check.h's PositionCheckParams defaults, likewise.
 POSITION_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "order_factor": 0.3,
                            "order_candidate_ratio": 0.1}
@@ -257,8 +260,10 @@ def _check_consistency(c):
         need(0 <= cc[key] <= 1, f"config key 'rec_head.color_{key}' must be in [0, 1]")
     need(0 < count_check_params(c)["beyond_factor"] <= 1,
          "config key 'rec_head.count_beyond_factor' must be in (0, 1]")
-    need(0 <= radar_check_params(c)["velocity_tolerance_mps"] <= 100,
-         "config key 'rec_head.radar_velocity_tolerance_mps' must be in [0, 100]")
+    rc = radar_check_params(c)
+    need(0 < rc["slow_factor"] <= 1, "config key 'rec_head.radar_slow_factor' must be in (0, 1]")
+    for key in ("velocity_tolerance_mps", "crossing_max_radial_mps"):
+        need(0 <= rc[key] <= 100, f"config key 'rec_head.radar_{key}' must be in [0, 100]")
     rh = c["res_head"]
     t = mask_threshold(c)
     need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")

@@ -28,7 +28,10 @@ RADAR_WORDS = ("within less than closer nearer no not more farther further under
                "an approaching coming heading moving toward towards us our way closer away "
                "sailing going receding stationary still standing rest static motionless "
                "anchored moored nearest closest farthest furthest distant from two three seven "
-               "boat buoy , . ! ? -").split()
+               "boat buoy , . ! ? - faster quicker above exceeding mps km/h kph knots hour "
+               "crossing across cross bow path course fastest quickest speediest").split() + [
+    "faster than", "quicker than", "more than", "at least", "meters per second",
+    "km per hour", "across our bow", "cross our path"] * 3
 # Whole phrases as well as words: a region needs three words in a row.
 POSITION_WORDS = ("on to in the our left right middle center centre straight dead directly "
                   "ahead of view image frame bridge side part half hand not leftmost rightmost "
@@ -65,9 +68,17 @@ def cases(parse, words, number_share, seed, keys, n=300):
     return out
 
 
+# The speed rules need a comparative, a number and a unit in a row: a denser soup of them.
+SPEED_WORDS = ["faster than", "quicker than", "more than", "greater than", "above", "over",
+               "at least", "exceeding", "than", "m/s", "mps", "km/h", "kph", "knots", "knot",
+               "meters per second", "km per hour", "m per hour", "meters", "per", "not",
+               "crossing", "fastest", "two", "boat", ",", "."]
+
+
 def radar_cases():
-    return cases(R.parse, RADAR_WORDS, 0.2, 0,
-                 ("max_range_m", "min_range_m", "motion", "order"))
+    keys = ("max_range_m", "min_range_m", "min_speed_mps", "motion", "order")
+    return (cases(R.parse, RADAR_WORDS, 0.2, 0, keys)
+            + cases(R.parse, SPEED_WORDS, 0.4, 2, keys, n=200))
 
 
 def position_cases():

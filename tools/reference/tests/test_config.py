@@ -102,7 +102,8 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(radar_check_params(validate_config(c))["order_factor"], 1.0)
         for key, bad in (("radar_mismatch_factor", 0), ("radar_order_factor", 1.5),
                          ("radar_velocity_tolerance_mps", -0.1),
-                         ("radar_order_candidate_ratio", 2), ("radar_mismatch_factor", "0.1")):
+                         ("radar_order_candidate_ratio", 2), ("radar_mismatch_factor", "0.1"),
+                         ("radar_slow_factor", 0), ("radar_crossing_max_radial_mps", 101)):
             d = load_config("tiny")
             d["rec_head"][key] = bad
             with self.assertRaisesRegex(ConfigError, key):

@@ -34,6 +34,8 @@ class ParseTest(unittest.TestCase):
             with self.subTest(prompt=e["prompt"]):
                 self.assertEqual(c.get("max_range_m"), e.get("max_range_m"))
                 self.assertEqual(c.get("min_range_m"), e.get("min_range_m"))
+                self.assertAlmostEqual(c.get("min_speed_mps", -1), e.get("min_speed_mps", -1),
+                                       places=5)
                 self.assertEqual(c["motion"], e.get("motion"))
                 self.assertEqual(c["order"], e.get("order"))
                 self.assertEqual(c["order_count"], e.get("order_count", 1))
@@ -59,6 +61,13 @@ class FactorsTest(unittest.TestCase):
         self.assertEqual(R.factors(R.parse("the farthest boat"), ts, **p), [1, 0.3, 1, 0.3, 1])
         self.assertEqual(R.factors(R.parse("the nearest boat farther than 15 m"), ts, **p),
                          [0.3, 0.1, 1, 1, 0.1])
+        # Speeds, crossing and the fastest, as radar_check_test.cc's SpeedCrossingAndFastest.
+        ts = [target(0.9, 3, 40, 0.1), target(0.8, 3, 30, -2.5), target(0.7, 3, 20, 0.6),
+              target(0.6, 0)]
+        self.assertEqual(R.factors(R.parse("the boat faster than 2 m/s"), ts, **p), [0.3, 1, 1, 1])
+        self.assertEqual(R.factors(R.parse("the boat crossing our path"), ts, **p), [1, 0.1, 1, 1])
+        self.assertEqual(R.factors(R.parse("the fastest boat"), ts, **p), [0.3, 1, 0.3, 1])
+        self.assertEqual(R.factors(R.parse("the two fastest boats"), ts, **p), [0.3, 1, 1, 1])
 
     def test_rescore_sorts_cuts_and_leaves_plain_prompts(self):
         rec = {"id": "x", "targets": [target(0.9, 3, 50), target(0.005, 0), target(0.008, 3, 5)]}
