@@ -141,7 +141,8 @@ struct GroundedTarget {
   int radar_point_count = 0;
   bool radar_from_box = false;  // the box's points were used (kBox, or kMask's fallback)
   // The radar check lowered its score (RunOptions::radar_check): its range or motion
-  // contradicts the prompt, or it is not among the k nearest / farthest the prompt asks for.
+  // contradicts the prompt (or it stands still along the beam where the prompt asks for a
+  // speed), or it is not among the k nearest / farthest / fastest the prompt asks for.
   bool radar_mismatch = false, radar_outside_order = false;
   // The position check lowered it (RunOptions::position_check): its box is outside the
   // third of the frame the prompt names, or not among the k leftmost / rightmost.
