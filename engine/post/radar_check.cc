@@ -25,7 +25,9 @@ float MetresPerUnit(const PromptTokens& t, size_t i) {
 float MpsPerUnit(const PromptTokens& t, size_t i) {
   if (WordIs(t, i, "m/s") || WordIs(t, i, "mps")) return 1;
   if (WordIs(t, i, "km/h") || WordIs(t, i, "kph")) return 1 / 3.6f;
-  if (WordIs(t, i, "knot") || WordIs(t, i, "knots")) return 0.5144f;
+  for (std::string_view knot : {"knot", "knots", "kn", "kt", "kts"}) {
+    if (WordIs(t, i, knot)) return 0.5144f;
+  }
   for (std::string_view unit : {"m", "meter", "meters", "metre", "metres"}) {
     if (WordsAt(t, i, {unit, "per", "second"})) return 1;
   }

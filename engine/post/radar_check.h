@@ -23,7 +23,7 @@
 // nor "furthest left" (a place in the frame: position_check.h); crossing: crossing /
 // across our bow, path or course; speeds: "faster / quicker / more / greater than",
 // "above", "over", "at least", "exceeding" N m/s (mps, meters / metres per second, km/h,
-// kph, knots), and the order fastest / quickest / speediest ("the two fastest").
+// kph, km per hour, knots / kn / kt), and the order fastest / quickest / speediest ("the two fastest").
 // The radar measures the radial velocity only, the speed's component along the beam, so
 // speeds and crossing are checked by what one radial velocity does say: under a speed
 // bound or "the fastest" a target with |v| below the stationary tolerance most likely

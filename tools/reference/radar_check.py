@@ -55,8 +55,8 @@ _MOTION = [(("stationary",), "stationary"), (("not", "moving"), "stationary"),
     (("cross", "bow"), ("cross", "path"), ("crosses", "path"))]
 _FASTER = [("faster", "than"), ("quicker", "than"), ("more", "than"), ("greater", "than"),
            ("above",), ("over",), ("at", "least"), ("exceeding",)]
-_SPEED_UNITS = {"m/s": 1, "mps": 1, "km/h": 1 / 3.6, "kph": 1 / 3.6, "knot": 0.5144,
-                "knots": 0.5144}
+_SPEED_UNITS = {"m/s": 1, "mps": 1, "km/h": 1 / 3.6, "kph": 1 / 3.6,
+                **{knot: 0.5144 for knot in ("knot", "knots", "kn", "kt", "kts")}}
 
 def _metres_per_unit(t, i):
     if i >= len(t) or _is_num(t[i]) or (i + 1 < len(t) and t[i + 1] == "per"):
