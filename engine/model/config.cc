@@ -309,6 +309,10 @@ absl::Status CheckConsistency(const ModelConfig& c) {
                                "config key 'rec_head.nms_iou_threshold' must be in (0, 1]"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.score_threshold > 0 && c.rec.score_threshold < 1,
                                "config key 'rec_head.score_threshold' must be in (0, 1)"));
+  POTAMOI_RETURN_IF_ERROR(NeedFactor("nested_factor", c.rec.nested.factor));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("nested_cover", c.rec.nested.cover));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("nested_area_ratio", c.rec.nested.area_ratio));
+  POTAMOI_RETURN_IF_ERROR(NeedRatio("nested_score_ratio", c.rec.nested.score_ratio));
   const post::RadarCheckParams& rc = c.rec.radar_check;
   POTAMOI_RETURN_IF_ERROR(NeedFactor("radar_mismatch_factor", rc.mismatch_factor));
   POTAMOI_RETURN_IF_ERROR(
@@ -411,6 +415,11 @@ absl::StatusOr<ModelConfig> ParseModelConfig(const nlohmann::json& j) {
     POTAMOI_RETURN_IF_ERROR(o.Float("box_bias_init", &c.rec.box_bias_init));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nms_iou_threshold", &c.rec.nms_iou_threshold));
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("score_threshold", &c.rec.score_threshold));
+    post::NestedSuppression& ns = c.rec.nested;
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nested_factor", &ns.factor));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nested_cover", &ns.cover));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nested_area_ratio", &ns.area_ratio));
+    POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("nested_score_ratio", &ns.score_ratio));
     post::RadarCheckParams& rc = c.rec.radar_check;
     POTAMOI_RETURN_IF_ERROR(o.OptionalFloat("radar_mismatch_factor", &rc.mismatch_factor));
     POTAMOI_RETURN_IF_ERROR(

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "engine/post/box_decode.h"
 #include "engine/post/color_check.h"
 #include "engine/post/count_check.h"
 #include "engine/post/position_check.h"
@@ -71,6 +72,11 @@ struct RecHeadConfig {
   // deployment 0.25 unless the model carries the one that maximises F1 at IoU 0.5 on its
   // validation split (tools/reference/calibrate_score.py).
   float score_threshold = 0.25f;
+  // The nested-box suppression after NMS (engine/post/box_decode.h): on unless the model
+  // carries rec_head.nested_factor 1; values chosen for the shipped model on val-b
+  // (docs/engine.md), overridden by rec_head.nested_factor / nested_cover /
+  // nested_area_ratio / nested_score_ratio.
+  post::NestedSuppression nested{.factor = 0.6f};
   // The radar check's values (engine/post/radar_check.h): the defaults, chosen for the
   // shipped model, unless the model carries its own (rec_head.radar_mismatch_factor,
   // radar_velocity_tolerance_mps, radar_order_factor, radar_order_candidate_ratio; chosen

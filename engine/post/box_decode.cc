@@ -102,6 +102,40 @@ void BoxDecoder::Decode(std::span<const LevelView> levels, int reg_max,
     d.score = c.score;
     out->push_back(d);
   }
+  SuppressNested(options.nested, options.score_threshold, out);
+}
+
+void SuppressNested(const NestedSuppression& params, float score_threshold,
+                    std::vector<Detection>* dets) {
+  if (params.factor >= 1 || dets->size() < 2) return;
+  const auto area = [](const std::array<float, 4>& b) {
+    return std::max(b[2] - b[0], 0.0f) * std::max(b[3] - b[1], 0.0f);
+  };
+  std::vector<float> scores(dets->size());
+  for (size_t i = 0; i < dets->size(); ++i) scores[i] = (*dets)[i].score;
+  bool lowered = false;
+  for (size_t i = 0; i < dets->size(); ++i) {
+    const std::array<float, 4>& inner = (*dets)[i].box;
+    const float inner_area = area(inner);
+    for (size_t j = 0; j < dets->size(); ++j) {
+      const std::array<float, 4>& outer = (*dets)[j].box;
+      if (j == i || scores[j] < params.score_ratio * scores[i] ||
+          !(inner_area < params.area_ratio * area(outer)))
+        continue;
+      const float iw = std::max(std::min(inner[2], outer[2]) - std::max(inner[0], outer[0]), 0.0f);
+      const float ih = std::max(std::min(inner[3], outer[3]) - std::max(inner[1], outer[1]), 0.0f);
+      if (iw * ih >= params.cover * inner_area) {
+        (*dets)[i].score = scores[i] * params.factor;
+        lowered = true;
+        break;
+      }
+    }
+  }
+  if (!lowered) return;
+  std::stable_sort(dets->begin(), dets->end(),
+                   [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  std::erase_if(*dets,
+                [score_threshold](const Detection& d) { return !(d.score > score_threshold); });
 }
 
 }  // namespace potamoi::engine::post

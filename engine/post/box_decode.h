@@ -11,7 +11,7 @@
 // score > threshold; NMS over a stable descending sort, suppressing IoU > threshold with
 // IoU = inter / max(area_a + area_b − inter, 1e-12); the first max_targets survivors;
 // finally ((x − left) / sx, (y − top) / sy) in float64, clipped to [0, W0] × [0, H0] and
-// rounded to float32.
+// rounded to float32; then the nested-box suppression below, on those boxes.
 // Not thread-safe (one Engine at a time); scratch grows to the largest batch seen.
 #pragma once
 
@@ -35,10 +35,26 @@ struct Detection {
   float score = 0;
 };
 
+// After NMS, a box lying mostly inside a larger one that scores at least about as well is
+// most likely a part of that object (a pier's end, a ship's cabin, a sail), which IoU-based
+// NMS keeps because the two boxes' IoU is small: its score is multiplied by `factor`
+// when at least `cover` of its area lies inside a box whose area it is under
+// `area_ratio` of and whose score is at least `score_ratio` x its own (scores as NMS left
+// them). Then the boxes are sorted again (stable) and those no longer above the score
+// threshold dropped. factor 1 turns it off (the struct's default; a model's config
+// carries its own: rec_head.nested_*, docs/model-format.md §5).
+struct NestedSuppression {
+  float factor = 1.0f;
+  float cover = 0.7f;
+  float area_ratio = 0.9f;
+  float score_ratio = 0.5f;
+};
+
 struct BoxDecodeOptions {
   float score_threshold = 0.25f;
   float iou_threshold = 0.7f;
   int max_targets = 100;
+  NestedSuppression nested;
 };
 
 class BoxDecoder {
@@ -61,6 +77,11 @@ class BoxDecoder {
   std::vector<uint8_t> removed_;
   std::vector<float> probs_;
 };
+
+// NestedSuppression on boxes in any one coordinate frame, best first; as decode.py's
+// suppress_nested.
+void SuppressNested(const NestedSuppression& params, float score_threshold,
+                    std::vector<Detection>* dets);
 
 // IoU as decode.py's box_iou (float32).
 float BoxIou(const std::array<float, 4>& a, const std::array<float, 4>& b);

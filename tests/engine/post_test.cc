@@ -46,8 +46,12 @@ TEST_F(PostFixture, BoxesMatchReference) {
                         static_cast<int>(s[3])});
     }
     const auto& p = fx_->index["decode"][b];
-    BoxDecodeOptions options{p["score_thr"].get<float>(), p["iou_thr"].get<float>(),
-                             p["max_det"].get<int>()};
+    const auto& n = p["nested"];
+    BoxDecodeOptions options{p["score_thr"].get<float>(),
+                             p["iou_thr"].get<float>(),
+                             p["max_det"].get<int>(),
+                             {n["factor"].get<float>(), n["cover"].get<float>(),
+                              n["area_ratio"].get<float>(), n["score_ratio"].get<float>()}};
     std::vector<Detection> dets;
     decoder.Decode(levels, 16, Geometry(b), options, &dets);
     const auto ref = fx_->outputs.Values<float>("decode" + std::to_string(b) + ".boxes");
@@ -274,6 +278,35 @@ TEST(BoxDecoder, NmsSuppressesOverlapsStably) {
   EXPECT_TRUE(keep.empty());
 }
 
+// A box mostly inside a larger, about as well scored one is lowered (a part of that
+// object); a separate box, a box inside a much weaker one and the outer box are not.
+TEST(SuppressNested, LowersPartsOfBetterScoredObjects) {
+  const NestedSuppression p{.factor = 0.6f};
+  std::vector<Detection> dets = {
+      {{0, 0, 100, 40}, 0.50f},    // a ship
+      {{10, 5, 30, 25}, 0.80f},    // its cabin: inside, the ship scores 0.5 >= 0.5 x 0.8
+      {{200, 0, 210, 10}, 0.40f},  // elsewhere
+      {{300, 0, 400, 40}, 0.10f},  // a weak large box ...
+      {{310, 5, 330, 25}, 0.30f},  // ... around this one: 0.1 < 0.5 x 0.3, kept as it is
+      {{90, 30, 110, 50}, 0.45f},  // a quarter inside the ship: kept
+  };
+  SuppressNested(p, 0.01f, &dets);
+  ASSERT_EQ(dets.size(), 6u);
+  EXPECT_FLOAT_EQ(dets[0].score, 0.50f);
+  EXPECT_FLOAT_EQ(dets[1].score, 0.80f * 0.6f);  // 0.48: now second
+  EXPECT_EQ(dets[1].box, (std::array<float, 4>{10, 5, 30, 25}));
+  EXPECT_FLOAT_EQ(dets[2].score, 0.45f);
+  EXPECT_FLOAT_EQ(dets[3].score, 0.40f);
+  EXPECT_FLOAT_EQ(dets[4].score, 0.30f);
+  // Cut again at the threshold; factor 1 is off.
+  std::vector<Detection> two = {{{0, 0, 100, 40}, 0.50f}, {{10, 5, 30, 25}, 0.20f}};
+  SuppressNested(p, 0.15f, &two);
+  EXPECT_EQ(two.size(), 1u);
+  std::vector<Detection> off = {{{0, 0, 100, 40}, 0.50f}, {{10, 5, 30, 25}, 0.80f}};
+  SuppressNested(NestedSuppression{}, 0.01f, &off);
+  EXPECT_FLOAT_EQ(off[1].score, 0.80f);  // unchanged, in its place
+}
+
 TEST(BoxDecoder, DecodesOneAnchor) {
   // One 1x1 level of stride 8: distances 1, 2, 3, 4 bins via one-hot-ish logits.
   const int reg_max = 16;
@@ -285,7 +318,7 @@ TEST(BoxDecoder, DecodesOneAnchor) {
   BoxDecoder d;
   std::vector<Detection> out;
   const LevelView lv{level.data(), 4 * reg_max + 1, 1, 1};
-  d.Decode({&lv, 1}, reg_max, pre::ComputeGeometry(c, 16, 8), {0.5f, 0.7f, 10}, &out);
+  d.Decode({&lv, 1}, reg_max, pre::ComputeGeometry(c, 16, 8), {0.5f, 0.7f, 10, {}}, &out);
   ASSERT_EQ(out.size(), 1u);
   // anchor (0.5, 0.5) * 8 = (4, 4); x1 = (0.5 - 1) * 8 = -4 -> clipped 0; y1 = (0.5 - 2) * 8 < 0;
   // x2 = (0.5 + 3) * 8 = 28 -> x 2 = 56 -> clipped to 16; y2 = (0.5 + 4) * 8 = 36 -> 8.
@@ -293,7 +326,7 @@ TEST(BoxDecoder, DecodesOneAnchor) {
   EXPECT_FLOAT_EQ(out[0].box[2], 16);
   EXPECT_FLOAT_EQ(out[0].box[3], 8);
   EXPECT_NEAR(out[0].score, 1 / (1 + std::exp(-3.0)), 1e-6);
-  d.Decode({&lv, 1}, reg_max, pre::ComputeGeometry(c, 16, 8), {0.96f, 0.7f, 10}, &out);
+  d.Decode({&lv, 1}, reg_max, pre::ComputeGeometry(c, 16, 8), {0.96f, 0.7f, 10, {}}, &out);
   EXPECT_TRUE(out.empty());
 }
 

@@ -16,7 +16,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import calibrate  # noqa: E402
-from potamoi_ref.config import nms_iou_threshold  # noqa: E402
+from potamoi_ref.config import nested_params, nms_iou_threshold  # noqa: E402
 from potamoi_ref.evaluate import EVAL_MAX_DET  # noqa: E402
 
 
@@ -25,7 +25,8 @@ def main(argv=None):
     if opened is None:
         return 1
     a, model, ds, candidates = opened
-    t, table = calibrate.best_nms_threshold(candidates, max_det=EVAL_MAX_DET)
+    t, table = calibrate.best_nms_threshold(candidates, max_det=EVAL_MAX_DET,
+                                           nested=nested_params(model.cfg))
     current = nms_iou_threshold(model.cfg)
     print(f"{a.split}: {len(ds)} samples; NMS IoU  AP50  AP50-95  AR50-95")
     for row in table:

@@ -19,7 +19,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref import calibrate  # noqa: E402
-from potamoi_ref.config import nms_iou_threshold, score_threshold  # noqa: E402
+from potamoi_ref.config import nested_params, nms_iou_threshold, score_threshold  # noqa: E402
 from potamoi_ref.evaluate import EVAL_MAX_DET  # noqa: E402
 
 
@@ -28,7 +28,8 @@ def main(argv=None):
     if opened is None:
         return 1
     a, model, ds, candidates = opened
-    matches = calibrate.served_matches(candidates, nms_iou_threshold(model.cfg), EVAL_MAX_DET)
+    matches = calibrate.served_matches(candidates, nms_iou_threshold(model.cfg), EVAL_MAX_DET,
+                                       nested_params(model.cfg))
     t, table = calibrate.best_score_threshold(matches)
     current = score_threshold(model.cfg)
     if not any(row[0] == current for row in table):

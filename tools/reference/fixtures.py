@@ -22,7 +22,7 @@ import torch  # noqa: E402
 
 from potamoi_ref import MODEL_FORMAT  # noqa: E402
 from potamoi_ref.checkpoint import export_inference, load_inference  # noqa: E402
-from potamoi_ref.config import load_config  # noqa: E402
+from potamoi_ref.config import load_config, nested_params  # noqa: E402
 from potamoi_ref.decode import decode_boxes, decode_level_outputs, decode_mask  # noqa: E402
 from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
 from potamoi_ref.preprocess import build_rvp, preprocess_image  # noqa: E402
@@ -147,11 +147,13 @@ def main(argv=None):
         rec_b = [r[b] for r in out["rec"]]
         _, scores = decode_level_outputs(rec_b, reg_max, cfg["input_size"])
         thr = pick_threshold(scores.numpy())
-        boxes, sc = decode_boxes(rec_b, g, reg_max, score_thr=thr, iou_thr=0.7, max_det=300)
+        boxes, sc = decode_boxes(rec_b, g, reg_max, score_thr=thr, iou_thr=0.7, max_det=300,
+                                 nested=nested_params(cfg))
         outputs[f"decode{b}.boxes"] = torch.from_numpy(boxes)
         outputs[f"decode{b}.scores"] = torch.from_numpy(sc)
         outputs[f"decode{b}.mask"] = torch.from_numpy(decode_mask(out["seg"][b], g))
-        decode_params.append({"score_thr": thr, "iou_thr": 0.7, "max_det": 300, "orig_hw": list(IMAGE_SIZES[b])})
+        decode_params.append({"score_thr": thr, "iou_thr": 0.7, "max_det": 300,
+                              "nested": nested_params(cfg), "orig_hw": list(IMAGE_SIZES[b])})
     save_safetensors(os.path.join(a.out, "inputs.safetensors"), inputs)
     save_safetensors(os.path.join(a.out, "outputs.safetensors"), outputs)
 

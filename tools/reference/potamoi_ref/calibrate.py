@@ -157,24 +157,34 @@ def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
     return out_list
 
 
-def box_metrics_at(candidates, iou_thr, max_det=100):
+def kept_boxes(input_boxes, boxes, scores, iou_thr, max_det, nested):
+    """The boxes and scores greedy NMS keeps at iou_thr, then the nested-box suppression
+    (decode.suppress_nested's values, or None), as decode_boxes answers."""
+    from .decode import greedy_keep, suppress_nested
+    keep = greedy_keep(input_boxes, iou_thr, max_det)
+    boxes, scores = boxes[keep], scores[keep]
+    if nested is not None:
+        boxes, scores = suppress_nested(boxes, scores, 0.0, **nested)
+    return boxes, scores
+
+
+def box_metrics_at(candidates, iou_thr, max_det=100, nested=None):
     """{"ap50", "ap50_95", "ar50_95"} of the boxes greedy NMS keeps at iou_thr."""
-    from .decode import greedy_keep
     from .metrics import accumulate, evaluate_sample, summarize
     evals = []
     for input_boxes, boxes, scores, gt in candidates:
-        keep = greedy_keep(input_boxes, iou_thr, max_det)
-        evals.append(evaluate_sample(boxes[keep].tolist(), scores[keep].tolist(), gt))
+        boxes, scores = kept_boxes(input_boxes, boxes, scores, iou_thr, max_det, nested)
+        evals.append(evaluate_sample(boxes.tolist(), scores.tolist(), gt))
     s = summarize(*accumulate(evals))
     return {k: s[k] for k in ("ap50", "ap50_95", "ar50_95")}
 
 
-def best_nms_threshold(candidates, grid=NMS_GRID, max_det=100):
+def best_nms_threshold(candidates, grid=NMS_GRID, max_det=100, nested=None):
     """-> (threshold, table): the grid threshold of the highest AP50 (the first on ties) and
     [(threshold, ap50, ap50_95, ar50_95)] for every grid value."""
     table = []
     for t in grid:
-        m = box_metrics_at(candidates, t, max_det)
+        m = box_metrics_at(candidates, t, max_det, nested)
         table.append((t, m["ap50"], m["ap50_95"], m["ar50_95"]))
     best = max(table, key=lambda r: r[1])
     return best[0], table
@@ -189,16 +199,15 @@ SCORE_GRID = (tuple(round(0.01 * k, 2) for k in range(1, 31))      # 0.01 .. 0.3
               + tuple(round(0.05 * k, 2) for k in range(7, 19)))  # 0.35 .. 0.90
 
 
-def served_matches(candidates, iou_thr, max_det=100):
+def served_matches(candidates, iou_thr, max_det=100, nested=None):
     """-> [(scores [D] descending, matched [D] bool at IoU 0.5, n_gt)] per sample, for the
     boxes greedy NMS at iou_thr keeps. Greedy COCO matching takes boxes in score order and
     a box's match depends only on better boxes, so the boxes above any score threshold are a
     prefix with the same matches: one matching serves every threshold."""
-    from .decode import greedy_keep
     out = []
     for input_boxes, boxes, scores, gt in candidates:
-        keep = greedy_keep(input_boxes, iou_thr, max_det)
-        out.append(match_at_iou50(boxes[keep].tolist(), scores[keep].tolist(), gt, max_det))
+        boxes, scores = kept_boxes(input_boxes, boxes, scores, iou_thr, max_det, nested)
+        out.append(match_at_iou50(boxes.tolist(), scores.tolist(), gt, max_det))
     return out
 
 

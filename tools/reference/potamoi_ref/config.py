@@ -95,6 +95,11 @@ OPTIONAL = {
     "rec_head": {
         "nms_iou_threshold": "float",  # NMS drops a box whose IoU with a better one exceeds it
         "score_threshold": "float",    # boxes scoring above it answer a request that names none
+        # The nested-box suppression after NMS (decode.suppress_nested; the engine's too).
+        "nested_factor": "float",
+        "nested_cover": "float",
+        "nested_area_ratio": "float",
+        "nested_score_ratio": "float",
         # The daemon's radar check (engine/post/radar_check.h; the reference does not run it).
         "radar_mismatch_factor": "float",
         "radar_velocity_tolerance_mps": "float",
@@ -122,6 +127,9 @@ MASK_THRESHOLD_DEFAULT = 0.5
 NMS_IOU_THRESHOLD_DEFAULT = 0.7  # YOLOv8's
 SCORE_THRESHOLD_DEFAULT = 0.25   # YOLOv8's deployment default
 ARW_CHANNEL_WEIGHTS_DEFAULT = "softmax"
+# The nested-box suppression after NMS (engine/post/box_decode.h; engine/model/config.h's
+# defaults: on for every model unless its config says rec_head.nested_factor 1).
+NESTED_DEFAULTS = {"factor": 0.6, "cover": 0.7, "area_ratio": 0.9, "score_ratio": 0.5}
 # engine/post/radar_check.h's RadarCheckParams defaults, under their config names.
 RADAR_CHECK_DEFAULTS = {"mismatch_factor": 0.1, "velocity_tolerance_mps": 0.3,
                         "order_factor": 0.3, "order_candidate_ratio": 0.1, "slow_factor": 0.3,
@@ -149,6 +157,12 @@ def mask_threshold(cfg):
 def nms_iou_threshold(cfg):
     """The model's NMS IoU threshold (requests that name none get it)."""
     return float(cfg["rec_head"].get("nms_iou_threshold", NMS_IOU_THRESHOLD_DEFAULT))
+
+
+def nested_params(cfg):
+    """The nested-box suppression's values of a model (decode.suppress_nested's keywords):
+    config rec_head.nested_<key>, else NESTED_DEFAULTS (on)."""
+    return _check_params(cfg, "nested_", NESTED_DEFAULTS)
 
 
 def score_threshold(cfg):
@@ -260,6 +274,10 @@ def _check_consistency(c):
         need(0 <= cc[key] <= 1, f"config key 'rec_head.color_{key}' must be in [0, 1]")
     need(0 < count_check_params(c)["beyond_factor"] <= 1,
          "config key 'rec_head.count_beyond_factor' must be in (0, 1]")
+    ns = nested_params(c)
+    need(0 < ns["factor"] <= 1, "config key 'rec_head.nested_factor' must be in (0, 1]")
+    for key in ("cover", "area_ratio", "score_ratio"):
+        need(0 <= ns[key] <= 1, f"config key 'rec_head.nested_{key}' must be in [0, 1]")
     rc = radar_check_params(c)
     need(0 < rc["slow_factor"] <= 1, "config key 'rec_head.radar_slow_factor' must be in (0, 1]")
     for key in ("velocity_tolerance_mps", "crossing_max_radial_mps"):

@@ -82,12 +82,44 @@ def candidate_boxes(rec, geometry, reg_max, score_thr=0.25):
     return boxes[sel], scores[sel]
 
 
-def decode_boxes(rec, geometry, reg_max, score_thr=0.25, iou_thr=0.7, max_det=300):
+def decode_boxes(rec, geometry, reg_max, score_thr=0.25, iou_thr=0.7, max_det=300, nested=None):
     """rec: 4 tensors [C, Hl, Wl] (one image). Returns (boxes [K, 4] xyxy in original pixels,
-    scores [K]) as float32 numpy arrays, sorted by score."""
+    scores [K]) as float32 numpy arrays, sorted by score. nested: suppress_nested's values
+    (config.nested_params; None: off)."""
     boxes, scores = candidate_boxes(rec, geometry, reg_max, score_thr)
     keep = nms(boxes, scores, iou_thr, max_keep=max_det)
-    return to_original(boxes[keep], scores[keep], geometry)
+    boxes, scores = to_original(boxes[keep], scores[keep], geometry)
+    if nested is not None:
+        boxes, scores = suppress_nested(boxes, scores, score_thr, **nested)
+    return boxes, scores
+
+
+def suppress_nested(boxes, scores, score_thr, factor, cover, area_ratio, score_ratio):
+    """engine/post/box_decode.h's SuppressNested, in float32: a box with at least `cover`
+    of its area inside a box it is under `area_ratio` of in area, scoring at least
+    `score_ratio` x its own (scores as NMS left them), gets x `factor` (a part of that
+    object, which IoU-based NMS keeps); then a stable sort and the cut at score_thr."""
+    if factor >= 1 or len(scores) < 2:
+        return boxes, scores
+    b = boxes.astype(np.float32)
+    s0 = scores.astype(np.float32)
+    out = s0.copy()
+    f32 = np.float32
+    area = np.maximum(b[:, 2] - b[:, 0], f32(0)) * np.maximum(b[:, 3] - b[:, 1], f32(0))
+    for i in range(len(b)):
+        for j in range(len(b)):
+            if j == i or s0[j] < f32(score_ratio) * s0[i] or not area[i] < f32(area_ratio) * area[j]:
+                continue
+            iw = max(min(b[i, 2], b[j, 2]) - max(b[i, 0], b[j, 0]), f32(0))
+            ih = max(min(b[i, 3], b[j, 3]) - max(b[i, 1], b[j, 1]), f32(0))
+            if f32(iw * ih) >= f32(cover) * area[i]:
+                out[i] = s0[i] * f32(factor)
+                break
+    if np.array_equal(out, s0):
+        return boxes, scores
+    order = np.argsort(-out, kind="stable")
+    keep = order[out[order] > score_thr]
+    return boxes[keep], out[keep]
 
 
 def to_original(boxes, scores, geometry):

@@ -29,7 +29,7 @@ def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=None
             max_det=EVAL_MAX_DET, log=None):
     """Returns prediction records (metrics.prediction_record) in dataset order. iou_thr None:
     the model's NMS IoU threshold."""
-    from .config import mask_threshold, nms_iou_threshold
+    from .config import mask_threshold, nested_params, nms_iou_threshold
     from .decode import decode_boxes, decode_mask
     if iou_thr is None:
         iou_thr = nms_iou_threshold(model.cfg)
@@ -45,7 +45,8 @@ def predict(model, dataset, batch_size=8, score_thr=EVAL_SCORE_THR, iou_thr=None
             out = model(b["image"], b["rvp"], b["input_ids"], b["attention_mask"])
             for j, it in enumerate(items):
                 boxes, scores = decode_boxes([r[j] for r in out["rec"]], it["geometry"], reg_max,
-                                             score_thr=score_thr, iou_thr=iou_thr, max_det=max_det)
+                                             score_thr=score_thr, iou_thr=iou_thr, max_det=max_det,
+                                             nested=nested_params(model.cfg))
                 mask = decode_mask(out["seg"][j], it["geometry"], mask_threshold(model.cfg))
                 records.append(M.prediction_record(it["id"], boxes.tolist(), scores.tolist(), D.rle_encode(mask)))
             if log:

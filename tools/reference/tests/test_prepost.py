@@ -113,6 +113,21 @@ class DecodeTest(unittest.TestCase):
         boxes2, _ = decode_boxes(rec_with_box(), g, 16, score_thr=0.25, iou_thr=0.9)
         self.assertEqual(len(boxes2), 2)
 
+    def test_suppress_nested_as_the_engine(self):
+        # tests/engine/post_test.cc's SuppressNested.LowersPartsOfBetterScoredObjects.
+        from potamoi_ref.config import NESTED_DEFAULTS
+        from potamoi_ref.decode import suppress_nested
+        boxes = np.array([[0, 0, 100, 40], [10, 5, 30, 25], [200, 0, 210, 10],
+                          [300, 0, 400, 40], [310, 5, 330, 25], [90, 30, 110, 50]], np.float32)
+        scores = np.array([0.5, 0.8, 0.4, 0.1, 0.3, 0.45], np.float32)
+        b, s = suppress_nested(boxes, scores, 0.01, **NESTED_DEFAULTS)
+        np.testing.assert_allclose(s, [0.5, np.float32(0.8) * np.float32(0.6), 0.45, 0.4, 0.3, 0.1])
+        self.assertEqual(b[1].tolist(), [10, 5, 30, 25])
+        b, s = suppress_nested(boxes[:2], np.array([0.5, 0.2], np.float32), 0.15, **NESTED_DEFAULTS)
+        self.assertEqual(len(s), 1)
+        off = dict(NESTED_DEFAULTS, factor=1.0)
+        self.assertEqual(suppress_nested(boxes, scores, 0.01, **off)[1].tolist(), scores.tolist())
+
     def test_nms_order_and_threshold(self):
         b = torch.tensor([[0, 0, 10, 10], [1, 0, 11, 10], [20, 20, 30, 30]], dtype=torch.float32)
         keep = nms(b, torch.tensor([0.5, 0.9, 0.7]), 0.5)
