@@ -107,7 +107,9 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
               "check targets' pixels against the colour the prompt names"},
         Check{"--count-check", &flags->count_check,
               "lower the targets after the k best when the prompt names k (\"the boat\": "
-              "one)"}}) {
+              "one)"},
+        Check{"--nested", &flags->nested,
+              "lower boxes lying mostly inside a larger, about as well scored box"}}) {
     app->add_option(c.option, *c.flag, std::string(c.what) + ": on (default) or off")
         ->check(CLI::IsMember({"on", "off"}));
   }
@@ -132,6 +134,8 @@ v1::GroundOptions ToGroundOptions(const GroundOptionFlags& flags) {
                                                      : v1::POSITION_CHECK_ON);
   o.set_color_check(flags.color_check == "off" ? v1::COLOR_CHECK_OFF : v1::COLOR_CHECK_ON);
   o.set_count_check(flags.count_check == "off" ? v1::COUNT_CHECK_OFF : v1::COUNT_CHECK_ON);
+  o.set_nested_suppression(flags.nested == "off" ? v1::NESTED_SUPPRESSION_OFF
+                                                 : v1::NESTED_SUPPRESSION_ON);
   return o;
 }
 

@@ -51,6 +51,7 @@ struct GroundOptionFlags {
   std::string position_check = "on";  // on | off
   std::string color_check = "on";     // on | off
   std::string count_check = "on";     // on | off
+  std::string nested = "on";          // on | off: the nested-box suppression
   float mask_threshold = 0;           // 0: the model's
   float nms_iou = 0;
 };

@@ -293,8 +293,10 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
       o.nms_iou_threshold > 0 ? o.nms_iou_threshold : model_->cfg().rec.nms_iou_threshold;
   const float min_score =
       o.score_threshold > 0 ? o.score_threshold : model_->cfg().rec.score_threshold;
-  boxes_.Decode(levels, model_->reg_max(), g,
-                {min_score, nms_iou, o.max_targets, model_->cfg().rec.nested}, &detections_);
+  post::NestedSuppression nested = model_->cfg().rec.nested;
+  if (!o.nested_suppression) nested.factor = 1;
+  boxes_.Decode(levels, model_->reg_max(), g, {min_score, nms_iou, o.max_targets, nested},
+                &detections_);
   const bool has_radar = !detections_.empty() && !s.projected_points.empty();
   const bool radar_by_mask = o.radar_region == RadarRegion::kMask;
   const bool need_mask = o.mask_mode != MaskMode::kNone || (has_radar && radar_by_mask);

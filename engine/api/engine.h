@@ -94,6 +94,10 @@ struct RunOptions {
   // Lower the scores of the targets after the k best when the prompt names k targets
   // ("the boat": one; "the two nearest buoys": two; engine/post/count_check.h), last.
   bool count_check = true;
+  // After NMS, lower the boxes lying mostly inside a larger, about as well scored box (the
+  // model's rec_head.nested_*; engine/post/box_decode.h), before the checks. false: NMS's
+  // boxes as they are (a deployment whose targets sit on other objects, say).
+  bool nested_suppression = true;
 };
 
 // Longest image side accepted, whatever the pixel cap: masks are decoded back at the

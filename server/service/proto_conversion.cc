@@ -299,6 +299,11 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
                          "options.count_check", "COUNT_CHECK", &r.count_check);
       !s.ok())
     return s;
+  if (auto s =
+          ReadOnOff(o.nested_suppression(), v1::NESTED_SUPPRESSION_ON, v1::NESTED_SUPPRESSION_OFF,
+                    "options.nested_suppression", "NESTED_SUPPRESSION", &r.nested_suppression);
+      !s.ok())
+    return s;
   return r;
 }
 

@@ -298,6 +298,11 @@ TEST_F(ClientE2E, PromptCheckFlagsTurnTheChecksOff) {
   EXPECT_EQ(marked(off, "beyond_count"), 0) << off.out;
   EXPECT_EQ(marked(off, "position_mismatch"), 0) << off.out;
   EXPECT_EQ(Client(ground + " --color-check maybe").rc, 2);  // a usage error
+  // Without the nested-box suppression no score is lowered below the cut: as many or more.
+  const Result unnested = Client(ground + " --nested off");
+  ASSERT_EQ(unnested.rc, 0) << unnested.err;
+  EXPECT_GE(Json::parse(unnested.out)["targets"].size(), Json::parse(on.out)["targets"].size());
+  EXPECT_EQ(Client(ground + " --nested maybe").rc, 2);
 }
 
 // Inputs the client cannot send are refused with what is wrong, before any request.

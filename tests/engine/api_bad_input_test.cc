@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/api/engine.h"
+#include "engine/post/box_decode.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "opencv2/imgcodecs.hpp"
@@ -356,6 +357,35 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
   PreparedSample broken = *s;
   broken.color_map.hits.pop_back();
   EXPECT_EQ(engine_->Run({&broken, 1}, o).status().code(), kInvalid);
+}
+
+// RunOptions::nested_suppression: on (the default) answers what SuppressNested, at the
+// model's values (the engine's defaults: the test model has no rec_head.nested_* keys),
+// makes of the answers with it off.
+TEST_F(ApiBadInput, NestedSuppressionLowersPartsOfBetterScoredBoxes) {
+  auto s = engine_->Prepare(Good());
+  ASSERT_TRUE(s.ok()) << s.status();
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
+  o.radar_check = o.position_check = o.color_check = o.count_check = false;
+  auto on = engine_->Run({&*s, 1}, o);
+  o.nested_suppression = false;
+  auto off = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(on.ok() && off.ok());
+  std::vector<post::Detection> by_hand;
+  for (const GroundedTarget& t : (*off)[0].targets) by_hand.push_back({t.box, t.score});
+  const std::vector<post::Detection> unsuppressed = by_hand;
+  post::SuppressNested(post::NestedSuppression{.factor = 0.6f}, o.score_threshold, &by_hand);
+  const std::vector<GroundedTarget>& got = (*on)[0].targets;
+  ASSERT_EQ(got.size(), by_hand.size());
+  int lowered = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].box, by_hand[i].box) << i;
+    EXPECT_FLOAT_EQ(got[i].score, by_hand[i].score) << i;
+    lowered += std::none_of(unsuppressed.begin(), unsuppressed.end(), [&](const auto& d) {
+      return d.box == by_hand[i].box && d.score == by_hand[i].score;
+    });
+  }
+  EXPECT_GT(lowered, 0) << "nothing nested in the test frame: the test checks nothing";
 }
 
 // "the two red buoys" names two targets: those after the two best get half their score;

@@ -168,6 +168,12 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
       {"unknown count check",
        [](auto& r) { r.mutable_options()->set_count_check(static_cast<v1::CountCheck>(3)); },
        "options.count_check: unknown value 3 (expected COUNT_CHECK_ON or COUNT_CHECK_OFF)"},
+      {"unknown nested suppression",
+       [](auto& r) {
+         r.mutable_options()->set_nested_suppression(static_cast<v1::NestedSuppression>(3));
+       },
+       "options.nested_suppression: unknown value 3 (expected NESTED_SUPPRESSION_ON or "
+       "NESTED_SUPPRESSION_OFF)"},
   };
   for (const Case& c : cases) {
     v1::GroundRequest req = RawRequest();
