@@ -23,15 +23,21 @@ float DflSide(const float* logits, int64_t step, int n, float* p) {
   return e;
 }
 
+float BoxArea(const std::array<float, 4>& b) {
+  return std::max(b[2] - b[0], 0.0f) * std::max(b[3] - b[1], 0.0f);
+}
+
+float BoxIntersection(const std::array<float, 4>& a, const std::array<float, 4>& b) {
+  const float w = std::max(std::min(a[2], b[2]) - std::max(a[0], b[0]), 0.0f);
+  const float h = std::max(std::min(a[3], b[3]) - std::max(a[1], b[1]), 0.0f);
+  return w * h;
+}
+
 }  // namespace
 
 float BoxIou(const std::array<float, 4>& a, const std::array<float, 4>& b) {
-  const float w = std::max(std::min(a[2], b[2]) - std::max(a[0], b[0]), 0.0f);
-  const float h = std::max(std::min(a[3], b[3]) - std::max(a[1], b[1]), 0.0f);
-  const float inter = w * h;
-  const float area_a = std::max(a[2] - a[0], 0.0f) * std::max(a[3] - a[1], 0.0f);
-  const float area_b = std::max(b[2] - b[0], 0.0f) * std::max(b[3] - b[1], 0.0f);
-  return inter / std::max(area_a + area_b - inter, 1e-12f);
+  const float inter = BoxIntersection(a, b);
+  return inter / std::max(BoxArea(a) + BoxArea(b) - inter, 1e-12f);
 }
 
 void BoxDecoder::Candidates(std::span<const LevelView> levels, int reg_max, int input_h,
@@ -107,24 +113,20 @@ void BoxDecoder::Decode(std::span<const LevelView> levels, int reg_max,
 
 void SuppressNested(const NestedSuppression& params, float score_threshold,
                     std::vector<Detection>* dets) {
-  if (params.factor >= 1 || dets->size() < 2) return;
-  const auto area = [](const std::array<float, 4>& b) {
-    return std::max(b[2] - b[0], 0.0f) * std::max(b[3] - b[1], 0.0f);
-  };
-  std::vector<float> scores(dets->size());
-  for (size_t i = 0; i < dets->size(); ++i) scores[i] = (*dets)[i].score;
+  const size_t n = dets->size();
+  if (params.factor >= 1 || n < 2) return;
+  std::vector<float> scores(n), areas(n);
+  for (size_t i = 0; i < n; ++i) {
+    scores[i] = (*dets)[i].score;
+    areas[i] = BoxArea((*dets)[i].box);
+  }
   bool lowered = false;
-  for (size_t i = 0; i < dets->size(); ++i) {
-    const std::array<float, 4>& inner = (*dets)[i].box;
-    const float inner_area = area(inner);
-    for (size_t j = 0; j < dets->size(); ++j) {
-      const std::array<float, 4>& outer = (*dets)[j].box;
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = 0; j < n; ++j) {
       if (j == i || scores[j] < params.score_ratio * scores[i] ||
-          !(inner_area < params.area_ratio * area(outer)))
+          !(areas[i] < params.area_ratio * areas[j]))
         continue;
-      const float iw = std::max(std::min(inner[2], outer[2]) - std::max(inner[0], outer[0]), 0.0f);
-      const float ih = std::max(std::min(inner[3], outer[3]) - std::max(inner[1], outer[1]), 0.0f);
-      if (iw * ih >= params.cover * inner_area) {
+      if (BoxIntersection((*dets)[i].box, (*dets)[j].box) >= params.cover * areas[i]) {
         (*dets)[i].score = scores[i] * params.factor;
         lowered = true;
         break;

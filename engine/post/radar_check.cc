@@ -10,15 +10,19 @@
 namespace potamoi::engine::post {
 namespace {
 
-// Metres per unit when t[i] is a distance unit, else 0 ("m per second" is a speed).
-float MetresPerUnit(const PromptTokens& t, size_t i) {
+// Metres per unit of the length word t[i] (m, metres, km, ...), else 0.
+float LengthUnit(const PromptTokens& t, size_t i) {
   if (i >= t.size()) return 0;
   const std::string& w = t[i].word;
-  float f = 0;
-  if (w == "m" || w == "meter" || w == "meters" || w == "metre" || w == "metres") f = 1;
+  if (w == "m" || w == "meter" || w == "meters" || w == "metre" || w == "metres") return 1;
   if (w == "km" || w == "kilometer" || w == "kilometers" || w == "kilometre" || w == "kilometres")
-    f = 1000;
-  return WordIs(t, i + 1, "per") ? 0 : f;
+    return 1000;
+  return 0;
+}
+
+// Metres per unit when t[i] is a distance unit, else 0 ("m per second" is a speed).
+float MetresPerUnit(const PromptTokens& t, size_t i) {
+  return WordIs(t, i + 1, "per") ? 0 : LengthUnit(t, i);
 }
 
 // Metres per second per unit when t[i] starts a speed unit, else 0.
@@ -28,12 +32,9 @@ float MpsPerUnit(const PromptTokens& t, size_t i) {
   for (std::string_view knot : {"knot", "knots", "kn", "kt", "kts"}) {
     if (WordIs(t, i, knot)) return 0.5144f;
   }
-  for (std::string_view unit : {"m", "meter", "meters", "metre", "metres"}) {
-    if (WordsAt(t, i, {unit, "per", "second"})) return 1;
-  }
-  for (std::string_view unit : {"km", "kilometer", "kilometers", "kilometre", "kilometres"}) {
-    if (WordsAt(t, i, {unit, "per", "hour"})) return 1 / 3.6f;
-  }
+  const float length = LengthUnit(t, i);
+  if (length == 1 && WordsAt(t, i + 1, {"per", "second"})) return 1;
+  if (length == 1000 && WordsAt(t, i + 1, {"per", "hour"})) return 1 / 3.6f;
   return 0;
 }
 
