@@ -12,23 +12,6 @@ namespace {
 
 constexpr size_t kCountReach = 6;  // words a count may stand before its noun
 
-// +1 singular, -1 plural, 0 not a noun the check knows.
-int NounNumber(const std::string& w) {
-  static constexpr std::array<std::string_view, 30> kSingular = {
-      "boat",  "ship",   "vessel",  "buoy",   "kayak",     "canoe",     "sailor",  "person",
-      "pier",  "pillar", "column",  "barge",  "freighter", "motorboat", "dinghy",  "ferry",
-      "yacht", "tug",    "tugboat", "raft",   "boater",    "member",    "swimmer", "piece",
-      "bit",   "bottle", "target",  "object", "man",       "woman"};
-  static constexpr std::array<std::string_view, 30> kPlural = {
-      "boats",  "ships",   "vessels",  "buoys",   "kayaks",     "canoes",     "sailors",  "people",
-      "piers",  "pillars", "columns",  "barges",  "freighters", "motorboats", "dinghies", "ferries",
-      "yachts", "tugs",    "tugboats", "rafts",   "boaters",    "members",    "swimmers", "pieces",
-      "bits",   "bottles", "targets",  "objects", "men",        "women"};
-  if (std::find(kSingular.begin(), kSingular.end(), w) != kSingular.end()) return 1;
-  if (std::find(kPlural.begin(), kPlural.end(), w) != kPlural.end()) return -1;
-  return 0;
-}
-
 bool UnitWord(const PromptTokens& t, size_t i) {
   for (std::string_view u : {"m", "meter", "meters", "metre", "metres", "km", "m/s", "knots", "kn",
                              "s", "seconds", "percent"})
@@ -41,7 +24,7 @@ bool UnitWord(const PromptTokens& t, size_t i) {
 int ParseTargetCount(std::string_view prompt) {
   const PromptTokens t = LexPrompt(prompt);
   for (size_t i = 0; i < t.size(); ++i) {
-    const int number = NounNumber(t[i].word);
+    const int number = TargetNounNumber(t[i].word);
     if (number == 0) continue;
     for (size_t back = 1; back <= kCountReach && back <= i; ++back) {
       const size_t j = i - back;

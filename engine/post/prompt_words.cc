@@ -68,4 +68,20 @@ int CountWord(const PromptToken& t) {
   return it == kWords.end() ? 0 : static_cast<int>(it - kWords.begin()) + 1;
 }
 
+int TargetNounNumber(std::string_view w) {
+  static constexpr std::array<std::string_view, 30> kSingular = {
+      "boat",  "ship",   "vessel",  "buoy",   "kayak",     "canoe",     "sailor",  "person",
+      "pier",  "pillar", "column",  "barge",  "freighter", "motorboat", "dinghy",  "ferry",
+      "yacht", "tug",    "tugboat", "raft",   "boater",    "member",    "swimmer", "piece",
+      "bit",   "bottle", "target",  "object", "man",       "woman"};
+  static constexpr std::array<std::string_view, 30> kPlural = {
+      "boats",  "ships",   "vessels",  "buoys",   "kayaks",     "canoes",     "sailors",  "people",
+      "piers",  "pillars", "columns",  "barges",  "freighters", "motorboats", "dinghies", "ferries",
+      "yachts", "tugs",    "tugboats", "rafts",   "boaters",    "members",    "swimmers", "pieces",
+      "bits",   "bottles", "targets",  "objects", "men",        "women"};
+  if (std::find(kSingular.begin(), kSingular.end(), w) != kSingular.end()) return 1;
+  if (std::find(kPlural.begin(), kPlural.end(), w) != kPlural.end()) return -1;
+  return 0;
+}
+
 }  // namespace potamoi::engine::post

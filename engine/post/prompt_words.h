@@ -36,5 +36,7 @@ bool AnyBefore(const PromptTokens& t, size_t end, const std::array<Words, N>& op
 }
 // "two" or "2" -> 2 (1..100; words up to "ten"); anything else 0.
 int CountWord(const PromptToken& t);
+// A noun the checks know a target by: +1 singular ("boat"), -1 plural ("boats"), 0 other.
+int TargetNounNumber(std::string_view w);
 
 }  // namespace potamoi::engine::post

@@ -140,6 +140,11 @@ const std::array<MotionPhrase, 35> kMotionPhrases = {{
     {{"crosses", "our", "path"}, MotionConstraint::kCrossing},
 }};
 
+bool Article(const PromptTokens& t, size_t i) {
+  return WordIs(t, i, "the") || WordIs(t, i, "a") || WordIs(t, i, "an");
+}
+bool AfterArticle(const PromptTokens& t, size_t i) { return i > 0 && Article(t, i - 1); }
+
 // One motion, or none when the prompt names none or several that disagree. A directional
 // phrase right after "not" ("not moving closer") is not a motion of its own.
 MotionConstraint ParseMotion(const PromptTokens& t) {
@@ -149,8 +154,11 @@ MotionConstraint ParseMotion(const PromptTokens& t) {
       if (!WordsAt(t, i, p.words)) continue;
       if (p.motion != MotionConstraint::kStationary && WordsBefore(t, i, {"not"})) continue;
       // "approaching the bridge" is not approaching us.
-      if (p.words.size() == 1 && p.motion == MotionConstraint::kApproaching &&
-          (WordIs(t, i + 1, "the") || WordIs(t, i + 1, "a") || WordIs(t, i + 1, "an")))
+      if (p.words.size() == 1 && p.motion == MotionConstraint::kApproaching && Article(t, i + 1))
+        continue;
+      // "waiting at the crossing" names a place; "the crossing boat" a motion.
+      if (p.words.size() == 1 && p.motion == MotionConstraint::kCrossing && AfterArticle(t, i) &&
+          TargetNounNumber(i + 1 < t.size() ? t[i + 1].word : "") == 0)
         continue;
       if (found != MotionConstraint::kNone && found != p.motion) return MotionConstraint::kNone;
       found = p.motion;

@@ -21,15 +21,16 @@
 // static / motionless / anchored / moored; order: nearest / closest, farthest / furthest /
 // most distant, optionally with a count ("the two nearest"), not "nearest to <something>"
 // nor "furthest left" (a place in the frame: position_check.h); crossing: crossing /
-// across our bow, path or course; speeds: "faster / quicker / more / greater than",
+// across our bow, path or course ("the crossing" without a target noun after it is a
+// place: "waiting at the crossing"); speeds: "faster / quicker / more / greater than",
 // "above", "over", "at least", "exceeding" N m/s (mps, meters / metres per second, km/h,
-// kph, km per hour, knots / kn / kt), and the order fastest / quickest / speediest ("the two fastest").
-// The radar measures the radial velocity only, the speed's component along the beam, so
-// speeds and crossing are checked by what one radial velocity does say: under a speed
-// bound or "the fastest" a target with |v| below the stationary tolerance most likely
-// stands still (a milder factor: a target crossing the beam looks the same); a crossing
-// target hardly moves along the beam, so "crossing" contradicts a fast radial velocity;
-// "the fastest" orders the candidates by |v|, a lower bound of each one's speed.
+// kph, km per hour, knots / kn / kt), and the order fastest / quickest / speediest ("the
+// two fastest"). The radar measures the radial velocity only, the speed's component along
+// the beam, so speeds and crossing are checked by what one radial velocity does say:
+// under a speed bound or "the fastest" a target with |v| below the stationary tolerance
+// most likely stands still (a milder factor: a target crossing the beam looks the same); a
+// crossing target hardly moves along the beam, so "crossing" contradicts a fast radial
+// velocity; "the fastest" orders the candidates by |v|, a lower bound of each one's speed.
 #pragma once
 
 #include <span>

@@ -61,5 +61,14 @@ TEST(PromptWords, CountWord) {
   EXPECT_EQ(CountWord(t[8]), 0);
 }
 
+TEST(PromptWords, TargetNounNumber) {
+  EXPECT_EQ(TargetNounNumber("boat"), 1);
+  EXPECT_EQ(TargetNounNumber("people"), -1);
+  EXPECT_EQ(TargetNounNumber("dinghies"), -1);
+  EXPECT_EQ(TargetNounNumber("crossing"), 0);
+  EXPECT_EQ(TargetNounNumber("Boat"), 0);  // the lexer lower-cases; the list is lower-case
+  EXPECT_EQ(TargetNounNumber(""), 0);
+}
+
 }  // namespace
 }  // namespace potamoi::engine::post

@@ -22,21 +22,12 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref.config import COUNT_CHECK_DEFAULTS, count_check_params  # noqa: E402
-from prompt_checks import (argument_parser, count_word, model_values, read_inputs,  # noqa: E402
-                           report, scaled_record, score_groups, tokens)
+from prompt_checks import (PLURAL_NOUNS, SINGULAR_NOUNS, argument_parser, count_word,  # noqa: E402
+                           model_values, read_inputs, report, scaled_record, score_groups,
+                           tokens)
 
 DEFAULTS = COUNT_CHECK_DEFAULTS
 COUNT_REACH = 6  # words a count may stand before its noun
-_NOUNS = (("boat", "boats"), ("ship", "ships"), ("vessel", "vessels"), ("buoy", "buoys"),
-          ("kayak", "kayaks"), ("canoe", "canoes"), ("sailor", "sailors"), ("person", "people"),
-          ("pier", "piers"), ("pillar", "pillars"), ("column", "columns"), ("barge", "barges"),
-          ("freighter", "freighters"), ("motorboat", "motorboats"), ("dinghy", "dinghies"),
-          ("ferry", "ferries"), ("yacht", "yachts"), ("tug", "tugs"), ("tugboat", "tugboats"),
-          ("raft", "rafts"), ("boater", "boaters"), ("member", "members"),
-          ("swimmer", "swimmers"), ("piece", "pieces"), ("bit", "bits"), ("bottle", "bottles"),
-          ("target", "targets"), ("object", "objects"), ("man", "men"), ("woman", "women"))
-_SINGULAR = {s for s, _ in _NOUNS}
-_PLURAL = {p for _, p in _NOUNS}
 _UNITS = ("m", "meter", "meters", "metre", "metres", "km", "m/s", "knots", "kn", "s", "seconds",
           "percent")
 
@@ -45,14 +36,14 @@ def parse(prompt):
     """ParseTargetCount: k >= 1 targets, or 0 when the prompt does not say."""
     t = tokens(prompt)
     for i, w in enumerate(t):
-        if w not in _SINGULAR and w not in _PLURAL:
+        if w not in SINGULAR_NOUNS and w not in PLURAL_NOUNS:
             continue
         for j in range(i - 1, max(i - COUNT_REACH, 0) - 1, -1):
             nxt = t[j + 1] if j + 1 < len(t) else None
             k = count_word(t[j])
             if k > 0 and nxt != "of" and nxt not in _UNITS:
                 return k
-        return 1 if w in _SINGULAR else 0
+        return 1 if w in SINGULAR_NOUNS else 0
     return 0
 
 

@@ -14,6 +14,17 @@ from potamoi_ref import metrics as M
 
 FLOAT_MAX = 3.4028234663852886e38
 _TOKEN = re.compile(r"\d+(?:\.\d+)?|[A-Za-z]+(?:/[A-Za-z]+)*")
+# The nouns the checks know a target by (TargetNounNumber).
+_NOUNS = (("boat", "boats"), ("ship", "ships"), ("vessel", "vessels"), ("buoy", "buoys"),
+          ("kayak", "kayaks"), ("canoe", "canoes"), ("sailor", "sailors"), ("person", "people"),
+          ("pier", "piers"), ("pillar", "pillars"), ("column", "columns"), ("barge", "barges"),
+          ("freighter", "freighters"), ("motorboat", "motorboats"), ("dinghy", "dinghies"),
+          ("ferry", "ferries"), ("yacht", "yachts"), ("tug", "tugs"), ("tugboat", "tugboats"),
+          ("raft", "rafts"), ("boater", "boaters"), ("member", "members"),
+          ("swimmer", "swimmers"), ("piece", "pieces"), ("bit", "bits"), ("bottle", "bottles"),
+          ("target", "targets"), ("object", "objects"), ("man", "men"), ("woman", "women"))
+SINGULAR_NOUNS = frozenset(s for s, _ in _NOUNS)
+PLURAL_NOUNS = frozenset(p for _, p in _NOUNS)
 COUNT_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
 
 

@@ -22,9 +22,10 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref.config import RADAR_CHECK_DEFAULTS as DEFAULTS, radar_check_params  # noqa: E402
-from prompt_checks import (argument_parser, at as _at, before as _before, count_before,  # noqa: E402
-                           is_num as _is_num, lower_outside_order, model_values, read_inputs,
-                           report, scaled_record, score_groups, tokens as _tokens)
+from prompt_checks import (PLURAL_NOUNS, SINGULAR_NOUNS, argument_parser, at as _at,  # noqa: E402
+                           before as _before, count_before, is_num as _is_num,
+                           lower_outside_order, model_values, read_inputs, report, scaled_record,
+                           score_groups, tokens as _tokens)
 from query_groups import query_flags  # noqa: E402
 
 _UNITS = {"m": 1, "meter": 1, "meters": 1, "metre": 1, "metres": 1, "km": 1000,
@@ -53,6 +54,7 @@ _MOTION = [(("stationary",), "stationary"), (("not", "moving"), "stationary"),
     (("our", "bow"), ("the", "bow"), ("our", "path"), ("our", "course"))] + [
     ((verb, "our", what), "crossing") for verb, what in
     (("cross", "bow"), ("cross", "path"), ("crosses", "path"))]
+_ARTICLES = ("the", "a", "an")
 _FASTER = [("faster", "than"), ("quicker", "than"), ("more", "than"), ("greater", "than"),
            ("above",), ("over",), ("at", "least"), ("exceeding",)]
 _SPEED_UNITS = {"m/s": 1, "mps": 1, "km/h": 1 / 3.6, "kph": 1 / 3.6,
@@ -115,8 +117,12 @@ def parse(prompt):
                 continue
             if motion != "stationary" and _at(t, i - 1, ("not",)):
                 continue
-            if words == ("approaching",) and i + 1 < len(t) and t[i + 1] in ("the", "a", "an"):
+            if words == ("approaching",) and i + 1 < len(t) and t[i + 1] in _ARTICLES:
                 continue
+            if (words == ("crossing",) and i > 0 and t[i - 1] in _ARTICLES
+                    and not (i + 1 < len(t) and (t[i + 1] in SINGULAR_NOUNS
+                                                 or t[i + 1] in PLURAL_NOUNS))):
+                continue  # "at the crossing": a place
             if found is not None and found != motion:
                 found = "conflict"
             elif found != "conflict":
