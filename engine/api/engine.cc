@@ -120,6 +120,12 @@ EngineImpl::EngineImpl(std::shared_ptr<const Model> model, const EngineOptions& 
     : model_(std::move(model)) {
   max_batch_ = std::max(options.max_batch_size, 1);
   pool_ = std::make_unique<ThreadPool>(std::max(options.n_threads, 1));
+  if (pool_->n_threads() < std::max(options.n_threads, 1)) {
+    init_status_ = absl::ResourceExhaustedError(
+        absl::StrCat("engine: the system started ", pool_->n_threads(), " of the ",
+                     options.n_threads, " threads asked for (EngineOptions.n_threads)"));
+    return;
+  }
   if (model_ == nullptr) {
     init_status_ = absl::FailedPreconditionError("engine: no model loaded");
     return;
@@ -136,16 +142,23 @@ EngineImpl::EngineImpl(std::shared_ptr<const Model> model, const EngineOptions& 
   hidden_ = model_->hidden_size();
   max_tokens_ = model_->max_tokens();
   sample_floats_ = int64_t{3} * model_->input_height() * model_->input_width();
-  session_ = std::make_unique<Session>(*model_, max_batch_, pool_.get());
-  if (max_batch_ > 1) {
-    image_batch_.resize(max_batch_ * sample_floats_);
-    if (!model_->vision_only()) rvp_batch_.resize(max_batch_ * sample_floats_);
+  try {
+    session_ = std::make_unique<Session>(*model_, max_batch_, pool_.get());
+    if (max_batch_ > 1) {
+      image_batch_.resize(max_batch_ * sample_floats_);
+      if (!model_->vision_only()) rvp_batch_.resize(max_batch_ * sample_floats_);
+    }
+    text_batch_.resize(int64_t{max_batch_} * max_tokens_ * hidden_);
+    text_mask_.resize(int64_t{max_batch_} * max_tokens_);
+    encode_scratch_.resize(int64_t{max_tokens_} * hidden_);
+    text_.reserve(max_batch_);
+    detections_.reserve(300);
+  } catch (const std::exception& e) {  // bad_alloc, length_error
+    session_.reset();
+    init_status_ = absl::ResourceExhaustedError(
+        absl::StrCat("engine: cannot allocate for batches of ", max_batch_,
+                     " (EngineOptions.max_batch_size): ", e.what()));
   }
-  text_batch_.resize(int64_t{max_batch_} * max_tokens_ * hidden_);
-  text_mask_.resize(int64_t{max_batch_} * max_tokens_);
-  encode_scratch_.resize(int64_t{max_tokens_} * hidden_);
-  text_.reserve(max_batch_);
-  detections_.reserve(300);
 }
 
 PromptCacheStats EngineImpl::cache_stats() const {
@@ -231,8 +244,19 @@ absl::Status EngineImpl::CheckSample(const PreparedSample& s, size_t i) const {
     if (id < 0 || id >= model_->vocab_size())
       return bad(absl::StrCat("token id ", id, " out of range"));
   }
-  if (s.original_width <= 0 || s.original_height <= 0) {
-    return bad(absl::StrCat("original size ", s.original_width, "x", s.original_height));
+  if (s.original_width <= 0 || s.original_height <= 0 || s.original_width > kMaxImageSide ||
+      s.original_height > kMaxImageSide ||
+      int64_t{s.original_width} * s.original_height > state_->options.max_image_pixels) {
+    return bad(absl::StrCat("original size ", s.original_width, "x", s.original_height,
+                            ": expected sides 1..", kMaxImageSide, " and at most ",
+                            state_->options.max_image_pixels, " pixels"));
+  }
+  // The post-processing indexes pixels by them: what Prepare writes, in the frame.
+  for (const PreparedSample::ProjectedPoint& p : s.projected_points) {
+    if (!(p.u >= 0 && p.u < s.original_width && p.v >= 0 && p.v < s.original_height &&
+          std::isfinite(p.range) && std::isfinite(p.velocity))) {
+      return bad("projected_points: a point outside the frame or not finite");
+    }
   }
   const post::ColorMap& m = s.color_map;
   if (m.width < 0 || m.height < 0 ||
@@ -251,7 +275,9 @@ absl::Status EngineImpl::GatherText(std::span<const PreparedSample> samples, int
   for (const PreparedSample& s : samples) {
     const int n = static_cast<int>(s.token_ids.size());
     std::shared_ptr<const TextFeatures> f = s.prompt.empty() ? nullptr : cache.Lookup(s.prompt);
-    if (f != nullptr && (f->n_tokens != n || f->n_embd != hidden_)) f = nullptr;
+    // The entry must be of these ids: a sample whose ids are not its prompt's (built or
+    // edited by the caller) must not use, nor leave behind for others, wrong features.
+    if (f != nullptr && (f->token_ids != s.token_ids || f->n_embd != hidden_)) f = nullptr;
     if (f == nullptr) {
       if (auto st = session_->EncodeText(s.token_ids.data(), n, encode_scratch_.data()); !st.ok()) {
         return st;
@@ -259,6 +285,7 @@ absl::Status EngineImpl::GatherText(std::span<const PreparedSample> samples, int
       auto nf = std::make_shared<TextFeatures>();
       nf->n_tokens = n;
       nf->n_embd = hidden_;
+      nf->token_ids = s.token_ids;
       nf->data.assign(encode_scratch_.begin(), encode_scratch_.begin() + int64_t{n} * hidden_);
       if (!s.prompt.empty()) cache.Insert(s.prompt, nf);
       f = std::move(nf);

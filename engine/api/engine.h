@@ -115,7 +115,8 @@ struct EngineOptions {
   int max_batch_size = 8;  // scratch is sized for this at construction
 };
 
-// Decoded, resized and normalised inputs of one sample, ready to batch. Move-only.
+// Decoded, resized and normalised inputs of one sample, ready to batch. Run checks what a
+// caller may have built or edited (sizes, ids, points) as it checks its options.
 struct PreparedSample {
   int original_width = 0, original_height = 0;
   std::vector<float> image;        // [3, H, W] normalised, model input size
@@ -202,7 +203,7 @@ struct PromptCacheStats {
   size_t entries = 0;
 };
 
-// Memory-maps and validates a .safetensors model exported by tools/reference/export.py.
+// Reads and validates a .safetensors model exported by tools/reference/export.py.
 // NotFound / DataLoss (corrupt file) / InvalidArgument (bad config or tensor shapes, no or
 // unparsable tokenizer.model). The returned pointer also owns what the Engines of this
 // model share: the tokenizer, the prompt cache and `options`.
@@ -242,8 +243,8 @@ class Engine {
   // match the model (size, token ids), or non-finite / out-of-range RunOptions.
   // Text features come from the model's prompt cache (key: the normalised prompt) or are
   // computed per prompt; the batch's text is padded to its longest prompt with a mask.
-  // Per-target radar statistics use the union mask restricted to the target's box (also
-  // with MaskMode::kNone, where the mask is computed but not returned).
+  // Per-target radar statistics use the points in the target's box (RadarRegion::kBox, the
+  // default) or in its part of the union mask (kMask, computed even with MaskMode::kNone).
   absl::StatusOr<std::vector<GroundOutput>> Run(std::span<const PreparedSample> samples,
                                                 const RunOptions& options);
   // As Run, with options per sample (the daemon batches requests with different options);

@@ -1,6 +1,7 @@
 #include "engine/base/thread_pool.h"
 
 #include <algorithm>
+#include <exception>
 
 namespace potamoi::engine {
 namespace {
@@ -15,8 +16,14 @@ inline void PartBounds(int64_t n, int parts, int part, int64_t* begin, int64_t* 
 }  // namespace
 
 ThreadPool::ThreadPool(int n_threads) : n_threads_(std::max(1, n_threads)) {
-  workers_.reserve(n_threads_ - 1);
-  for (int w = 1; w < n_threads_; ++w) workers_.emplace_back([this, w] { WorkerLoop(w); });
+  try {
+    workers_.reserve(n_threads_ - 1);
+    for (int w = 1; w < n_threads_; ++w) workers_.emplace_back([this, w] { WorkerLoop(w); });
+  } catch (const std::exception&) {
+    // The system refused a thread (a pids limit, memory): run on the ones that started;
+    // n_threads() tells the owner.
+    n_threads_ = static_cast<int>(workers_.size()) + 1;
+  }
 }
 
 ThreadPool::~ThreadPool() {

@@ -29,7 +29,8 @@ namespace potamoi::engine {
 
 class ThreadPool {
  public:
-  // n_threads >= 1 (values below 1 are treated as 1).
+  // n_threads >= 1 (values below 1 are treated as 1). Never throws: when the system refuses
+  // a thread, the pool has fewer (n_threads() says how many).
   explicit ThreadPool(int n_threads);
   ~ThreadPool();
   ThreadPool(const ThreadPool&) = delete;
@@ -47,7 +48,7 @@ class ThreadPool {
  private:
   void WorkerLoop(int worker);
 
-  const int n_threads_;
+  int n_threads_;  // set once, in the constructor
   std::vector<std::thread> workers_;
   std::mutex mu_;
   std::condition_variable work_cv_;

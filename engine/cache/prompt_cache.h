@@ -30,6 +30,7 @@ namespace potamoi::engine {
 // One prompt's text features.
 struct TextFeatures {
   int n_tokens = 0, n_embd = 0;
+  std::vector<int32_t> token_ids;  // what they were encoded from
   std::vector<float> data;  // [n_tokens, n_embd], row-major
 };
 

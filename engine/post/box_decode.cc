@@ -106,6 +106,8 @@ void BoxDecoder::Decode(std::span<const LevelView> levels, int reg_max,
              static_cast<float>(std::clamp(x2, 0.0, static_cast<double>(g.orig_w))),
              static_cast<float>(std::clamp(y2, 0.0, static_cast<double>(g.orig_h)))};
     d.score = c.score;
+    // No pixel of the frame (a box in the letterbox's bar, a degenerate one): no answer.
+    if (!(d.box[2] > d.box[0] && d.box[3] > d.box[1])) continue;
     out->push_back(d);
   }
   SuppressNested(options.nested, options.score_threshold, out);

@@ -762,10 +762,56 @@ TEST_F(ApiBadInput, RunRejectsBadBatchesAndOptions) {
   bad = good;
   bad.original_width = 0;
   EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  bad = good;
+  bad.original_height = 2'000'000'000;  // the mask decode would allocate per row
+  EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  ASSERT_FALSE(good.projected_points.empty());
+  for (const PreparedSample::ProjectedPoint p :
+       {PreparedSample::ProjectedPoint{std::nanf(""), 1, 10, 0},
+        PreparedSample::ProjectedPoint{1, 1e20f, 10, 0},
+        PreparedSample::ProjectedPoint{-1, 1, 10, 0},
+        PreparedSample::ProjectedPoint{1, 1, std::numeric_limits<float>::infinity(), 0},
+        PreparedSample::ProjectedPoint{1, 1, 10, std::nanf("")}}) {
+    bad = good;
+    bad.projected_points[0] = p;
+    EXPECT_EQ(engine_->Run({&bad, 1}, RunOptions{}).status().code(), kInvalid);
+  }
   // Still usable afterwards; max_targets 0 gives no targets.
   auto out = engine_->Run({&good, 1}, RunOptions{.max_targets = 0});
   ASSERT_TRUE(out.ok());
   EXPECT_TRUE((*out)[0].targets.empty());
+}
+
+// The prompt cache is keyed by the prompt: a sample whose ids are not its prompt's must not
+// leave its text features behind for the next request with that prompt.
+TEST_F(ApiBadInput, SampleWithOtherIdsThanItsPromptDoesNotPoisonTheCache) {
+  GroundInput in = Good();
+  in.prompt = "the boat that only this test asks for";
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok());
+  // The prompt checks read the prompt, which the uncached sample lacks: network scores.
+  const RunOptions network{.score_threshold = 0.001f, .radar_check = false,
+                           .position_check = false, .color_check = false, .count_check = false};
+  PreparedSample uncached = *s;  // no prompt: encoded from its ids, the cache untouched
+  uncached.prompt.clear();
+  auto expected = engine_->Run({&uncached, 1}, network);
+  ASSERT_TRUE(expected.ok());
+  PreparedSample edited = *s;  // the prompt's text, other ids: encoded first
+  for (size_t i = 1; i + 1 < edited.token_ids.size(); ++i) edited.token_ids[i] = 7;
+  ASSERT_NE(edited.token_ids, s->token_ids);
+  ASSERT_TRUE(engine_->Run({&edited, 1}, RunOptions{}).ok());
+  auto got = engine_->Run({&*s, 1}, network);
+  ASSERT_TRUE(got.ok());
+  ASSERT_FALSE((*expected)[0].targets.empty());
+  ASSERT_EQ((*got)[0].targets.size(), (*expected)[0].targets.size());
+  for (size_t i = 0; i < (*got)[0].targets.size(); ++i)
+    EXPECT_EQ((*got)[0].targets[i].score, (*expected)[0].targets[i].score) << i;
+}
+
+TEST_F(ApiBadInput, EngineTooLargeToAllocateIsAnErrorNotACrash) {
+  Engine huge(model_, EngineOptions{.n_threads = 1, .max_batch_size = 1 << 30});
+  EXPECT_EQ(huge.Prepare(Good()).status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(huge.Run({}, RunOptions{}).status().code(), absl::StatusCode::kResourceExhausted);
 }
 
 TEST_F(ApiBadInput, TokenizerLargerThanTheEmbeddingIsALoadError) {

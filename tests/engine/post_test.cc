@@ -330,6 +330,31 @@ TEST(BoxDecoder, DecodesOneAnchor) {
   EXPECT_TRUE(out.empty());
 }
 
+TEST(BoxDecoder, BoxesWithoutAPixelOfTheFrameAreNoAnswer) {
+  // A 4x1 level of stride 8 on a 32x8 input holding a letterboxed 8x2 frame (rows 15-16):
+  // the top anchor (4, 4) boxes rows 0-8 of the grey bar, which clip to nothing.
+  const int reg_max = 16, c = 4 * reg_max + 1;
+  std::vector<float> level(size_t{c} * 4, -50.0f);
+  const auto at = [&](int channel) -> float& { return level[size_t(channel) * 4 + 0]; };
+  at(0 * reg_max + 1) = 50.0f;  // left 1 cell
+  at(2 * reg_max + 1) = 50.0f;  // right 1 cell
+  for (int side : {1, 3}) at(side * reg_max) = at(side * reg_max + 1) = 50.0f;  // 0.5 cell
+  at(4 * reg_max) = 3.0f;
+  pre::ResizeGeometry g;
+  g.orig_w = 8, g.orig_h = 2, g.input_w = 8, g.input_h = 32, g.content_w = 8, g.content_h = 2;
+  g.pad_y = 15;
+  BoxDecoder d;
+  std::vector<Detection> out;
+  const LevelView lv{level.data(), c, 4, 1};
+  d.Decode({&lv, 1}, reg_max, g, {0.5f, 0.7f, 10, {}}, &out);
+  EXPECT_TRUE(out.empty());
+  g.pad_y = 0, g.orig_h = 32, g.content_h = 32;  // the same box without the bar: an answer
+  d.Decode({&lv, 1}, reg_max, g, {0.5f, 0.7f, 10, {}}, &out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_FLOAT_EQ(out[0].box[1], 0);
+  EXPECT_FLOAT_EQ(out[0].box[3], 8);
+}
+
 RadarCluster ClusterOf(std::vector<float> ranges, std::vector<float> velocities = {}) {
   std::vector<RadarReturn> r;
   for (size_t i = 0; i < ranges.size(); ++i) {

@@ -78,25 +78,42 @@ def bbox_iou_pairs(b1, b2, ciou=False, eps=1e-7):
     return iou - (rho2 / c2 + v * alpha)
 
 
-def anchors_in_boxes(points, boxes, eps=1e-9):
-    """points [A, 2], boxes [B, M, 4] -> bool [B, M, A]: centre strictly inside the box."""
+def anchors_in_boxes(points, boxes, eps=1e-9, min_size=None):
+    """points [A, 2], boxes [B, M, 4] -> bool [B, M, A]: centre strictly inside the box.
+
+    min_size [A] (optional, 0 = as is): each anchor tests the box grown about its centre
+    to at least that width and height, so that a box smaller than a cell still has an
+    anchor (see TaskAlignedAssigner's small_gt_growth)."""
     p = points[None, None]  # 1 1 A 2
-    lt = p - boxes[:, :, None, :2]
-    rb = boxes[:, :, None, 2:] - p
-    return torch.cat([lt, rb], -1).amin(-1) > eps
+    if min_size is None:
+        lt = p - boxes[:, :, None, :2]
+        rb = boxes[:, :, None, 2:] - p
+        return torch.cat([lt, rb], -1).amin(-1) > eps
+    centre = (boxes[..., :2] + boxes[..., 2:])[:, :, None, :] / 2  # B M 1 2
+    half = (boxes[..., 2:] - boxes[..., :2])[:, :, None, :] / 2
+    half = torch.maximum(half, min_size.to(half.dtype)[None, None, :, None] / 2)  # B M A 2
+    return (half - (p - centre).abs()).amin(-1) > eps
 
 
 class TaskAlignedAssigner(torch.nn.Module):
-    def __init__(self, topk=10, num_classes=1, alpha=0.5, beta=6.0, eps=1e-9):
+    """small_gt_growth g > 0 departs from ultralytics: at the finest level a GT's candidate
+    region is grown about its centre to at least g strides wide and high. Without it a GT
+    smaller than a cell holds no anchor centre about half of the time (a 5 px box at stride
+    8: 61 %), gets no positive anchor and is learned as background (docs/training.md)."""
+
+    def __init__(self, topk=10, num_classes=1, alpha=0.5, beta=6.0, eps=1e-9, small_gt_growth=0.0):
         super().__init__()
         self.topk, self.nc, self.alpha, self.beta, self.eps = topk, num_classes, alpha, beta, eps
+        self.small_gt_growth = float(small_gt_growth)
 
     @torch.no_grad()
-    def forward(self, pd_scores, pd_boxes, anc_points, gt_labels, gt_boxes, gt_valid):
+    def forward(self, pd_scores, pd_boxes, anc_points, gt_labels, gt_boxes, gt_valid,
+                anc_strides=None):
         """
         pd_scores [B, A, C] (probabilities), pd_boxes [B, A, 4] xyxy, anc_points [A, 2]
         (same units as the boxes), gt_labels [B, M] int64, gt_boxes [B, M, 4] xyxy,
-        gt_valid [B, M] bool.
+        gt_valid [B, M] bool, anc_strides [A] or [A, 1] (in the boxes' units; needed
+        with small_gt_growth).
         Returns target_labels [B, A], target_boxes [B, A, 4], target_scores [B, A, C],
         fg_mask [B, A] bool, target_gt_idx [B, A].
         """
@@ -110,7 +127,13 @@ class TaskAlignedAssigner(torch.nn.Module):
                     torch.zeros(b, a, dtype=torch.int64, device=dev))
         gt_labels = gt_labels.long().clamp(0, c - 1)
         valid = gt_valid.bool()
-        in_gt = anchors_in_boxes(anc_points, gt_boxes) & valid[:, :, None]  # B M A
+        min_size = None
+        if self.small_gt_growth > 0:
+            if anc_strides is None:
+                raise ValueError("small_gt_growth needs the anchors' strides")
+            st = anc_strides.reshape(-1)
+            min_size = torch.where(st == st.min(), st * self.small_gt_growth, torch.zeros_like(st))
+        in_gt = anchors_in_boxes(anc_points, gt_boxes, min_size=min_size) & valid[:, :, None]  # B M A
 
         # Alignment metric over candidate anchors.
         overlaps = torch.zeros(b, m, a, dtype=pd_boxes.dtype, device=dev)

@@ -123,14 +123,17 @@ def suppress_nested(boxes, scores, score_thr, factor, cover, area_ratio, score_r
 
 
 def to_original(boxes, scores, geometry):
-    """Boxes [K, 4] in input pixels -> float32 numpy (boxes in original pixels, clipped;
-    scores)."""
+    """Boxes [K, 4] in input pixels -> float32 numpy (boxes in original pixels, clipped,
+    those left without area dropped; scores)."""
     boxes, scores = boxes.double().numpy(), scores.numpy()
     x1, y1 = geometry.to_orig(boxes[:, 0], boxes[:, 1])
     x2, y2 = geometry.to_orig(boxes[:, 2], boxes[:, 3])
     out = np.stack([np.clip(x1, 0, geometry.w0), np.clip(y1, 0, geometry.h0),
                     np.clip(x2, 0, geometry.w0), np.clip(y2, 0, geometry.h0)], 1)
-    return out.astype(np.float32).reshape(-1, 4), scores.astype(np.float32)
+    out = out.astype(np.float32).reshape(-1, 4)
+    # No pixel of the frame (a box in the letterbox's bar, a degenerate one): no answer.
+    inside = (out[:, 2] > out[:, 0]) & (out[:, 3] > out[:, 1])
+    return out[inside], scores.astype(np.float32)[inside]
 
 
 def decode_mask(seg, geometry, threshold=0.5):

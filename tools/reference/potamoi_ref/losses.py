@@ -83,11 +83,12 @@ class RecLoss(nn.Module):
     """YOLOv8-style detection loss for one class over any number of levels."""
 
     def __init__(self, reg_max=16, nc=1, topk=10, alpha=0.5, beta=6.0,
-                 box_gain=7.5, dfl_gain=1.5, cls_gain=0.5):
+                 box_gain=7.5, dfl_gain=1.5, cls_gain=0.5, small_gt_growth=0.0):
         super().__init__()
         self.reg_max, self.nc = reg_max, nc
         self.gains = (box_gain, dfl_gain, cls_gain)
-        self.assigner = TaskAlignedAssigner(topk=topk, num_classes=nc, alpha=alpha, beta=beta)
+        self.assigner = TaskAlignedAssigner(topk=topk, num_classes=nc, alpha=alpha, beta=beta,
+                                            small_gt_growth=small_gt_growth)
 
     def forward(self, feats, gt_boxes, gt_valid, input_hw, strides=None, gt_labels=None):
         """feats: list of [B, 4*reg_max + nc, H_i, W_i] (channels [box | conf]);
@@ -110,7 +111,7 @@ class RecLoss(nn.Module):
             gt_labels = torch.zeros(gt_boxes.shape[:2], dtype=torch.int64, device=x.device)
         _, t_boxes, t_scores, fg, _ = self.assigner(
             pred_logit.detach().sigmoid(), (pred_box.detach() * stride).to(gt_boxes.dtype),
-            points * stride, gt_labels, gt_boxes, gt_valid)
+            points * stride, gt_labels, gt_boxes, gt_valid, anc_strides=stride)
         tss = t_scores.sum().clamp(min=1)
         l_cls = F.binary_cross_entropy_with_logits(pred_logit, t_scores.to(pred_logit.dtype),
                                                    reduction="sum") / tss
@@ -171,10 +172,10 @@ class PotamoiLoss(nn.Module):
     """Joint loss. Holds the learnable uncertainty weights (put its parameters in the
     optimizer, without weight decay, and save its state_dict with the checkpoint)."""
 
-    def __init__(self, cfg):
+    def __init__(self, cfg, small_gt_growth=0.0):
         super().__init__()
         rh = cfg["rec_head"]
-        self.rec = RecLoss(reg_max=rh["reg_max"], nc=rh["nc"])
+        self.rec = RecLoss(reg_max=rh["reg_max"], nc=rh["nc"], small_gt_growth=small_gt_growth)
         self.res = ResLoss()
         self.weighting = UncertaintyWeighting(2)
 

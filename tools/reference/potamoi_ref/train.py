@@ -81,6 +81,9 @@ def build_parser():
                    "and both weights frozen for the run (learned ones would absorb the boost again); "
                    "1 = learned weights. With --init from a boosted run's checkpoint, K replaces "
                    "that run's boost")
+    p.add_argument("--small-gt-growth", type=float, default=0.0, metavar="G",
+                   help="assign a GT smaller than the finest stride the anchors within its box grown "
+                        "to G strides (1 = the nearest cell's; 0 = ultralytics' rule, none)")
     p.add_argument("--vision-only", action="store_true", help="VVG benchmark: no radar branch")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes")
@@ -388,7 +391,9 @@ def train(args, log=print):
         from .checkpoint import load_hf_albert
         loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
         log(f"text encoder initialised from {args.text_init} ({len(loaded)} tensors)")
-    loss_fn = PotamoiLoss(cfg)
+    if not (math.isfinite(args.small_gt_growth) and 0 <= args.small_gt_growth <= 4):
+        raise ValueError(f"--small-gt-growth must be in [0, 4], got {args.small_gt_growth}")
+    loss_fn = PotamoiLoss(cfg, small_gt_growth=args.small_gt_growth)
     if args.reinit and not args.init:
         raise ValueError("--reinit needs --init (and no --resume)")
     if init is not None:

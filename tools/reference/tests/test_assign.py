@@ -109,6 +109,41 @@ class AssignerTest(unittest.TestCase):
         self.assertEqual(boxes[0, 1].tolist(), g1)
         self.assertAlmostEqual(float(tsc[0, 2, 0]), 1.0, places=5)
 
+    def test_small_gt_growth_gives_a_gt_smaller_than_a_cell_its_nearest_anchor(self):
+        gt = [13.0, 13.0, 17.0, 17.0]  # 4 x 4 px between the anchor centres 12 and 20
+        pd = self.pd.clone()
+        pd[5] = torch.tensor([10.0, 10.0, 18.0, 18.0])  # anchor (12, 12), overlapping the GT
+        args = (self.scores, pd[None], self.anc, torch.zeros(1, 1, dtype=torch.long),
+                torch.tensor([[gt]]), torch.tensor([[True]]))
+        _, _, _, fg, _ = TaskAlignedAssigner()(*args)
+        self.assertFalse(bool(fg.any()))  # ultralytics' rule: no centre inside, no anchor
+        strides = torch.full((16, 1), 8.0)
+        _, boxes, tsc, fg, _ = TaskAlignedAssigner(small_gt_growth=1.0)(*args, anc_strides=strides)
+        self.assertEqual(fg[0].nonzero().flatten().tolist(), [5])
+        self.assertEqual(boxes[0, 5].tolist(), gt)  # the target stays the GT's own box
+        self.assertGreater(float(tsc[0, 5, 0]), 0.0)
+        # A GT at least a cell wide keeps its own candidates: growth changes nothing.
+        big = [0.0, 0.0, 16.0, 16.0]
+        pd[0] = torch.tensor(big)
+        grown = TaskAlignedAssigner(small_gt_growth=1.0)(
+            self.scores, pd[None], self.anc, torch.zeros(1, 1, dtype=torch.long),
+            torch.tensor([[big]]), torch.tensor([[True]]), anc_strides=strides)[3]
+        plain = TaskAlignedAssigner()(self.scores, pd[None], self.anc, torch.zeros(1, 1, dtype=torch.long),
+                                      torch.tensor([[big]]), torch.tensor([[True]]))[3]
+        self.assertEqual(grown.tolist(), plain.tolist())
+        with self.assertRaises(ValueError):
+            TaskAlignedAssigner(small_gt_growth=1.0)(*args)  # strides are needed
+
+    def test_small_gt_growth_only_at_the_finest_level(self):
+        pts, st = make_anchors([(4, 4), (2, 2)], [8, 16])
+        anc = pts * st
+        gt = [13.0, 13.0, 17.0, 17.0]
+        pd = torch.tensor([[10.0, 10.0, 18.0, 18.0]] * 20)
+        _, _, _, fg, _ = TaskAlignedAssigner(small_gt_growth=1.0)(
+            torch.full((1, 20, 1), 0.5), pd[None], anc, torch.zeros(1, 1, dtype=torch.long),
+            torch.tensor([[gt]]), torch.tensor([[True]]), anc_strides=st)
+        self.assertEqual(fg[0].nonzero().flatten().tolist(), [5])  # not the stride-16 anchor (8, 8)
+
     def test_padding_gts_are_ignored(self):
         g1 = [0.0, 0.0, 16.0, 16.0]
         pd = self.pd.clone()

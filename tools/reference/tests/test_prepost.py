@@ -113,6 +113,16 @@ class DecodeTest(unittest.TestCase):
         boxes2, _ = decode_boxes(rec_with_box(), g, 16, score_thr=0.25, iou_thr=0.9)
         self.assertEqual(len(boxes2), 2)
 
+    def test_boxes_without_a_pixel_of_the_frame_are_dropped(self):
+        # tests/engine/post_test.cc's BoxDecoder.BoxesWithoutAPixelOfTheFrameAreNoAnswer.
+        from potamoi_ref.decode import to_original
+        g = Geometry((2, 8), (32, 8), "letterbox")  # content rows 15-16
+        self.assertEqual(g.top, 15)
+        boxes = torch.tensor([[-4.0, 0.0, 12.0, 8.0], [0.0, 14.0, 8.0, 17.0], [2.0, 16.0, 2.0, 16.5]])
+        b, s = to_original(boxes, torch.tensor([0.9, 0.8, 0.7]), g)
+        np.testing.assert_allclose(b, [[0.0, 0.0, 8.0, 2.0]])  # the bar's box and the flat one go
+        np.testing.assert_allclose(s, [0.8])
+
     def test_suppress_nested_as_the_engine(self):
         # tests/engine/post_test.cc's SuppressNested.LowersPartsOfBetterScoredObjects.
         from potamoi_ref.config import NESTED_DEFAULTS
