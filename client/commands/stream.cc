@@ -90,17 +90,18 @@ class StreamCommand : public Command {
     *first.mutable_config() = Config(inputs.front());
     if (!quiet_) PrintHeader(total);
     const Clock::time_point start = Clock::now();
+    std::thread watchdog([&] { Watch(ctx); });
     std::thread writer([&] {
       Write(*rw, inputs, total, start);
-      AwaitAnswers(ctx);
+      Progress([&] { writer_done_ = true; });
     });
+    Progress([&] { writing_ = true; });
     const bool config_ok = rw->Write(first);
-    {
-      std::lock_guard<std::mutex> lock(mu_);
+    Progress([&] {
+      writing_ = false;
       config_sent_ = true;
       ready_ = config_ok;
-    }
-    cv_.notify_all();
+    });
     v1::StreamResponse resp;
     size_t answered = 0;
     // Overlays are drawn after the stream: drawing between reads would delay the next
@@ -108,25 +109,29 @@ class StreamCommand : public Command {
     std::vector<std::pair<const FrameRecord*, v1::GroundResponse>> to_draw;
     while (answered < total && rw->Read(&resp)) {
       const Clock::time_point done = Clock::now();
-      if (resp.sequence() == 0 || resp.sequence() > total) continue;
-      FrameRecord& r = Record(resp, done);
+      FrameRecord* r = Record(resp, done);
+      if (r == nullptr) continue;  // not a frame sent, or one answered already
       ++answered;
-      if (!quiet_) PrintFrame(r, inputs[r.input]);
-      if (!overlay_dir_.empty() && r.status_code == 0 && !r.dropped) {
-        to_draw.emplace_back(&r, std::move(*resp.mutable_result()));
+      if (!quiet_) PrintFrame(*r, inputs[r->input]);
+      if (!overlay_dir_.empty() && r->status_code == 0 && !r->dropped) {
+        to_draw.emplace_back(r, std::move(*resp.mutable_result()));
       }
     }
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      stop_ = true;
-    }
-    cv_.notify_all();
+    Progress([&] { stop_ = true; });
     writer.join();
-    // No cancel: reading stops when every frame is answered (the writer has sent
-    // WritesDone, so the server finishes) or when the stream is already over, and then
-    // Finish returns the server's own status (a cancel here turned a server's
-    // INVALID_ARGUMENT or UNAUTHENTICATED into CANCELLED).
+    // No cancel of our own: reading stops when every frame is answered (the writer has
+    // sent WritesDone, so the server finishes) or when the stream is already over, and
+    // then Finish returns the server's own status (a cancel here turned a server's
+    // INVALID_ARGUMENT or UNAUTHENTICATED into CANCELLED). The watchdog still cancels a
+    // server that holds the stream open.
+    Progress([&] { closing_ = true; });
+    // Finish waits for the status behind the last message: drop whatever the server still
+    // sends (a repeated answer, say).
+    bool more = answered == total;
+    while (more) more = rw->Read(&resp);
     const grpc::Status st = rw->Finish();
+    Progress([&] { watch_stop_ = true; });
+    watchdog.join();
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     for (const auto& [r, result] : to_draw) {
       const std::string name = absl::StrCat(r->sequence, "_", inputs[r->input].id, ".png");
@@ -136,10 +141,21 @@ class StreamCommand : public Command {
     }
     PrintSummary(seconds);
     POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
-    if (drain_expired_ && answered < total) {
+    if (stalled_ == Stall::kWrite) {
+      return absl::DeadlineExceededError(
+          absl::StrCat("GroundStream: the server took no frame for --drain-s ", drain_s_, " s (",
+                       answered, " of ", total, " frames answered); the stream was cancelled"));
+    }
+    if (stalled_ == Stall::kAnswers && answered < total) {
       return absl::DeadlineExceededError(absl::StrCat(
           "GroundStream: ", total - answered, " of ", total, " frames unanswered --drain-s ",
           drain_s_, " s after the last was sent; the stream was cancelled"));
+    }
+    if (stalled_ == Stall::kClose && answered == total) {
+      return absl::DeadlineExceededError(absl::StrCat(
+          "GroundStream: every frame was answered, but the server did not end the stream "
+          "within --drain-s ",
+          drain_s_, " s; the stream was cancelled"));
     }
     if (!st.ok() && answered < total) return FromGrpc(st, "GroundStream");
     if (!config_ok)
@@ -190,31 +206,63 @@ class StreamCommand : public Command {
                                  std::chrono::system_clock::now().time_since_epoch())
                                  .count();
       *req.mutable_frame() = rpc::BuildFrame(inputs[k], i + 1, now_us, new_prompt);
-      {
-        std::lock_guard<std::mutex> lock(mu_);
+      Progress([&] {
         records_[i].sequence = i + 1;
         records_[i].input = k;
         records_[i].sent = Clock::now();
-      }
-      if (!rw.Write(req)) return;
+        writing_ = true;
+      });
+      const bool written = rw.Write(req);
+      Progress([&] { writing_ = false; });
+      if (!written) return;
     }
+    Progress([&] { writing_ = true; });
     rw.WritesDone();
+    Progress([&] { writing_ = false; });
   }
 
-  // After the writer is done: gives the answers still due --drain-s, then cancels the
-  // stream, so that a server that stops answering cannot hang the command.
-  void AwaitAnswers(grpc::ClientContext& ctx) {
-    std::unique_lock<std::mutex> lock(mu_);
+  // Applies `change` to the shared state under the lock and restarts the watchdog's clock.
+  template <typename Change>
+  void Progress(Change change) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      change();
+      last_progress_ = Clock::now();
+    }
+    cv_.notify_all();
+  }
+
+  // Cancels the stream when the server stalls it for --drain-s, so that no server can hang
+  // the command: a write it does not take, the answers still due after the last frame was
+  // sent, or its closing status after the answers.
+  void Watch(grpc::ClientContext& ctx) {
     const auto limit =
         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(drain_s_));
-    if (cv_.wait_for(lock, limit, [&] { return stop_; })) return;
-    drain_expired_ = true;
-    ctx.TryCancel();
+    std::unique_lock<std::mutex> lock(mu_);
+    while (!watch_stop_) {
+      const Stall due = writing_                ? Stall::kWrite
+                        : closing_              ? Stall::kClose
+                        : writer_done_ || stop_ ? Stall::kAnswers
+                                                : Stall::kNone;
+      if (due == Stall::kNone) {
+        cv_.wait(lock);
+      } else if (Clock::now() >= last_progress_ + limit) {
+        stalled_ = due;
+        ctx.TryCancel();
+        return;
+      } else {
+        cv_.wait_until(lock, last_progress_ + limit);
+      }
+    }
   }
 
-  FrameRecord& Record(const v1::StreamResponse& resp, Clock::time_point done) {
+  // The frame's record, updated from its answer; nullptr for an answer to no frame sent,
+  // or to one answered already (a server may repeat itself).
+  FrameRecord* Record(const v1::StreamResponse& resp, Clock::time_point done) {
     std::lock_guard<std::mutex> lock(mu_);
+    if (resp.sequence() == 0 || resp.sequence() > records_.size()) return nullptr;
     FrameRecord& r = records_[resp.sequence() - 1];
+    if (r.sequence != resp.sequence() || r.answered) return nullptr;
     r.answered = true;
     r.status_code = resp.status_code();
     r.status_message = resp.status_message();
@@ -224,7 +272,7 @@ class StreamCommand : public Command {
     r.targets = resp.result().targets_size();
     r.queue_ms = resp.result().timings().queue_ms();
     r.server_total_ms = resp.result().timings().total_ms();
-    return r;
+    return &r;
   }
 
   void PrintHeader(size_t total) const {
@@ -332,9 +380,15 @@ class StreamCommand : public Command {
   InputFlags inputs_;
   GroundOptionFlags flags_;
 
+  // What the watchdog found stalled (Watch).
+  enum class Stall { kNone, kWrite, kAnswers, kClose };
+
   std::mutex mu_;
   std::condition_variable cv_;
-  bool config_sent_ = false, ready_ = false, stop_ = false, drain_expired_ = false;
+  bool config_sent_ = false, ready_ = false, stop_ = false;
+  bool writing_ = false, writer_done_ = false, closing_ = false, watch_stop_ = false;
+  Clock::time_point last_progress_;
+  Stall stalled_ = Stall::kNone;
   std::vector<FrameRecord> records_;
   bench::Percentiles summary_;
 };

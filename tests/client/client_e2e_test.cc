@@ -481,6 +481,49 @@ TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsAnswering) {
   EXPECT_EQ(j["unanswered"], 3);
 }
 
+// Every frame answered but the stream held open: `stream` cancels it --drain-s after the
+// last answer and fails saying so (Finish used to wait forever).
+TEST_F(ClientE2E, StreamGivesUpOnAServerThatNeverEndsTheStream) {
+  using Server = potamoi::client::testing::MisbehavingStreamServer;
+  Server holding(Server::Behaviour::kAnswerButNeverClose);
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + holding.target() +
+                   " stream --dataset " + Quote(dataset().string()) +
+                   " --split train --count 3 --fps 50 --drain-s 0.5 --quiet");
+  EXPECT_EQ(r.rc, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("every frame was answered, but the server did not end the stream"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.out.find("|      3 |        3 |"), std::string::npos) << r.out;
+}
+
+// A repeated answer counts once: the frames still unanswered are waited for (the count
+// used to reach the total early, and the stream hung without its half-close).
+TEST_F(ClientE2E, StreamCountsARepeatedAnswerOnce) {
+  using Server = potamoi::client::testing::MisbehavingStreamServer;
+  Server twice(Server::Behaviour::kAnswerTwice);
+  const fs::path json = dir_ / "stream_twice.json";
+  Result r =
+      Shell("timeout 60 " + Quote(client_.string()) + " --target " + twice.target() +
+            " stream --dataset " + Quote(dataset().string()) +
+            " --split train --count 4 --fps 50 --drain-s 5 --quiet --json " + Quote(json.string()));
+  EXPECT_EQ(r.rc, 0) << r.out << r.err;
+  const Json j = Json::parse(ReadFile(json));
+  EXPECT_EQ(j["frames_sent"], 4);
+  EXPECT_EQ(j["answered"], 4);
+}
+
+// A server that stops reading: the writes back up, and `stream` cancels --drain-s after the
+// last one the server took instead of blocking in a write forever.
+TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsReading) {
+  using Server = potamoi::client::testing::MisbehavingStreamServer;
+  Server deaf(Server::Behaviour::kStopReading);
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + deaf.target() +
+                   " stream --dataset " + Quote(dataset().string()) +
+                   " --split train --count 2000 --fps 1000 --drain-s 0.5 --quiet");
+  EXPECT_EQ(r.rc, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("the server took no frame for --drain-s"), std::string::npos) << r.err;
+}
+
 // A stream carries one calibration (its config's): frames with another are refused up
 // front instead of having their radar projected with the first frame's.
 TEST_F(ClientE2E, StreamRefusesFramesWithDifferentCalibrations) {

@@ -5,7 +5,11 @@
 //   kAnswerButNeverClose     answers every frame at once, but after the client half-closes
 //                            holds the stream open until the client cancels;
 //   kNeverAnswer             reads every frame, answers none, and holds the stream open
-//                            after the half-close until the client cancels.
+//                            after the half-close until the client cancels;
+//   kAnswerTwice             answers every frame twice, then ends the stream with OK after
+//                            the half-close;
+//   kStopReading             reads the config and nothing more, holding the stream open
+//                            until the client cancels (its writes back up).
 #pragma once
 
 #include <atomic>
@@ -21,7 +25,13 @@ namespace potamoi::client::testing {
 
 class MisbehavingStreamServer {
  public:
-  enum class Behaviour { kBreakWithFramesPending, kAnswerButNeverClose, kNeverAnswer };
+  enum class Behaviour {
+    kBreakWithFramesPending,
+    kAnswerButNeverClose,
+    kNeverAnswer,
+    kAnswerTwice,
+    kStopReading
+  };
 
   explicit MisbehavingStreamServer(Behaviour behaviour, int break_after = 0)
       : service_(behaviour, break_after) {
@@ -47,17 +57,20 @@ class MisbehavingStreamServer {
       v1::StreamRequest request;
       int frames = 0;
       while (rw->Read(&request)) {
+        if (behaviour == Behaviour::kStopReading) break;
         if (!request.has_frame()) continue;
         ++frames;
         if (behaviour == Behaviour::kBreakWithFramesPending && frames == break_after) {
           return grpc::Status(grpc::StatusCode::UNAVAILABLE, "breaking the stream on purpose");
         }
-        if (behaviour == Behaviour::kAnswerButNeverClose) {
+        if (behaviour == Behaviour::kAnswerButNeverClose || behaviour == Behaviour::kAnswerTwice) {
           v1::StreamResponse answer;
           answer.set_sequence(request.frame().sequence());
           rw->Write(answer);
+          if (behaviour == Behaviour::kAnswerTwice) rw->Write(answer);
         }
       }
+      if (behaviour == Behaviour::kAnswerTwice) return grpc::Status::OK;
       while (!ctx->IsCancelled() && !stopping.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
