@@ -4,8 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "data/file_io.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
@@ -116,14 +119,17 @@ cv::Mat DrawOverlay(const cv::Mat& bgr, const OverlayInput& input, const Overlay
 absl::Status WritePng(const std::filesystem::path& path, const cv::Mat& image) {
   std::error_code ec;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+  std::vector<uchar> png;
   bool ok = false;
   try {
-    ok = cv::imwrite(path.string(), image);
+    ok = cv::imencode(".png", image, png);
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat(path.string(), ": ", e.what()));
   }
-  if (!ok) return absl::InternalError(absl::StrCat(path.string(), ": cannot write PNG"));
-  return absl::OkStatus();
+  if (!ok) return absl::InternalError(absl::StrCat(path.string(), ": cannot encode PNG"));
+  // Whole or not at all, as every output file of the client.
+  return data::WriteFileAtomically(
+      path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
 }  // namespace potamoi::client::output
