@@ -87,7 +87,9 @@ void DynamicBatcher::OnBatchDone(int instance, absl::Duration execution_time) {
     if (instance < 0 || instance >= policy_.n_instances) return;
     busy_[instance] = false;
     executing_[instance] = 0;
-    if (!measured_) {
+    if (execution_time == absl::InfiniteDuration()) {
+      // Not run: nothing to learn about the latency.
+    } else if (!measured_) {
       latency_estimate_ = execution_time;
       measured_ = true;
     } else {

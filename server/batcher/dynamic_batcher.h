@@ -86,7 +86,9 @@ class DynamicBatcher {
   bool Cancel(uint64_t id, const absl::Status& status);
 
   // The executor's report that `instance` finished its batch after `execution_time`
-  // (feeds the latency estimate). Wakes the batcher thread.
+  // (feeds the latency estimate; absl::InfiniteDuration(): the batch did not run, as when
+  // all its requests ended before it started, and the estimate stays). Wakes the batcher
+  // thread.
   void OnBatchDone(int instance, absl::Duration execution_time);
 
   // Rejects every queued request with Unavailable, joins the batcher thread; later

@@ -120,8 +120,9 @@ Metrics::Metrics() : registry_(std::make_shared<Registry>()) {
                                     "Prompt encodings computed (cache misses).");
   radar_check_lowered_ = NewCounter(r, "potamoi_radar_check_lowered_targets_total",
                                     "Targets whose score the radar check lowered: their "
-                                    "range or motion contradicted the prompt, or they fell "
-                                    "outside its nearest / farthest order.");
+                                    "range or motion contradicted the prompt (or they stood "
+                                    "still where it asks for a speed), or they fell outside "
+                                    "its nearest / farthest / fastest order.");
   position_check_lowered_ = NewCounter(r, "potamoi_position_check_lowered_targets_total",
                                        "Targets whose score the position check lowered: their "
                                        "box lay outside the third of the frame the prompt "

@@ -57,8 +57,8 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
   void OnCancel() override {
     std::shared_ptr<JobControl> control;
-    absl::Status status =
-        CancelStatus(arrival_, deadline_, service_->clock().Now(), "cancelled by the client");
+    absl::Status status = CancelStatus(arrival_, deadline_, service_->clock().Now(),
+                                       "cancelled by the client", service_->shutting_down());
     {
       absl::MutexLock lock(&mu_);
       cancelled_ = status;
@@ -162,7 +162,12 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 }  // namespace
 
 absl::Status CancelStatus(absl::Time arrival, absl::Time deadline, absl::Time now,
-                          absl::string_view cancelled_message) {
+                          absl::string_view cancelled_message, bool shutting_down) {
+  if (shutting_down) {
+    return absl::UnavailableError(
+        "server shutting down: the call outlasted the drain (--shutdown-grace-ms); retry "
+        "on another server");
+  }
   const bool expired = deadline != absl::InfiniteFuture() &&
                        now + kDeadlineSkew + (deadline - arrival) / 100 >= deadline;
   return expired ? absl::DeadlineExceededError("deadline exceeded")

@@ -100,9 +100,10 @@ class GroundingService final : public v1::Grounding::CallbackService {
 absl::Time DeadlineOf(const grpc::CallbackServerContext& context, const batcher::Clock& clock);
 
 // The status a call (its arrival and DeadlineOf on the service's clock) cancelled at `now`
-// ends with: DEADLINE_EXCEEDED when the cancel is the client's deadline timer (it fires a
-// little before ours), else CANCELLED with `cancelled_message`.
+// ends with: UNAVAILABLE while the server shuts down (gRPC cancels the calls still open
+// when the drain's grace period ends), DEADLINE_EXCEEDED when the cancel is the client's
+// deadline timer (it fires a little before ours), else CANCELLED with `cancelled_message`.
 absl::Status CancelStatus(absl::Time arrival, absl::Time deadline, absl::Time now,
-                          absl::string_view cancelled_message);
+                          absl::string_view cancelled_message, bool shutting_down);
 
 }  // namespace potamoi::server

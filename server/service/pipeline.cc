@@ -263,19 +263,35 @@ void InferencePipeline::InstanceThread(int instance) {
 
 void InferencePipeline::RunBatch(batcher::Batch batch) {
   const absl::Time start = clock_->Now();
-  const int n = static_cast<int>(batch.requests.size());
   std::vector<Job*> jobs;
   std::vector<engine::PreparedSample> samples;
   std::vector<engine::RunOptions> run_options;
-  jobs.reserve(n);
-  samples.reserve(n);
-  run_options.reserve(n);
+  jobs.reserve(batch.requests.size());
+  samples.reserve(batch.requests.size());
+  run_options.reserve(batch.requests.size());
   for (auto& r : batch.requests) {
     Job* job = static_cast<Job*>(r.get());
+    // The batch may have waited here while this thread answered the previous one: a job
+    // cancelled or past its deadline since then ends now instead of running for nobody.
+    if (job->control->cancelled()) {
+      job->Finish(job->control->cancel_status());
+      continue;
+    }
+    if (job->deadline() <= start) {
+      job->Finish(absl::DeadlineExceededError(absl::StrFormat(
+          "deadline exceeded after %.1f ms, before its batch started",
+          Ms(job->deadline() - job->arrival()))));
+      continue;
+    }
     if (job->spec.on_start) CallGuarded("on_start", job->id(), job->spec.on_start);
     jobs.push_back(job);
     samples.push_back(std::move(job->sample));
     run_options.push_back(job->spec.run_options);
+  }
+  const int n = static_cast<int>(jobs.size());
+  if (n == 0) {
+    batcher_->OnBatchDone(batch.instance, absl::InfiniteDuration());
+    return;
   }
   power::PowerMonitor::BatchToken token;
   if (power_ != nullptr) token = power_->BeginBatch();

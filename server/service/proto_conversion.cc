@@ -212,7 +212,8 @@ absl::Status CheckClientId(const std::string& id, const std::string& field) {
 
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
-                           const InputLimits& limits, EngineInput* out) {
+                           const InputLimits& limits, EngineInput* out,
+                           const std::string& prompt_field) {
   if (absl::Status s = ToImage(image, limits, &out->input.image); !s.ok()) return s;
   if (absl::Status s = ToPoints(radar, limits.max_radar_points, &out->points); !s.ok()) return s;
   if (Given(calibration)) {
@@ -224,7 +225,7 @@ absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
         "calibration: required when radar points are given (intrinsics: 9 values, "
         "radar_to_camera: 16 values)");
   }
-  if (absl::Status s = CheckPrompt(prompt, "prompt", limits); !s.ok()) return s;
+  if (absl::Status s = CheckPrompt(prompt, prompt_field, limits); !s.ok()) return s;
   out->input.points = out->points;
   out->input.prompt = prompt;
   return absl::OkStatus();

@@ -35,10 +35,11 @@ struct EngineInput {
 // zero or mismatched size or unspecified format, more pixels than allowed (for encoded
 // bytes, as their header declares), radar floats not a multiple of 5 (6 with has_range),
 // non-finite calibration, calibration of the wrong size when radar points are given, an
-// empty or over-long prompt.
+// empty or over-long prompt (named `prompt_field` in the message: where the caller sets it).
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
-                           const InputLimits& limits, EngineInput* out);
+                           const InputLimits& limits, EngineInput* out,
+                           const std::string& prompt_field = "prompt");
 
 // A prompt with some text left after the model's text normalisation (not only spaces,
 // control or combining characters) and at most max_prompt_chars characters.

@@ -183,7 +183,8 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
       slot->input = std::make_unique<EngineInput>();
       if (valid.ok()) {
         valid = ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_, prompt_,
-                              service_->options().limits, slot->input.get());
+                              service_->options().limits, slot->input.get(),
+                              "config.prompt (or frame.prompt)");
       }
       const auto waiting = [&] {
         return std::count_if(slots_.begin(), slots_.end(),
@@ -415,7 +416,7 @@ void StreamReactor::OnDone() {
 
 absl::Status StreamReactor::CancelledCallStatus() const {
   return CancelStatus(arrival_, deadline_, service_->clock().Now(),
-                      "stream cancelled by the client");
+                      "stream cancelled by the client", service_->shutting_down());
 }
 
 void StreamReactor::Unref() {

@@ -795,6 +795,20 @@ TEST(ServerE2E, StreamFrameWithAnInvalidPromptKeepsTheStreamsPrompt) {
   EXPECT_EQ(answers[2].status_code(), 0) << answers[2].status_message();
 }
 
+// Without a prompt in the config or the frame, the frame's answer names where to put one.
+TEST(ServerE2E, StreamFrameWithoutAnyPromptNamesBothPlaces) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8, ""));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 1u);
+  EXPECT_EQ(answers[0].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[0].status_message(),
+              HasSubstr("config.prompt (or frame.prompt): must contain some text"));
+}
+
 TEST(ServerE2E, StreamConfigWithABlankPromptIsRefused) {
   InProcessServer s;
   StreamClient c(s.stub());

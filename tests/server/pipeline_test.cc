@@ -50,6 +50,10 @@ class Answers {
     }
     return it->second.front();
   }
+  void Clear() {
+    absl::MutexLock lock(&mu_);
+    by_job_.clear();
+  }
   std::map<int, std::vector<absl::Status>> all() const {
     absl::MutexLock lock(&mu_);
     return by_job_;
@@ -282,6 +286,52 @@ TEST_F(PipelineTest, CancelEndsAQueuedJobButNotARunningOne) {
   backend_->Release();
   ASSERT_TRUE(WaitFor([&] { return answers_.count() == 2; }));
   EXPECT_TRUE(answers_.Of(0).ok()) << "a started batch cannot be cancelled: " << answers_.Of(0);
+}
+
+// The next batch can be handed to an instance while its thread still answers the last
+// one: a job cancelled, or past its deadline, in that gap is answered so without running.
+TEST_F(PipelineTest, JobEndedWhileItsBatchWaitedForTheInstanceDoesNotRun) {
+  for (const bool by_deadline : {false, true}) {
+    SCOPED_TRACE(by_deadline ? "deadline" : "cancel");
+    Start(OneAtATime());
+    backend_->Hold();
+    absl::Notification answering, gate;
+    JobSpec first = Spec(0);
+    first.done = [&, record = first.done](absl::StatusOr<JobResult> r) {
+      answering.Notify();
+      gate.WaitForNotification();  // the instance thread, answering job 0
+      record(std::move(r));
+    };
+    pipeline_->Submit(std::move(first));
+    backend_->AwaitBatchesStarted(1);
+    JobSpec second = Spec(1);
+    if (by_deadline) second.deadline = absl::Now() + absl::Milliseconds(300);
+    std::shared_ptr<JobControl> queued = pipeline_->Submit(std::move(second));
+    ASSERT_TRUE(WaitFor([&] { return pipeline_->BatchQueueDepth() == 1; }));
+    backend_->Release();
+    answering.WaitForNotification();
+    ASSERT_TRUE(WaitFor([&] { return pipeline_->BatchQueueDepth() == 0; }));  // handed over
+    if (by_deadline) {
+      absl::SleepFor(absl::Milliseconds(400));
+    } else {
+      queued->Cancel(absl::CancelledError("client went away"));
+    }
+    gate.Notify();
+    ASSERT_TRUE(WaitFor([&] { return answers_.count() == 2; }));
+    EXPECT_TRUE(answers_.Of(0).ok());
+    if (by_deadline) {
+      EXPECT_EQ(answers_.Of(1).code(), absl::StatusCode::kDeadlineExceeded) << answers_.Of(1);
+    } else {
+      EXPECT_EQ(answers_.Of(1), absl::CancelledError("client went away"));
+    }
+    EXPECT_EQ(backend_->batches_started(), 1);
+    // The instance is free again: a later job runs.
+    pipeline_->Submit(Spec(2));
+    ASSERT_TRUE(WaitFor([&] { return answers_.count() == 3; }));
+    EXPECT_TRUE(answers_.Of(2).ok());
+    pipeline_.reset();
+    answers_.Clear();
+  }
 }
 
 TEST_F(PipelineTest, PassedDeadlineIsDeadlineExceeded) {
