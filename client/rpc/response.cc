@@ -1,6 +1,7 @@
 #include "client/rpc/response.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 
@@ -44,6 +45,14 @@ absl::StatusOr<eval::Prediction> ToPrediction(const std::string& id,
     pt.radar_point_count = static_cast<int>(t.radar_point_count());
     pt.range_m = Widen(t.range_m());
     pt.radial_velocity_mps = Widen(t.radial_velocity_mps());
+    // A score or box that is not a number cannot be ranked or matched (and would not
+    // survive the predictions file): the answer is malformed, not a detection.
+    const auto& b = pt.detection.box;
+    if (!std::isfinite(pt.detection.score) || !std::isfinite(b[0]) || !std::isfinite(b[1]) ||
+        !std::isfinite(b[2]) || !std::isfinite(b[3])) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "sample '", id, "': response target ", p.targets.size(), ": non-finite score or box"));
+    }
     p.targets.push_back(pt);
   }
   absl::StatusOr<data::RleMask> mask = MaskFromProto(response.mask());

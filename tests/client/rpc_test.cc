@@ -1,10 +1,13 @@
 // Request building, response conversion, backoff and connection option checks (no server).
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include "client/rpc/connection.h"
 #include "client/rpc/inputs.h"
 #include "client/rpc/response.h"
 #include "data/calibration.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
 namespace potamoi::client::rpc {
@@ -144,6 +147,24 @@ TEST(ToPrediction, CopiesTargetsAndMask) {
   p = ToPrediction("s1", r);
   EXPECT_EQ(p->targets[0].detection.score, 0.9);
   EXPECT_EQ(p->targets[0].detection.box[0], 0.1);
+}
+
+// A server answering NaN: a malformed answer (the sample fails), never a detection that
+// sorts undefined or a predictions line that cannot be read back.
+TEST(ToPrediction, NonFiniteScoreOrBoxIsAnError) {
+  for (int field = 0; field < 3; ++field) {
+    v1::GroundResponse r;
+    v1::Target* t = r.add_targets();
+    t->mutable_box()->set_x2(3);
+    t->mutable_box()->set_y2(4);
+    t->set_score(0.5f);
+    if (field == 0) t->set_score(std::nanf(""));
+    if (field == 1) t->mutable_box()->set_x2(std::numeric_limits<float>::infinity());
+    if (field == 2) t->mutable_box()->set_y1(std::nanf(""));
+    absl::StatusOr<eval::Prediction> p = ToPrediction("s1", r);
+    EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument) << field;
+    EXPECT_THAT(std::string(p.status().message()), ::testing::HasSubstr("non-finite")) << field;
+  }
 }
 
 TEST(MessageToJson, UsesProtoFieldNames) {
