@@ -217,6 +217,13 @@ class ClientE2E : public ::testing::Test {
                  " --target 127.0.0.1:" + std::to_string(port_) + " " + global + " " + args);
   }
 
+  // `stream` of the dataset's train split against a misbehaving server (bounded: a hang
+  // is rc 124, not a stuck test).
+  static Result StreamAgainst(const std::string& target, const std::string& args) {
+    return Shell("timeout 60 " + Quote(client_.string()) + " --target " + target +
+                 " stream --dataset " + Quote(dataset().string()) + " --split train " + args);
+  }
+
   static fs::path dataset() { return dir_ / "ds"; }
   // The first sample id of the dataset's train split (potamoi-synth scales the splits; six
   // samples put most in train).
@@ -470,10 +477,8 @@ TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsAnswering) {
   using Server = potamoi::client::testing::MisbehavingStreamServer;
   Server silent(Server::Behaviour::kNeverAnswer);
   const fs::path json = dir_ / "stream_silent.json";
-  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + silent.target() +
-                   " stream --dataset " + Quote(dataset().string()) +
-                   " --split train --count 3 --fps 50 --drain-s 0.5 --quiet --json " +
-                   Quote(json.string()));
+  Result r = StreamAgainst(
+      silent.target(), "--count 3 --fps 50 --drain-s 0.5 --quiet --json " + Quote(json.string()));
   EXPECT_EQ(r.rc, 1) << r.out << r.err;
   EXPECT_NE(r.err.find("3 of 3 frames unanswered"), std::string::npos) << r.err;
   const Json j = Json::parse(ReadFile(json));
@@ -486,9 +491,7 @@ TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsAnswering) {
 TEST_F(ClientE2E, StreamGivesUpOnAServerThatNeverEndsTheStream) {
   using Server = potamoi::client::testing::MisbehavingStreamServer;
   Server holding(Server::Behaviour::kAnswerButNeverClose);
-  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + holding.target() +
-                   " stream --dataset " + Quote(dataset().string()) +
-                   " --split train --count 3 --fps 50 --drain-s 0.5 --quiet");
+  Result r = StreamAgainst(holding.target(), "--count 3 --fps 50 --drain-s 0.5 --quiet");
   EXPECT_EQ(r.rc, 1) << r.out << r.err;
   EXPECT_NE(r.err.find("every frame was answered, but the server did not end the stream"),
             std::string::npos)
@@ -502,10 +505,8 @@ TEST_F(ClientE2E, StreamCountsARepeatedAnswerOnce) {
   using Server = potamoi::client::testing::MisbehavingStreamServer;
   Server twice(Server::Behaviour::kAnswerTwice);
   const fs::path json = dir_ / "stream_twice.json";
-  Result r =
-      Shell("timeout 60 " + Quote(client_.string()) + " --target " + twice.target() +
-            " stream --dataset " + Quote(dataset().string()) +
-            " --split train --count 4 --fps 50 --drain-s 5 --quiet --json " + Quote(json.string()));
+  Result r = StreamAgainst(twice.target(),
+                           "--count 4 --fps 50 --drain-s 5 --quiet --json " + Quote(json.string()));
   EXPECT_EQ(r.rc, 0) << r.out << r.err;
   const Json j = Json::parse(ReadFile(json));
   EXPECT_EQ(j["frames_sent"], 4);
@@ -517,9 +518,7 @@ TEST_F(ClientE2E, StreamCountsARepeatedAnswerOnce) {
 TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsReading) {
   using Server = potamoi::client::testing::MisbehavingStreamServer;
   Server deaf(Server::Behaviour::kStopReading);
-  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + deaf.target() +
-                   " stream --dataset " + Quote(dataset().string()) +
-                   " --split train --count 2000 --fps 1000 --drain-s 0.5 --quiet");
+  Result r = StreamAgainst(deaf.target(), "--count 2000 --fps 1000 --drain-s 0.5 --quiet");
   EXPECT_EQ(r.rc, 1) << r.out << r.err;
   EXPECT_NE(r.err.find("the server took no frame for --drain-s"), std::string::npos) << r.err;
 }
