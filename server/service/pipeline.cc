@@ -278,9 +278,9 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
       continue;
     }
     if (job->deadline() <= start) {
-      job->Finish(absl::DeadlineExceededError(absl::StrFormat(
-          "deadline exceeded after %.1f ms, before its batch started",
-          Ms(job->deadline() - job->arrival()))));
+      job->Finish(absl::DeadlineExceededError(
+          absl::StrFormat("deadline exceeded after %.1f ms, before its batch started",
+                          Ms(job->deadline() - job->arrival()))));
       continue;
     }
     if (job->spec.on_start) CallGuarded("on_start", job->id(), job->spec.on_start);
@@ -323,10 +323,18 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     outputs = absl::InternalError(
         absl::StrFormat("engine returned %d outputs for a batch of %d", outputs->size(), n));
   }
+  // Waiting and execution are measured for failed batches too: they took the time.
+  const auto queue_ms = [&](const Job* job) {
+    return Ms(job->prep_wait + (start - job->enqueued));
+  };
   if (!outputs.ok()) {
     spdlog::error("batch of {} on instance {} failed: {}", n, batch.instance,
                   outputs.status().ToString());
-    for (Job* job : jobs) job->Finish(outputs.status());
+    metrics_->inference_duration().Observe(Seconds(Ms(end - start)));
+    for (Job* job : jobs) {
+      metrics_->queue_duration().Observe(Seconds(queue_ms(job)));
+      job->Finish(outputs.status());
+    }
     return;
   }
   // The engine's own split when it reports one; else the whole batch counts as inference.
@@ -337,7 +345,7 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     Job* job = jobs[i];
     JobResult result;
     result.output = std::move((*outputs)[i]);
-    result.queue_ms = Ms(job->prep_wait + (start - job->enqueued));
+    result.queue_ms = queue_ms(job);
     result.preprocess_ms = job->preprocess_ms;
     result.inference_ms = inference_ms;
     result.postprocess_ms = result.output.postprocess_ms;

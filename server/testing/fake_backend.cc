@@ -122,6 +122,9 @@ absl::StatusOr<std::vector<engine::GroundOutput>> FakeBackend::Run(
     mu_.Await(absl::Condition(
         +[](bool* held) { return !*held; }, &held_));
   }
+  for (const auto& s : samples) {
+    if (s.prompt == kFakeFailingPrompt) return absl::InternalError("fake backend: a failing batch");
+  }
   const absl::Time start = absl::Now();
   SleepMs(options_.batch_ms + options_.sample_ms * samples.size());
   const double ms = absl::ToDoubleMilliseconds(absl::Now() - start);

@@ -39,6 +39,9 @@ struct FakeBackendOptions {
 absl::StatusOr<FakeBackendOptions> ParseFakeModelSpec(const std::string& spec,
                                                       FakeBackendOptions defaults);
 
+// A batch with a sample of this prompt fails (InternalError), as a broken engine's would.
+inline constexpr char kFakeFailingPrompt[] = "fake backend: fail this batch";
+
 class FakeBackend final : public InferenceBackend {
  public:
   explicit FakeBackend(const FakeBackendOptions& options);

@@ -195,6 +195,24 @@ TEST_F(PipelineTest, CancelTakesAJobOutOfThePreprocessingQueue) {
 }
 
 // Something thrown that is not a std::exception is an answer too, not a lost job.
+// A failed batch's jobs get its status, and their waiting and the batch's time are still
+// measured.
+TEST_F(PipelineTest, FailedBatchIsEveryJobsAnswerAndStillMeasured) {
+  Start(OneAtATime());
+  JobSpec failing = Spec(0);
+  failing.prepare = [this] {
+    engine::GroundInput in;
+    in.image = {.format = engine::PixelFormat::kRgb8, .bytes = pixels_, .width = 4, .height = 4};
+    in.prompt = kFakeFailingPrompt;
+    return backend_->Prepare(in);
+  };
+  pipeline_->Submit(std::move(failing));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 1; }));
+  EXPECT_EQ(answers_.Of(0).code(), absl::StatusCode::kInternal);
+  EXPECT_EQ(metrics_.queue_duration().Collect().histogram.sample_count, 1u);
+  EXPECT_EQ(metrics_.inference_duration().Collect().histogram.sample_count, 1u);
+}
+
 TEST_F(PipelineTest, NonStandardThrowsAreTheJobsAnswer) {
   Start(OneAtATime());
   JobSpec throwing = Spec(0);
