@@ -345,6 +345,9 @@ absl::Status CheckConsistency(const ModelConfig& c) {
              absl::StrCat("res_head.cm_bins entries must be in [1, ", kMaxPooledSide, "]")));
   POTAMOI_RETURN_IF_ERROR(
       Need(rh.num_classes > 0 && rh.cm_out_ch > 0, "res_head sizes must be positive"));
+  // The mask decode keeps a pixel's class in a byte.
+  POTAMOI_RETURN_IF_ERROR(
+      Need(rh.num_classes <= 255, "res_head.num_classes must be at most 255"));
   POTAMOI_RETURN_IF_ERROR(Need(rh.mask_threshold > 0 && rh.mask_threshold < 1,
                                "config key 'res_head.mask_threshold' must be in (0, 1)"));
   POTAMOI_RETURN_IF_ERROR(

@@ -145,6 +145,8 @@ TEST(ModelConfig, RejectsValuesOutOfRange) {
                 j["res_head"]["cm_bins"] = {1, 2, 100'000};
               }),
               HasSubstr("cm_bins entries must be in [1, 64]"));
+  EXPECT_THAT(message([](J& j) { j["res_head"]["num_classes"] = 300; }),
+              HasSubstr("res_head.num_classes must be at most 255"));
   EXPECT_THAT(message([](J& j) { j["text_encoder"]["layer_norm_eps"] = -1; }),
               HasSubstr("layer_norm_eps' must be positive"));
   EXPECT_THAT(message([](J& j) { j["image_encoder"]["mlp_ratio"] = 1e300; }),

@@ -285,6 +285,7 @@ def _check_consistency(c):
     rh = c["res_head"]
     t = mask_threshold(c)
     need(0 < t < 1, "config key 'res_head.mask_threshold' must be in (0, 1)")
+    need(1 <= rh["num_classes"] <= 255, "res_head.num_classes must be in [1, 255]")
     need(rh["num_classes"] == 2 or t == MASK_THRESHOLD_DEFAULT,
          "config key 'res_head.mask_threshold' needs res_head.num_classes 2 (else argmax)")
     need(len(rh["arm_out_chs"]) == 3 and len(rh["seg_head_inter_chs"]) == 3, "res_head lists need 3 entries")

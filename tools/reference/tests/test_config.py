@@ -41,6 +41,10 @@ class ConfigTest(unittest.TestCase):
         c["max_tokens"] = "50"
         with self.assertRaisesRegex(ConfigError, "max_tokens"):
             validate_config(c)
+        c = load_config("tiny")
+        c["res_head"]["num_classes"] = 300  # the engine keeps a pixel's class in a byte
+        with self.assertRaisesRegex(ConfigError, "num_classes must be in"):
+            validate_config(c)
 
     def test_optional_arw_channel_weights(self):
         from potamoi_ref.config import arw_scaled_softmax
