@@ -274,6 +274,16 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "boost-bad"), "--max-iters", "1",
                              "--rec-boost", "0"), log=quiet)
 
+    def test_small_gt_growth_reaches_the_assigner(self):
+        out = os.path.join(self.tmp.name, "growth")
+        T.train(args_for(self.data, out, "--max-iters", "1", "--val-every", "0", "--no-final-eval",
+                         "--small-gt-growth", "1"), log=quiet)
+        ck = torch.load(os.path.join(out, "last.pt"))
+        self.assertEqual(ck["args"]["small_gt_growth"], 1.0)
+        with self.assertRaisesRegex(ValueError, "--small-gt-growth must be in"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "growth-bad"), "--max-iters", "1",
+                             "--small-gt-growth", "-1"), log=quiet)
+
     def test_init_from_a_soup_of_two_stages(self):
         import average_checkpoints as soup_cli
         from potamoi_ref.checkpoint import export_inference, load_checkpoint
