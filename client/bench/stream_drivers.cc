@@ -68,6 +68,9 @@ class StreamDriverBase : public Driver {
   void Register(StreamSession* s) {
     std::lock_guard<std::mutex> lock(mu_);
     live_.push_back(s);
+    // Opened after Stop's cancel sweep (it raced with the worker's stop check): cancelled
+    // here, or a server holding it open would hang Finish, out of Stop's reach.
+    if (stop_) s->Cancel();
   }
   void Unregister(StreamSession* s) {
     std::lock_guard<std::mutex> lock(mu_);
