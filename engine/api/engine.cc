@@ -283,7 +283,6 @@ absl::Status EngineImpl::GatherText(std::span<const PreparedSample> samples, int
         return st;
       }
       auto nf = std::make_shared<TextFeatures>();
-      nf->n_tokens = n;
       nf->n_embd = hidden_;
       nf->token_ids = s.token_ids;
       nf->data.assign(encode_scratch_.begin(), encode_scratch_.begin() + int64_t{n} * hidden_);
@@ -298,10 +297,10 @@ absl::Status EngineImpl::GatherText(std::span<const PreparedSample> samples, int
     const TextFeatures& f = *text_[b];
     float* dst = text_batch_.data() + int64_t(b) * l * hidden_;
     std::memcpy(dst, f.data.data(), f.data.size() * sizeof(float));
-    std::fill(dst + int64_t{f.n_tokens} * hidden_, dst + int64_t{l} * hidden_, 0.0f);
+    std::fill(dst + int64_t{f.n_tokens()} * hidden_, dst + int64_t{l} * hidden_, 0.0f);
     uint8_t* mask = text_mask_.data() + b * l;
-    std::fill(mask, mask + f.n_tokens, 1);
-    std::fill(mask + f.n_tokens, mask + l, 0);
+    std::fill(mask, mask + f.n_tokens(), 1);
+    std::fill(mask + f.n_tokens(), mask + l, 0);
   }
   return absl::OkStatus();
 }

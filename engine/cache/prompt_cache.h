@@ -29,9 +29,10 @@ namespace potamoi::engine {
 
 // One prompt's text features.
 struct TextFeatures {
-  int n_tokens = 0, n_embd = 0;
+  int n_embd = 0;
   std::vector<int32_t> token_ids;  // what they were encoded from
-  std::vector<float> data;  // [n_tokens, n_embd], row-major
+  std::vector<float> data;         // [token_ids.size(), n_embd], row-major
+  int n_tokens() const { return static_cast<int>(token_ids.size()); }
 };
 
 struct PromptCacheCounters {

@@ -9,7 +9,7 @@ namespace {
 
 std::shared_ptr<const TextFeatures> Features(float v) {
   auto f = std::make_shared<TextFeatures>();
-  f->n_tokens = 1;
+  f->token_ids = {2};
   f->n_embd = 2;
   f->data = {v, v};
   return f;
