@@ -22,9 +22,8 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref.config import COUNT_CHECK_DEFAULTS, count_check_params  # noqa: E402
-from prompt_checks import (PLURAL_NOUNS, SINGULAR_NOUNS, argument_parser, count_word,  # noqa: E402
-                           model_values, read_inputs, report, scaled_record, score_groups,
-                           tokens)
+from prompt_checks import (argument_parser, count_word, model_values, read_inputs,  # noqa: E402
+                           report, scaled_record, score_groups, target_noun_number, tokens)
 
 DEFAULTS = COUNT_CHECK_DEFAULTS
 COUNT_REACH = 6  # words a count may stand before its noun
@@ -36,14 +35,15 @@ def parse(prompt):
     """ParseTargetCount: k >= 1 targets, or 0 when the prompt does not say."""
     t = tokens(prompt)
     for i, w in enumerate(t):
-        if w not in SINGULAR_NOUNS and w not in PLURAL_NOUNS:
+        number = target_noun_number(w)
+        if number == 0:
             continue
         for j in range(i - 1, max(i - COUNT_REACH, 0) - 1, -1):
             nxt = t[j + 1] if j + 1 < len(t) else None
             k = count_word(t[j])
             if k > 0 and nxt != "of" and nxt not in _UNITS:
                 return k
-        return 1 if w in SINGULAR_NOUNS else 0
+        return 1 if number > 0 else 0
     return 0
 
 

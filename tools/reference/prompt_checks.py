@@ -23,8 +23,8 @@ _NOUNS = (("boat", "boats"), ("ship", "ships"), ("vessel", "vessels"), ("buoy", 
           ("raft", "rafts"), ("boater", "boaters"), ("member", "members"),
           ("swimmer", "swimmers"), ("piece", "pieces"), ("bit", "bits"), ("bottle", "bottles"),
           ("target", "targets"), ("object", "objects"), ("man", "men"), ("woman", "women"))
-SINGULAR_NOUNS = frozenset(s for s, _ in _NOUNS)
-PLURAL_NOUNS = frozenset(p for _, p in _NOUNS)
+_SINGULAR = frozenset(s for s, _ in _NOUNS)
+_PLURAL = frozenset(p for _, p in _NOUNS)
 COUNT_WORDS = ("one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
 
 
@@ -54,6 +54,11 @@ def before(t, end, options):
 
 def is_num(x):
     return isinstance(x, float)
+
+
+def target_noun_number(w):
+    """TargetNounNumber: 1 for a singular target noun ("boat"), -1 for a plural, 0 else."""
+    return 1 if w in _SINGULAR else -1 if w in _PLURAL else 0
 
 
 def count_word(x):

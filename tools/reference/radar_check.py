@@ -22,10 +22,10 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from potamoi_ref.config import RADAR_CHECK_DEFAULTS as DEFAULTS, radar_check_params  # noqa: E402
-from prompt_checks import (PLURAL_NOUNS, SINGULAR_NOUNS, argument_parser, at as _at,  # noqa: E402
-                           before as _before, count_before, is_num as _is_num,
-                           lower_outside_order, model_values, read_inputs, report, scaled_record,
-                           score_groups, tokens as _tokens)
+from prompt_checks import (argument_parser, at as _at, before as _before, count_before,  # noqa: E402
+                           is_num as _is_num, lower_outside_order, model_values, read_inputs,
+                           report, scaled_record, score_groups, target_noun_number,
+                           tokens as _tokens)
 from query_groups import query_flags  # noqa: E402
 
 _UNITS = {"m": 1, "meter": 1, "meters": 1, "metre": 1, "metres": 1, "km": 1000,
@@ -120,8 +120,7 @@ def parse(prompt):
             if words == ("approaching",) and i + 1 < len(t) and t[i + 1] in _ARTICLES:
                 continue
             if (words == ("crossing",) and i > 0 and t[i - 1] in _ARTICLES
-                    and not (i + 1 < len(t) and (t[i + 1] in SINGULAR_NOUNS
-                                                 or t[i + 1] in PLURAL_NOUNS))):
+                    and not (i + 1 < len(t) and target_noun_number(t[i + 1]))):
                 continue  # "at the crossing": a place
             if found is not None and found != motion:
                 found = "conflict"
