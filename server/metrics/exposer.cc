@@ -1,8 +1,7 @@
 #include "server/metrics/exposer.h"
 
-#include <arpa/inet.h>
 #include <civetweb.h>
-#include <netinet/in.h>
+#include <netdb.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -12,6 +11,8 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "server/metrics/text_serializer.h"
 
 namespace potamoi::server::metrics {
@@ -32,7 +33,50 @@ void Reply(mg_connection* conn, int code, const char* reason, const std::string&
   if (!head_only) mg_write(conn, body.data(), body.size());
 }
 
+// One connect to host:port, result ignored: the accept is what wakes the loop.
+void Knock(const KnockTarget& target) {
+  addrinfo hints{};
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_NUMERICHOST | AI_NUMERICSERV;
+  addrinfo* found = nullptr;
+  const std::string port = std::to_string(target.port);
+  if (getaddrinfo(target.host.c_str(), port.c_str(), &hints, &found) != 0) return;
+  for (const addrinfo* a = found; a != nullptr; a = a->ai_next) {
+    const int fd = socket(a->ai_family, a->ai_socktype, a->ai_protocol);
+    if (fd < 0) continue;
+    connect(fd, a->ai_addr, a->ai_addrlen);
+    close(fd);
+  }
+  freeaddrinfo(found);
+}
+
 }  // namespace
+
+std::vector<KnockTarget> ShutdownKnockTargets(const std::string& bind_address,
+                                              const std::vector<int>& ports) {
+  std::vector<KnockTarget> targets;
+  size_t index = 0;
+  for (absl::string_view entry : absl::StrSplit(bind_address, ',', absl::SkipWhitespace())) {
+    if (index >= ports.size()) break;
+    const int port = ports[index++];
+    entry = absl::StripAsciiWhitespace(entry);
+    if (absl::ConsumePrefix(&entry, "+")) {  // IPv4 and IPv6 on every interface
+      targets.push_back({"127.0.0.1", port});
+      continue;
+    }
+    std::string host = "127.0.0.1";
+    if (absl::ConsumePrefix(&entry, "[")) {
+      const size_t end = entry.find(']');
+      host = std::string(entry.substr(0, end));
+      if (host.empty() || host == "::") host = "::1";
+    } else if (const size_t colon = entry.rfind(':'); colon != absl::string_view::npos) {
+      host = std::string(entry.substr(0, colon));
+      if (host.empty() || host == "0.0.0.0") host = "127.0.0.1";
+    }
+    targets.push_back({std::move(host), port});
+  }
+  return targets;
+}
 
 absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind_address,
                                                          int num_threads) {
@@ -46,6 +90,7 @@ absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind
                            "2000",
                            nullptr};
   std::unique_ptr<Exposer> exposer(new Exposer());
+  exposer->bind_address_ = bind_address;
   mg_callbacks callbacks;
   std::memset(&callbacks, 0, sizeof(callbacks));
   exposer->ctx_ = mg_start(&callbacks, exposer.get(), options);
@@ -59,21 +104,13 @@ absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind
 Exposer::~Exposer() {
   if (ctx_ == nullptr) return;
   // civetweb's accept loop polls with a fixed 2 s timeout and notices the stop flag only
-  // then, or on a new connection. Knock on our own ports until mg_stop returns, so
+  // then, or on a new connection. Knock on our own addresses until mg_stop returns, so
   // shutdown takes milliseconds instead of up to 2 s.
-  const std::vector<int> ports = GetListeningPorts();
+  const std::vector<KnockTarget> targets = ShutdownKnockTargets(bind_address_, GetListeningPorts());
   std::atomic<bool> stopped{false};
   std::thread knocker([&] {
     while (!stopped.load()) {
-      for (int port : ports) {
-        const int fd = socket(AF_INET, SOCK_STREAM, 0);
-        sockaddr_in addr{};
-        addr.sin_family = AF_INET;
-        addr.sin_port = htons(static_cast<uint16_t>(port));
-        addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-        connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
-        close(fd);
-      }
+      for (const KnockTarget& target : targets) Knock(target);
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   });

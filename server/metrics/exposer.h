@@ -51,8 +51,20 @@ class Exposer {
   int Serve(mg_connection* conn, const std::string& uri);
 
   mg_context* ctx_ = nullptr;
+  std::string bind_address_;
   mutable absl::Mutex mu_;
   std::map<std::string, std::vector<std::weak_ptr<Collectable>>> collectables_ ABSL_GUARDED_BY(mu_);
 };
+
+// Where shutdown connects to wake civetweb's accept loop, one address per entry of
+// `bind_address` (comma-separated civetweb syntax) paired with the bound `ports` in order:
+// the entry's own host, or its family's loopback when it listens on every interface
+// ("9464", "0.0.0.0:9464", "[::]:9464", "+9464"). Numeric hosts only, as civetweb's.
+struct KnockTarget {
+  std::string host;  // numeric, without brackets
+  int port = 0;
+};
+std::vector<KnockTarget> ShutdownKnockTargets(const std::string& bind_address,
+                                              const std::vector<int>& ports);
 
 }  // namespace potamoi::server::metrics

@@ -100,6 +100,51 @@ TEST(Exposer, ReportsBindFailure) {
   EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
 }
 
+TEST(Exposer, ServesAndStopsOnAnotherLoopbackAddress) {
+  auto exposer = Exposer::Create("127.0.0.2:0");
+  ASSERT_TRUE(exposer.ok()) << exposer.status();
+  auto registry = std::make_shared<Registry>();
+  BuildCounter().Name("t_total").Help("T.").Register(*registry).Add({}).Increment(2);
+  (*exposer)->RegisterCollectable(registry);
+  const int port = (*exposer)->GetListeningPorts().at(0);
+  auto r = testing::HttpGet(port, "/metrics", "GET", "127.0.0.2");
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_THAT(r->body, HasSubstr("t_total 2\n"));
+  const std::vector<KnockTarget> targets = ShutdownKnockTargets("127.0.0.2:0", {port});
+  ASSERT_EQ(targets.size(), 1u);
+  EXPECT_EQ(targets[0].host, "127.0.0.2");  // not 127.0.0.1, where nothing listens
+  EXPECT_EQ(targets[0].port, port);
+}
+
+// The shutdown knock goes where each entry listens; wildcard binds get their loopback.
+TEST(Exposer, ShutdownKnockTargetsFollowTheBindAddress) {
+  struct Case {
+    std::string bind;
+    std::vector<int> ports;
+    std::vector<std::string> hosts;
+  };
+  const std::vector<Case> cases = {
+      {"127.0.0.1:9464", {9464}, {"127.0.0.1"}},
+      {"10.1.2.3:9464", {9464}, {"10.1.2.3"}},
+      {"9464", {9464}, {"127.0.0.1"}},
+      {"0.0.0.0:9464", {9464}, {"127.0.0.1"}},
+      {"+9464", {9464}, {"127.0.0.1"}},
+      {"[::1]:0", {40000}, {"::1"}},
+      {"[::]:9464", {9464}, {"::1"}},
+      {"[fd00::5]:9464", {9464}, {"fd00::5"}},
+      {"127.0.0.2:9464, [::1]:9465", {9464, 9465}, {"127.0.0.2", "::1"}},
+      {"127.0.0.2:9464,[::1]:9465", {9464}, {"127.0.0.2"}},  // second entry not bound
+  };
+  for (const Case& c : cases) {
+    const std::vector<KnockTarget> targets = ShutdownKnockTargets(c.bind, c.ports);
+    ASSERT_EQ(targets.size(), c.hosts.size()) << c.bind;
+    for (size_t i = 0; i < targets.size(); ++i) {
+      EXPECT_EQ(targets[i].host, c.hosts[i]) << c.bind;
+      EXPECT_EQ(targets[i].port, c.ports[i]) << c.bind;
+    }
+  }
+}
+
 // Every family of the daemon, with a member of each label set observed, must pass
 // promtool's lint.
 TEST(Exposer, ScrapePassesPromtoolCheckMetrics) {

@@ -22,7 +22,8 @@ struct HttpResponse {
 };
 
 inline absl::StatusOr<HttpResponse> HttpGet(int port, const std::string& path,
-                                            const char* method = "GET") {
+                                            const char* method = "GET",
+                                            const char* ipv4_host = "127.0.0.1") {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   if (fd < 0) return absl::InternalError("socket");
   timeval tv{10, 0};
@@ -30,13 +31,16 @@ inline absl::StatusOr<HttpResponse> HttpGet(int port, const std::string& path,
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (inet_pton(AF_INET, ipv4_host, &addr.sin_addr) != 1) {
+    close(fd);
+    return absl::InvalidArgumentError(absl::StrCat("not an IPv4 address: ", ipv4_host));
+  }
   if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
     close(fd);
     return absl::UnavailableError(absl::StrCat("connect to port ", port, ": ", strerror(errno)));
   }
   const std::string request =
-      absl::StrCat(method, " ", path, " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n");
+      absl::StrCat(method, " ", path, " HTTP/1.0\r\nHost: ", ipv4_host, "\r\n\r\n");
   if (send(fd, request.data(), request.size(), 0) != static_cast<ssize_t>(request.size())) {
     close(fd);
     return absl::UnavailableError("send");
