@@ -26,7 +26,8 @@ void AddGlobalFlags(CLI::App& app, potamoi::client::GlobalOptions* g) {
   app.add_option("--tls-server-name", c.tls_server_name, "name to check the certificate against");
   app.add_option("--token", c.token, "bearer token, sent as 'authorization: Bearer <token>'");
   app.add_option("--deadline-ms", c.deadline_ms, "deadline per call, retries included; 0 = none")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option("--retries", c.retry.max_attempts,
                  "attempts per call on UNAVAILABLE (1 = no retry)")
       ->check(CLI::Range(1, 20))

@@ -47,7 +47,9 @@ struct ConnectionOptions {
   std::string key_path;
   std::string tls_server_name;  // overrides the name checked against the certificate
   std::string token;            // sent as "authorization: Bearer <token>" when non-empty
-  int deadline_ms = 0;          // whole call, retries included; 0 = none
+  // Whole call, retries included; 0 = none. Finite by default: a server that accepts a
+  // call and never answers must not hold a script forever.
+  int deadline_ms = 30000;
   int connect_timeout_ms = 5000;
   int max_message_bytes = 64 << 20;
   RetryOptions retry;
