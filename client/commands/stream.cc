@@ -165,6 +165,23 @@ class StreamCommand : public Command {
           absl::StrCat("GroundStream: the server ended the stream with OK but left ",
                        total - answered, " of ", total, " frames unanswered"));
     }
+    return NoFrameGroundedStatus();
+  }
+
+  // A stream whose every answer is an error (a frame the server cannot decode, a prompt
+  // it refuses, a broken model) fails the command with the first error's code; some
+  // errors among grounded frames (a full QUEUE, say) only show in the summary.
+  absl::Status NoFrameGroundedStatus() const {
+    if (counts_.ok > 0 || counts_.errors == 0) return absl::OkStatus();
+    for (const FrameRecord& r : records_) {
+      if (r.sequence == 0 || !r.answered || r.dropped || r.status_code == 0) continue;
+      const bool canonical = r.status_code > 0 && r.status_code <= 16;
+      return absl::Status(
+          canonical ? static_cast<absl::StatusCode>(r.status_code) : absl::StatusCode::kUnknown,
+          absl::StrCat("GroundStream: no frame grounded, ", counts_.errors, " of ",
+                       counts_.answered, " answers are errors; the first, frame ", r.sequence, ": ",
+                       r.status_message));
+    }
     return absl::OkStatus();
   }
 

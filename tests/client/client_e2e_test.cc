@@ -513,6 +513,24 @@ TEST_F(ClientE2E, StreamCountsARepeatedAnswerOnce) {
   EXPECT_EQ(j["answered"], 4);
 }
 
+// Every frame answered with an error: nothing was grounded, so the command fails with
+// the first error's code and message (it used to exit 0), after writing its summary.
+TEST_F(ClientE2E, StreamFailsWhenEveryAnswerIsAnError) {
+  using Server = potamoi::client::testing::MisbehavingStreamServer;
+  Server refusing(Server::Behaviour::kAnswerWithErrors);
+  const fs::path json = dir_ / "stream_errors.json";
+  Result r = StreamAgainst(refusing.target(),
+                           "--count 3 --fps 50 --drain-s 5 --quiet --json " + Quote(json.string()));
+  EXPECT_EQ(r.rc, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("INVALID_ARGUMENT: GroundStream: no frame grounded, 3 of 3 answers are "
+                       "errors; the first, frame 1: image: cannot decode (on purpose)"),
+            std::string::npos)
+      << r.err;
+  const Json j = Json::parse(ReadFile(json));
+  EXPECT_EQ(j["errors"], 3);
+  EXPECT_EQ(j["ok"], 0);
+}
+
 // A server that stops reading: the writes back up, and `stream` cancels --drain-s after the
 // last one the server took instead of blocking in a write forever.
 TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsReading) {

@@ -9,7 +9,9 @@
 //   kAnswerTwice             answers every frame twice, then ends the stream with OK after
 //                            the half-close;
 //   kStopReading             reads the config and nothing more, holding the stream open
-//                            until the client cancels (its writes back up).
+//                            until the client cancels (its writes back up);
+//   kAnswerWithErrors        answers every frame with an INVALID_ARGUMENT status, then
+//                            ends the stream with OK after the half-close.
 #pragma once
 
 #include <atomic>
@@ -30,7 +32,8 @@ class MisbehavingStreamServer {
     kAnswerButNeverClose,
     kNeverAnswer,
     kAnswerTwice,
-    kStopReading
+    kStopReading,
+    kAnswerWithErrors
   };
 
   explicit MisbehavingStreamServer(Behaviour behaviour, int break_after = 0)
@@ -69,8 +72,17 @@ class MisbehavingStreamServer {
           rw->Write(answer);
           if (behaviour == Behaviour::kAnswerTwice) rw->Write(answer);
         }
+        if (behaviour == Behaviour::kAnswerWithErrors) {
+          v1::StreamResponse answer;
+          answer.set_sequence(request.frame().sequence());
+          answer.set_status_code(grpc::StatusCode::INVALID_ARGUMENT);
+          answer.set_status_message("image: cannot decode (on purpose)");
+          rw->Write(answer);
+        }
       }
-      if (behaviour == Behaviour::kAnswerTwice) return grpc::Status::OK;
+      if (behaviour == Behaviour::kAnswerTwice || behaviour == Behaviour::kAnswerWithErrors) {
+        return grpc::Status::OK;
+      }
       while (!ctx->IsCancelled() && !stopping.load()) {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
