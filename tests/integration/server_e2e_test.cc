@@ -990,6 +990,36 @@ TEST(ServerE2E, ShutdownDrainsInFlightRequests) {
   EXPECT_FALSE(s->stub().Ground(&ctx, RawRequest(), &resp).ok()) << "no longer accepting";
 }
 
+// Calls still out when the shutdown grace ends are cut: the client gets gRPC's own
+// UNAVAILABLE, and the server counts (and logs) them UNAVAILABLE too, not CANCELLED "by the
+// client": the queued one at once, the one whose batch was running when its too-late answer
+// comes.
+TEST(ServerE2E, CallsQueuedPastTheShutdownGraceAreUnavailable) {
+  HarnessOptions o;
+  o.config.instances = 1;
+  auto s = std::make_unique<InProcessServer>(o);
+  s->backend().Hold();
+  AsyncGround running, queued;
+  running.request = RawRequest();
+  running.Start(s->stub());
+  ASSERT_TRUE(WaitFor([&] { return s->backend().batches_started() == 1; }));
+  queued.request = RawRequest();
+  queued.Start(s->stub());
+  ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 2; }));
+  std::thread stopper([&] { s->Shutdown(absl::Milliseconds(100), /*release_backend=*/false); });
+  ASSERT_TRUE(queued.Wait());
+  s->backend().Release();
+  ASSERT_TRUE(running.Wait());
+  stopper.join();
+  EXPECT_EQ(queued.status.error_code(), Code::UNAVAILABLE) << queued.status.error_message();
+  EXPECT_FALSE(running.status.ok()) << "its answer came after the call was cut";
+  // The exposer outlives the gRPC server.
+  const std::string unavailable = "potamoi_requests_total{code=\"UNAVAILABLE\",method=\"Ground\"}";
+  EXPECT_TRUE(WaitFor([&] { return MetricValue(s->Scrape(), unavailable) == 2; })) << s->Scrape();
+  EXPECT_LE(
+      MetricValue(s->Scrape(), "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}"), 0);
+}
+
 TEST(ServerE2E, MetricsAgreeWithRequestsSent) {
   InProcessServer s;
   constexpr int kOk = 7, kBad = 3, kFrames = 5;

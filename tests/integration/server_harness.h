@@ -116,10 +116,12 @@ class InProcessServer {
     server::SetServing(server_.get(), true);
   }
 
-  // The daemon's drain sequence, as in server/main.cc.
-  void Shutdown(absl::Duration grace) {
+  // The daemon's drain sequence, as in server/main.cc. A held backend is released first,
+  // unless `release_backend` is false: then the grace can run out on held batches, and
+  // the caller releases them from another thread (gRPC's Wait waits for their answers).
+  void Shutdown(absl::Duration grace, bool release_backend = true) {
     if (server_ == nullptr) return;
-    backend_->Release();
+    if (release_backend) backend_->Release();
     server::SetServing(server_.get(), false);
     service_->BeginShutdown();
     server_->Shutdown(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(grace));
