@@ -209,9 +209,16 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
         spec.run_options = run_options_;
         slot->input->input.map_colors = run_options_.color_check;
         InferencePipeline* pipeline = service_->pipeline();
-        spec.prepare = [pipeline, slot] { return pipeline->backend().Prepare(slot->input->input); };
+        spec.prepare = [this, pipeline, slot] {
+          {
+            absl::MutexLock lock(&mu_);
+            slot->prep_started = true;
+          }
+          return pipeline->backend().Prepare(slot->input->input);
+        };
         if (policy_ == v1::DROP_POLICY_LATEST_ONLY) {
           spec.on_enqueued = [this, slot] { SupersedeOlderFrames(slot); };
+          SupersedeUnpreparedFramesLocked(slot, actions);
         }
         spec.on_start = [this, slot] {
           absl::MutexLock lock(&mu_);
@@ -262,6 +269,28 @@ void StreamReactor::SupersedeOlderFrames(Slot* slot) {
         absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
   }
   Run(actions);
+}
+
+void StreamReactor::SupersedeUnpreparedFramesLocked(Slot* slot, Actions& actions) {
+  Slot* fallback = nullptr;
+  bool superseded_any = false;
+  for (auto& s : slots_) {
+    if (s.get() == slot) break;
+    if (s->state != Slot::State::kWaiting || s->superseded || s->prep_started) continue;
+    if (fallback != nullptr) {
+      fallback->superseded = true;
+      fallback->superseded_by = slot->sequence;
+      // Reads are sequential: every older frame's Submit has returned and its control
+      // is stored.
+      if (fallback->control) actions.cancel.push_back(fallback->control);
+      superseded_any = true;
+    }
+    fallback = s.get();
+  }
+  if (superseded_any) {
+    actions.cancel_status =
+        absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
+  }
 }
 
 void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {

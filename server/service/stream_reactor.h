@@ -58,8 +58,9 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
     absl::Time arrival;
     enum class State { kWaiting, kRunning, kReady } state = State::kWaiting;
     bool superseded = false;
-    bool submitting = false;  // Submit has not returned: the slot must stay
-    bool ran = false;         // its batch started (a superseded frame may still have run)
+    bool submitting = false;    // Submit has not returned: the slot must stay
+    bool ran = false;           // its batch started (a superseded frame may still have run)
+    bool prep_started = false;  // a preprocessing worker has taken it
     uint64_t superseded_by = 0;
     std::shared_ptr<JobControl> control;
     std::unique_ptr<v1::Frame> frame;  // owns the bytes `input` borrows
@@ -79,6 +80,11 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   // waiting make way. Not earlier: a frame that fails before it is queued (refused, or
   // found corrupt when decoded) must not cost the stream the frame it had.
   void SupersedeOlderFrames(Slot* slot) ABSL_LOCKS_EXCLUDED(mu_);
+  // LATEST_ONLY, as `slot` arrives: of the older frames no preprocessing worker has taken,
+  // only the newest stays (the fallback if `slot` fails to decode); the others could only
+  // ever be superseded, and would hold places in the shared preprocessing queue meanwhile.
+  void SupersedeUnpreparedFramesLocked(Slot* slot, Actions& actions)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result);
   // Starts the next write, or Finishes when nothing is left. 'mu_' must be held.
   void PumpLocked(Actions& actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);

@@ -74,6 +74,7 @@ FakeBackend::FakeBackend(const FakeBackendOptions& options) : options_(options) 
 }
 
 absl::StatusOr<engine::PreparedSample> FakeBackend::Prepare(const engine::GroundInput& in) const {
+  ++prepares_started_;
   engine::PreparedSample s;
   if (in.image.format == engine::PixelFormat::kEncoded) {
     if (!LooksLikeImage(in.image.bytes)) {

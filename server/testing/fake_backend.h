@@ -61,6 +61,8 @@ class FakeBackend final : public InferenceBackend {
   void Release();
   // Batches that have entered Run (held or not).
   int batches_started() const { return batches_started_.load(); }
+  // Prepare calls begun.
+  int prepares_started() const { return prepares_started_.load(); }
   // Blocks until `n` batches have entered Run.
   void AwaitBatchesStarted(int n) const;
 
@@ -72,6 +74,7 @@ class FakeBackend final : public InferenceBackend {
   mutable std::set<std::string> prompts_ ABSL_GUARDED_BY(mu_);
   mutable engine::PromptCacheStats cache_ ABSL_GUARDED_BY(mu_);
   std::atomic<int> batches_started_{0};
+  mutable std::atomic<int> prepares_started_{0};
 };
 
 }  // namespace potamoi::server

@@ -469,7 +469,12 @@ TEST(ServerE2E, StreamLatestOnlyDropsStaleFramesAndSaysWhich) {
   ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
   ASSERT_TRUE(c.Send(RawFrame(1)));
   s.backend().AwaitBatchesStarted(1);  // frame 1 runs
-  for (uint64_t seq : {2, 3, 4}) ASSERT_TRUE(c.Send(RawFrame(seq)));
+  // Each frame taken by the worker before the next is sent: one still unprepared when two
+  // newer ones arrive is superseded on arrival (StreamLatestOnlyKeepsOneUnpreparedFallback).
+  for (int seq : {2, 3, 4}) {
+    ASSERT_TRUE(c.Send(RawFrame(seq)));
+    ASSERT_TRUE(WaitFor([&] { return s.backend().prepares_started() == seq; }));
+  }
   ASSERT_TRUE(WaitFor([&] { return s.metrics().stream_frames_dropped_superseded().Value() == 2; }));
   s.backend().Release();
   auto answers = c.CloseAndReadAll();
@@ -642,6 +647,36 @@ TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsRefused) {
   EXPECT_EQ(answers[1].sequence(), 2u);
   EXPECT_EQ(answers[1].status_code(), static_cast<int>(Code::RESOURCE_EXHAUSTED));
   ASSERT_TRUE(preparing.Wait());
+}
+
+// Under LATEST_ONLY, frames arriving faster than they can be prepared do not pile up in
+// the shared preprocessing queue: of the frames no worker has taken, only the newest older
+// one stays (the fallback), the rest are superseded on arrival and never decoded.
+TEST(ServerE2E, StreamLatestOnlyKeepsOneUnpreparedFallback) {
+  HarnessOptions o;
+  o.config.prep_threads = 1;
+  o.backend.prep_ms = 300;
+  InProcessServer s(o);
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
+  ASSERT_TRUE(c.Send(RawFrame(1)));
+  ASSERT_TRUE(WaitFor([&] { return s.backend().prepares_started() == 1; }));
+  for (uint64_t seq = 2; seq <= 6; ++seq) ASSERT_TRUE(c.Send(RawFrame(seq)));
+  ASSERT_TRUE(WaitFor([&] { return s.metrics().stream_frames_dropped_superseded().Value() >= 3; }));
+  EXPECT_LE(s.pipeline().PrepareQueueDepth(), 2u) << "the fallback and the newest frame";
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 6u);
+  EXPECT_EQ(answers[0].status_code(), 0) << answers[0].status_message();
+  for (uint64_t seq = 2; seq <= 4; ++seq) {
+    const v1::StreamResponse& a = answers[seq - 1];
+    EXPECT_EQ(a.sequence(), seq);
+    EXPECT_TRUE(a.dropped()) << seq;
+    EXPECT_EQ(a.superseded_by(), seq + 2) << "superseded as frame " << seq + 2 << " arrived";
+  }
+  EXPECT_EQ(answers[5].sequence(), 6u);
+  EXPECT_EQ(answers[5].status_code(), 0) << answers[5].status_message();
+  EXPECT_EQ(s.backend().prepares_started(), 3) << "frames 1, 5 (the fallback) and 6 only";
 }
 
 // A cancelled stream's frames that were never written are not counted as answered.
