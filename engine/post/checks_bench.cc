@@ -1,14 +1,19 @@
-// What the pixel-reading prompt check costs per request, beside the network's tens of
-// milliseconds: the colour map Prepare builds for a prompt that names a colour (HSV
-// conversion and naming of the frame resized for the model) and CheckColors' shares for
-// an answer's boxes (a summed-area table, then two lookups a box).
+// What the prompt checks cost per request, beside the network's tens of milliseconds: the
+// colour map Prepare builds for a prompt that names a colour (HSV conversion and naming of
+// the frame resized for the model), CheckColors' shares for an answer's boxes (a
+// summed-area table, then two lookups a box), and reading the prompt, which every Run
+// does again for each of the four checks (not cached with the prompt's features).
 //
 //   build/engine/post/engine_checks_bench [--benchmark_filter=MapColor]
 #include <random>
+#include <string>
 #include <vector>
 
 #include "benchmark/benchmark.h"
 #include "engine/post/color_check.h"
+#include "engine/post/count_check.h"
+#include "engine/post/position_check.h"
+#include "engine/post/radar_check.h"
 #include "opencv2/core.hpp"
 
 namespace potamoi::engine::post {
@@ -48,6 +53,20 @@ void BM_CheckColors(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CheckColors)->Args({640, 384, 100})->Unit(benchmark::kMicrosecond);
+
+// The four checks' prompt readings of one request, on a prompt that names a colour, a
+// position, a distance, a motion and a count.
+void BM_ParsePromptChecks(benchmark::State& state) {
+  const std::string prompt =
+      "the two red boats on the left approaching us within 30 meters, moving faster than 2 m/s";
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(ParseColor(prompt));
+    benchmark::DoNotOptimize(ParsePositionConstraints(prompt));
+    benchmark::DoNotOptimize(ParseRadarConstraints(prompt));
+    benchmark::DoNotOptimize(ParseTargetCount(prompt));
+  }
+}
+BENCHMARK(BM_ParsePromptChecks)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace potamoi::engine::post
