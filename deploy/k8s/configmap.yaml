@@ -30,10 +30,18 @@ data:
     shutdown-grace-ms = 20000
 
     # gRPC keeps one long-lived HTTP/2 connection per client, so a ClusterIP Service
-    # balances connections, not calls: closing connections after 5 min makes clients
-    # reconnect and spread over pods the autoscaler added.
+    # balances connections, not calls: after 5 min a connection is told to go away (GOAWAY),
+    # so that clients open a new one for their next calls and spread over pods the
+    # autoscaler added. Calls already open are never cut for it (grace INT_MAX = unlimited):
+    # a vessel's GroundStream lives for hours.
     max-connection-age-ms = 300000
-    max-connection-age-grace-ms = 20000
+    max-connection-age-grace-ms = 2147483647
+
+    # Request size: every queued request keeps its message until answered, so the memory
+    # limit in deployment.yaml must hold (max-queue-size + prep-queue-size + instances x
+    # max-batch-size) x this. 8 MiB takes a raw 1920 x 1080 RGB frame (6.2 MB); JPEG
+    # frames are a few hundred kB.
+    max-receive-message-bytes = 8388608
 
     log-format = "json"
     log-level = "info"

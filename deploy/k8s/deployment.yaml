@@ -11,7 +11,8 @@ metadata:
     app.kubernetes.io/name: potamoi-server
     app.kubernetes.io/part-of: potamoi
 spec:
-  replicas: 2
+  # No `replicas`: hpa.yaml owns the count (2 to 10), and a `replicas` here would reset it
+  # on every apply.
   revisionHistoryLimit: 5
   selector:
     matchLabels:
@@ -34,6 +35,14 @@ spec:
       # preStop (5 s) + --shutdown-grace-ms (20 s, configmap.yaml) + 5 s to exit.
       terminationGracePeriodSeconds: 30
       automountServiceAccountToken: false
+      # Spread the replicas over nodes, so that one node's drain or loss leaves the others.
+      topologySpreadConstraints:
+        - maxSkew: 1
+          topologyKey: kubernetes.io/hostname
+          whenUnsatisfiable: ScheduleAnyway
+          labelSelector:
+            matchLabels:
+              app.kubernetes.io/name: potamoi-server
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
@@ -55,9 +64,12 @@ spec:
               containerPort: 9464
               protocol: TCP
           resources:
+            # Memory: the model and runtime (~0.5 Gi) plus every request the queues can hold
+            # at --max-receive-message-bytes each (configmap.yaml: (64 + 64 + 2 x 8) x 8 MiB
+            # = 1.1 Gi); change them together.
             requests:
               cpu: "4"
-              memory: 1Gi
+              memory: 2Gi
             limits:
               cpu: "4"
               memory: 2Gi

@@ -6,6 +6,7 @@ resources:
   - deployment.yaml
   - service.yaml
   - hpa.yaml
+  - pdb.yaml
 images:
   - name: potamoi-server
     newTag: 0.1.0
