@@ -24,7 +24,11 @@ void AddGlobalFlags(CLI::App& app, potamoi::client::GlobalOptions* g) {
   app.add_option("--cert", c.cert_path, "PEM client certificate (mutual TLS, with --key)");
   app.add_option("--key", c.key_path, "PEM client private key");
   app.add_option("--tls-server-name", c.tls_server_name, "name to check the certificate against");
-  app.add_option("--token", c.token, "bearer token, sent as 'authorization: Bearer <token>'");
+  app.add_option("--token", c.token,
+                 "bearer token, sent as 'authorization: Bearer <token>' (visible in ps; "
+                 "prefer --token-file)");
+  app.add_option("--token-file", c.token_file, "read the bearer token from this file")
+      ->envname("POTAMOI_CLIENT_TOKEN_FILE");
   app.add_option("--deadline-ms", c.deadline_ms, "deadline per call, retries included; 0 = none")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

@@ -5,6 +5,7 @@
 #include <random>
 #include <thread>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "client/internal/status_macros.h"
 #include "data/file_io.h"
@@ -32,6 +33,26 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(ssl.pem_private_key, data::ReadFile(o.key_path));
   }
   return grpc::SslCredentials(ssl);
+}
+
+// The bearer token: --token, or the first line's text of --token-file (kept out of `ps`
+// and shell history), surrounding whitespace stripped.
+absl::StatusOr<std::string> ResolveToken(const ConnectionOptions& o) {
+  if (o.token_file.empty()) return o.token;
+  if (!o.token.empty()) return absl::InvalidArgumentError("give --token or --token-file, not both");
+  absl::StatusOr<std::string> text = data::ReadFile(o.token_file);
+  if (!text.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--token-file: ", text.status().message()));
+  }
+  std::string token(absl::StripAsciiWhitespace(*text));
+  if (token.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("--token-file '", o.token_file, "' is empty"));
+  }
+  if (token.find_first_of("\r\n") != std::string::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--token-file '", o.token_file, "' holds more than one line"));
+  }
+  return token;
 }
 
 // Runs `call(stub, ctx)` until it returns something other than UNAVAILABLE, the attempts
@@ -81,7 +102,9 @@ absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(const ConnectionO
   if (options.targets.empty()) return absl::InvalidArgumentError("no --target given");
   POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ChannelCredentials> creds,
                                   MakeCredentials(options));
-  std::unique_ptr<Connection> c(new Connection(options));
+  ConnectionOptions resolved = options;
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN(resolved.token, ResolveToken(options));
+  std::unique_ptr<Connection> c(new Connection(resolved));
   for (const std::string& target : options.targets) {
     if (target.empty()) return absl::InvalidArgumentError("empty --target");
     grpc::ChannelArguments args;

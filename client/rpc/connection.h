@@ -47,6 +47,7 @@ struct ConnectionOptions {
   std::string key_path;
   std::string tls_server_name;  // overrides the name checked against the certificate
   std::string token;            // sent as "authorization: Bearer <token>" when non-empty
+  std::string token_file;       // or read from this file (one line) by Create
   // Whole call, retries included; 0 = none. Finite by default: a server that accepts a
   // call and never answers must not hold a script forever.
   int deadline_ms = 30000;

@@ -31,13 +31,20 @@ CLI::Option* Flag(CLI::App& app, const std::string& name, T& value, const std::s
       ->group(group);
 }
 
+// --<name> and --no-<name>. The default goes in the help text: the "{false}" CLI11 shows
+// beside the names is the value --no-<name> sets, and read as the default.
 CLI::Option* BoolFlag(CLI::App& app, const std::string& name, bool& value, const std::string& help,
                       const std::string& group) {
-  return app.add_flag("--" + name + ",!--no-" + name, value, help)
+  return app
+      .add_flag("--" + name + ",!--no-" + name, value,
+                help + (value ? " (default: on)" : " (default: off)"))
       ->envname(EnvName(name))
-      ->capture_default_str()
       ->group(group);
 }
+
+// Options for which an empty value is a setting, not "unset": POTAMOI_METRICS_LISTEN=""
+// turns the endpoint off as --metrics-listen="" does.
+bool EmptyIsAValue(const CLI::Option& opt) { return opt.get_lnames().front() == "metrics-listen"; }
 
 void AddFlags(CLI::App& app, ServerConfig& c) {
   const std::string ep = "Endpoints", model = "Model", batch = "Batching", limits = "Limits",
@@ -183,8 +190,13 @@ ParseResult ParseServerConfig(int argc, const char* const* argv,
     const std::string& ename = opt->get_envname();
     if (ename.empty() || opt->get_lnames().empty()) continue;
     auto it = env.find(ename);
-    if (it != env.end() && !it->second.empty()) {
+    if (it == env.end()) continue;
+    if (!it->second.empty()) {
       args.push_back("--" + opt->get_lnames().front() + "=" + it->second);
+    } else if (EmptyIsAValue(*opt)) {
+      // CLI11 reads "--name=" as a missing value; the value as its own argument is "".
+      args.push_back("--" + opt->get_lnames().front());
+      args.emplace_back();
     }
   }
   for (int i = 1; i < argc; ++i) args.emplace_back(argv[i]);

@@ -710,6 +710,20 @@ TEST_F(ClientE2E, TlsAndBearerToken) {
   EXPECT_NE(r.err.find("UNAUTHENTICATED"), std::string::npos) << r.err;
   r = Shell(base + " --token wrong --retries 1 info");
   EXPECT_EQ(r.rc, 1);
+  // The token from a file (kept out of ps), or from the file its variable names.
+  const fs::path token_file = dir_ / "client.token";
+  std::ofstream(token_file) << "s3cret\n";
+  r = Shell(base + " --token-file " + Quote(token_file.string()) + " --retries 1 info --compact");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  r = Shell("POTAMOI_CLIENT_TOKEN_FILE=" + Quote(token_file.string()) + " " + base +
+            " --retries 1 info --compact");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  r = Shell(base + " --token s3cret --token-file " + Quote(token_file.string()) + " info");
+  EXPECT_EQ(r.rc, 2) << "both is a usage error";
+  EXPECT_NE(r.err.find("give --token or --token-file, not both"), std::string::npos) << r.err;
+  r = Shell(base + " --token-file " + Quote((dir_ / "no-such.token").string()) + " info");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--token-file"), std::string::npos) << r.err;
   // A stream the server refuses reports the server's code, not CANCELLED.
   r = Shell(base + " --retries 1 stream --dataset " + Quote(dataset().string()) +
             " --split train --fps 100 -q");

@@ -70,6 +70,18 @@ TEST(ServerConfig, BooleanFlagsFromEnvironmentAndNegation) {
   EXPECT_FALSE(flag.config->warmup);
 }
 
+// An empty POTAMOI_METRICS_LISTEN turns the endpoint off, as --metrics-listen="" does;
+// other empty variables are unset (an empty number is not a setting).
+TEST(ServerConfig, EmptyMetricsListenFromEnvironmentTurnsMetricsOff) {
+  ParseResult off = Parse({}, {{"POTAMOI_METRICS_LISTEN", ""}, {"POTAMOI_MAX_BATCH_SIZE", ""}});
+  ASSERT_TRUE(off.config.has_value());
+  EXPECT_EQ(off.config->metrics_listen, "");
+  EXPECT_EQ(off.config->max_batch_size, 8);
+  ParseResult flag = Parse({"--metrics-listen", "127.0.0.1:0"}, {{"POTAMOI_METRICS_LISTEN", ""}});
+  ASSERT_TRUE(flag.config.has_value());
+  EXPECT_EQ(flag.config->metrics_listen, "127.0.0.1:0") << "the flag still wins";
+}
+
 TEST(ServerConfig, RejectsBadValues) {
   EXPECT_EQ(Parse({"--max-batch-size", "0"}).exit_code, 2);
   EXPECT_EQ(Parse({"--log-format", "xml"}).exit_code, 2);
@@ -90,6 +102,8 @@ TEST(ServerConfig, HelpExitsZeroAndListsEnvironment) {
   EXPECT_THAT(out, HasSubstr("--keepalive-time-ms"));
   EXPECT_THAT(out, HasSubstr("--tls-client-ca"));
   EXPECT_THAT(out, HasSubstr("Precedence"));
+  // Booleans name their default (CLI11's "{false}" beside them is what --no-warmup sets).
+  EXPECT_THAT(out, HasSubstr("before reporting SERVING (default: on)"));
 }
 
 TEST(ServerConfig, ReadsTokenFile) {
