@@ -2,8 +2,11 @@
 // every family the daemon registers.
 #include "server/metrics/exposer.h"
 
+#include <civetweb.h>
+
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -114,6 +117,26 @@ TEST(Exposer, ServesAndStopsOnAnotherLoopbackAddress) {
   ASSERT_EQ(targets.size(), 1u);
   EXPECT_EQ(targets[0].host, "127.0.0.2");  // not 127.0.0.1, where nothing listens
   EXPECT_EQ(targets[0].port, port);
+}
+
+// IPv6 loopback: served, and stopped by a knock on ::1. Skipped where civetweb is built
+// without IPv6 (Debian 12's is: mg_check_feature(8) == 0) or the host has no ::1.
+TEST(Exposer, ServesAndStopsOnIpv6Loopback) {
+  if (mg_check_feature(8) == 0) GTEST_SKIP() << "civetweb built without IPv6";
+  auto exposer = Exposer::Create("[::1]:0");
+  if (!exposer.ok()) GTEST_SKIP() << "no IPv6 loopback here: " << exposer.status();
+  const int port = (*exposer)->GetListeningPorts().at(0);
+  const std::vector<KnockTarget> targets = ShutdownKnockTargets("[::1]:0", {port});
+  ASSERT_EQ(targets.size(), 1u);
+  EXPECT_EQ(targets[0].host, "::1");
+  const int fd = socket(AF_INET6, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in6 addr{};
+  addr.sin6_family = AF_INET6;
+  addr.sin6_port = htons(static_cast<uint16_t>(port));
+  addr.sin6_addr = in6addr_loopback;
+  EXPECT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0) << strerror(errno);
+  close(fd);
 }
 
 // The shutdown knock goes where each entry listens; wildcard binds get their loopback.
