@@ -95,8 +95,14 @@ absl::StatusOr<std::unique_ptr<Exposer>> Exposer::Create(const std::string& bind
   std::memset(&callbacks, 0, sizeof(callbacks));
   exposer->ctx_ = mg_start(&callbacks, exposer.get(), options);
   if (exposer->ctx_ == nullptr) {
+    constexpr unsigned kIpv6Feature = 8;  // mg_check_feature's bit for IPv6
+    const bool ipv6 = bind_address.find('[') != std::string::npos;
     return absl::UnavailableError(
-        absl::StrCat("metrics: cannot listen on '", bind_address, "' (in use or invalid)"));
+        absl::StrCat("metrics: cannot listen on '", bind_address, "' (",
+                     ipv6 && mg_check_feature(kIpv6Feature) == 0
+                         ? "this civetweb is built without IPv6: use an IPv4 address"
+                         : "in use or invalid",
+                     ")"));
   }
   return exposer;
 }

@@ -122,7 +122,11 @@ TEST(Exposer, ServesAndStopsOnAnotherLoopbackAddress) {
 // IPv6 loopback: served, and stopped by a knock on ::1. Skipped where civetweb is built
 // without IPv6 (Debian 12's is: mg_check_feature(8) == 0) or the host has no ::1.
 TEST(Exposer, ServesAndStopsOnIpv6Loopback) {
-  if (mg_check_feature(8) == 0) GTEST_SKIP() << "civetweb built without IPv6";
+  if (mg_check_feature(8) == 0) {
+    auto refused = Exposer::Create("[::1]:0");
+    EXPECT_THAT(refused.status().message(), HasSubstr("built without IPv6"));
+    GTEST_SKIP() << "civetweb built without IPv6";
+  }
   auto exposer = Exposer::Create("[::1]:0");
   if (!exposer.ok()) GTEST_SKIP() << "no IPv6 loopback here: " << exposer.status();
   const int port = (*exposer)->GetListeningPorts().at(0);
