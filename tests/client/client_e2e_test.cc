@@ -20,6 +20,7 @@
 #include <future>
 #include <sstream>
 #include <thread>
+#include <utility>
 
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
@@ -222,6 +223,20 @@ class ClientE2E : public ::testing::Test {
   static Result StreamAgainst(const std::string& target, const std::string& args) {
     return Shell("timeout 60 " + Quote(client_.string()) + " --target " + target +
                  " stream --dataset " + Quote(dataset().string()) + " --split train " + args);
+  }
+
+  // `stream --count N --fps 50 --drain-s 5 --quiet --json` against a server misbehaving
+  // as `behaviour`, with the JSON summary it wrote (empty when it wrote none).
+  static std::pair<Result, Json> StreamSummaryAgainst(
+      potamoi::client::testing::MisbehavingStreamServer::Behaviour behaviour, int count,
+      const std::string& name) {
+    potamoi::client::testing::MisbehavingStreamServer server(behaviour);
+    const fs::path json = dir_ / (name + ".json");
+    Result r = StreamAgainst(server.target(), "--count " + std::to_string(count) +
+                                                  " --fps 50 --drain-s 5 --quiet --json " +
+                                                  Quote(json.string()));
+    const std::string text = ReadFile(json);
+    return {r, text.empty() ? Json() : Json::parse(text)};
   }
 
   static fs::path dataset() { return dir_ / "ds"; }
@@ -503,12 +518,8 @@ TEST_F(ClientE2E, StreamGivesUpOnAServerThatNeverEndsTheStream) {
 // used to reach the total early, and the stream hung without its half-close).
 TEST_F(ClientE2E, StreamCountsARepeatedAnswerOnce) {
   using Server = potamoi::client::testing::MisbehavingStreamServer;
-  Server twice(Server::Behaviour::kAnswerTwice);
-  const fs::path json = dir_ / "stream_twice.json";
-  Result r = StreamAgainst(twice.target(),
-                           "--count 4 --fps 50 --drain-s 5 --quiet --json " + Quote(json.string()));
+  const auto [r, j] = StreamSummaryAgainst(Server::Behaviour::kAnswerTwice, 4, "stream_twice");
   EXPECT_EQ(r.rc, 0) << r.out << r.err;
-  const Json j = Json::parse(ReadFile(json));
   EXPECT_EQ(j["frames_sent"], 4);
   EXPECT_EQ(j["answered"], 4);
 }
@@ -517,16 +528,13 @@ TEST_F(ClientE2E, StreamCountsARepeatedAnswerOnce) {
 // the first error's code and message (it used to exit 0), after writing its summary.
 TEST_F(ClientE2E, StreamFailsWhenEveryAnswerIsAnError) {
   using Server = potamoi::client::testing::MisbehavingStreamServer;
-  Server refusing(Server::Behaviour::kAnswerWithErrors);
-  const fs::path json = dir_ / "stream_errors.json";
-  Result r = StreamAgainst(refusing.target(),
-                           "--count 3 --fps 50 --drain-s 5 --quiet --json " + Quote(json.string()));
+  const auto [r, j] =
+      StreamSummaryAgainst(Server::Behaviour::kAnswerWithErrors, 3, "stream_errors");
   EXPECT_EQ(r.rc, 1) << r.out << r.err;
   EXPECT_NE(r.err.find("INVALID_ARGUMENT: GroundStream: no frame grounded, 3 of 3 answers are "
                        "errors; the first, frame 1: image: cannot decode (on purpose)"),
             std::string::npos)
       << r.err;
-  const Json j = Json::parse(ReadFile(json));
   EXPECT_EQ(j["errors"], 3);
   EXPECT_EQ(j["ok"], 0);
 }
