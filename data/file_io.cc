@@ -32,6 +32,23 @@ absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path) {
   return out;
 }
 
+absl::StatusOr<std::string> ReadTokenFile(const std::filesystem::path& path,
+                                          std::string_view flag) {
+  absl::StatusOr<std::string> text = ReadFile(path);
+  if (!text.ok()) {
+    return absl::Status(text.status().code(), internal::Cat(flag, ": ", text.status().message()));
+  }
+  const std::string_view token = internal::Strip(*text);
+  if (token.empty()) {
+    return absl::InvalidArgumentError(internal::Cat(flag, " '", path.string(), "' is empty"));
+  }
+  if (token.find_first_of("\r\n") != std::string_view::npos) {
+    return absl::InvalidArgumentError(
+        internal::Cat(flag, " '", path.string(), "' holds more than one line"));
+  }
+  return std::string(token);
+}
+
 absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes) {
   std::error_code ec;
   const auto existing = std::filesystem::symlink_status(path, ec).type();

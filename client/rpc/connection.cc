@@ -5,7 +5,6 @@
 #include <random>
 #include <thread>
 
-#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "client/internal/status_macros.h"
 #include "data/file_io.h"
@@ -35,23 +34,13 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
   return grpc::SslCredentials(ssl);
 }
 
-// The bearer token: --token, or the first line's text of --token-file (kept out of `ps`
-// and shell history), surrounding whitespace stripped.
+// The bearer token: --token, or the one line of --token-file (kept out of `ps` and shell
+// history). Every problem with the file is a usage error.
 absl::StatusOr<std::string> ResolveToken(const ConnectionOptions& o) {
   if (o.token_file.empty()) return o.token;
   if (!o.token.empty()) return absl::InvalidArgumentError("give --token or --token-file, not both");
-  absl::StatusOr<std::string> text = data::ReadFile(o.token_file);
-  if (!text.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--token-file: ", text.status().message()));
-  }
-  std::string token(absl::StripAsciiWhitespace(*text));
-  if (token.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("--token-file '", o.token_file, "' is empty"));
-  }
-  if (token.find_first_of("\r\n") != std::string::npos) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--token-file '", o.token_file, "' holds more than one line"));
-  }
+  absl::StatusOr<std::string> token = data::ReadTokenFile(o.token_file, "--token-file");
+  if (!token.ok()) return absl::InvalidArgumentError(token.status().message());
   return token;
 }
 

@@ -147,16 +147,6 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
       ->check(CLI::Range(int64_t{10}, int64_t{3'600'000}));
 }
 
-absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
-  absl::StatusOr<std::string> text = ReadTextFile(path, "--auth-token-file");
-  if (!text.ok()) return text.status();
-  std::string token(absl::StripAsciiWhitespace(*text));
-  if (token.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("--auth-token-file '", path, "' is empty"));
-  }
-  return token;
-}
-
 }  // namespace
 
 std::map<std::string, std::string> Environment() {
@@ -214,7 +204,7 @@ ParseResult ParseServerConfig(int argc, const char* const* argv,
     config.config_file = opt->as<std::string>();
   }
   if (!config.auth_token_file.empty()) {
-    auto token = ReadTokenFile(config.auth_token_file);
+    auto token = data::ReadTokenFile(config.auth_token_file, "--auth-token-file");
     if (!token.ok()) {
       std::cerr << "potamoi-server: " << token.status().message() << "\n";
       return {std::nullopt, 2};

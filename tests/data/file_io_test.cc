@@ -3,6 +3,8 @@
 #include "data/file_io.h"
 
 #include <filesystem>
+#include <string>
+#include <tuple>
 
 #include "gtest/gtest.h"
 #include "tests/data/temp_dir.h"
@@ -55,6 +57,30 @@ TEST(ReadFile, ReportsMissingFilesAndDirectories) {
   TempDir dir;
   EXPECT_EQ(ReadFile(dir.path() / "absent").status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(ReadFile(dir.path()).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// A token file's one line, stripped; an empty or multi-line file, or none, is refused
+// with the flag's name in the message.
+TEST(ReadTokenFile, StripsOneLineAndRefusesTheRest) {
+  TempDir dir;
+  const auto write = [&](const std::string& name, const std::string& text) {
+    const fs::path p = dir.path() / name;
+    EXPECT_TRUE(WriteFileAtomically(p, text).ok());
+    return p;
+  };
+  auto token = ReadTokenFile(write("ok", "  s3cret\n"), "--token-file");
+  ASSERT_TRUE(token.ok()) << token.status();
+  EXPECT_EQ(*token, "s3cret");
+  for (const auto& [name, text, why] : {std::tuple{"empty", " \n", "is empty"},
+                                        std::tuple{"two", "a\nb\n", "more than one line"}}) {
+    auto refused = ReadTokenFile(write(name, text), "--token-file");
+    EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument) << name;
+    EXPECT_NE(refused.status().message().find(why), std::string::npos) << refused.status();
+    EXPECT_NE(refused.status().message().find("--token-file"), std::string::npos);
+  }
+  auto absent = ReadTokenFile(dir.path() / "absent", "--auth-token-file");
+  EXPECT_EQ(absent.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(absent.status().message().rfind("--auth-token-file: ", 0), 0u) << absent.status();
 }
 
 }  // namespace
