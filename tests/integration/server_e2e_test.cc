@@ -655,7 +655,7 @@ TEST(ServerE2E, StreamLatestOnlyKeepsTheWaitingFrameWhenTheNewerOneIsRefused) {
 TEST(ServerE2E, StreamLatestOnlyKeepsOneUnpreparedFallback) {
   HarnessOptions o;
   o.config.prep_threads = 1;
-  o.backend.prep_ms = 300;
+  o.backend.prep_ms = 1000;  // frames 2-6 must all arrive while frame 1 is prepared
   InProcessServer s(o);
   StreamClient c(s.stub());
   ASSERT_TRUE(c.Config(v1::DROP_POLICY_LATEST_ONLY));
