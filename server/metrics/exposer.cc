@@ -33,21 +33,40 @@ void Reply(mg_connection* conn, int code, const char* reason, const std::string&
   if (!head_only) mg_write(conn, body.data(), body.size());
 }
 
-// One connect to host:port, result ignored: the accept is what wakes the loop.
-void Knock(const KnockTarget& target) {
+// A knock target as a socket address, resolved once before the knock loop.
+struct KnockAddress {
+  sockaddr_storage address;
+  socklen_t length;
+  int family;
+};
+
+std::vector<KnockAddress> ResolveKnockTargets(const std::vector<KnockTarget>& targets) {
+  std::vector<KnockAddress> resolved;
   addrinfo hints{};
   hints.ai_socktype = SOCK_STREAM;
   hints.ai_flags = AI_NUMERICHOST | AI_NUMERICSERV;
-  addrinfo* found = nullptr;
-  const std::string port = std::to_string(target.port);
-  if (getaddrinfo(target.host.c_str(), port.c_str(), &hints, &found) != 0) return;
-  for (const addrinfo* a = found; a != nullptr; a = a->ai_next) {
-    const int fd = socket(a->ai_family, a->ai_socktype, a->ai_protocol);
-    if (fd < 0) continue;
-    connect(fd, a->ai_addr, a->ai_addrlen);
-    close(fd);
+  for (const KnockTarget& target : targets) {
+    addrinfo* found = nullptr;
+    const std::string port = std::to_string(target.port);
+    if (getaddrinfo(target.host.c_str(), port.c_str(), &hints, &found) != 0) continue;
+    for (const addrinfo* a = found; a != nullptr; a = a->ai_next) {
+      KnockAddress knock{};
+      std::memcpy(&knock.address, a->ai_addr, a->ai_addrlen);
+      knock.length = a->ai_addrlen;
+      knock.family = a->ai_family;
+      resolved.push_back(knock);
+    }
+    freeaddrinfo(found);
   }
-  freeaddrinfo(found);
+  return resolved;
+}
+
+// One connect, result ignored: the accept is what wakes civetweb's loop.
+void Knock(const KnockAddress& knock) {
+  const int fd = socket(knock.family, SOCK_STREAM, 0);
+  if (fd < 0) return;
+  connect(fd, reinterpret_cast<const sockaddr*>(&knock.address), knock.length);
+  close(fd);
 }
 
 }  // namespace
@@ -112,11 +131,12 @@ Exposer::~Exposer() {
   // civetweb's accept loop polls with a fixed 2 s timeout and notices the stop flag only
   // then, or on a new connection. Knock on our own addresses until mg_stop returns, so
   // shutdown takes milliseconds instead of up to 2 s.
-  const std::vector<KnockTarget> targets = ShutdownKnockTargets(bind_address_, GetListeningPorts());
+  const std::vector<KnockAddress> addresses =
+      ResolveKnockTargets(ShutdownKnockTargets(bind_address_, GetListeningPorts()));
   std::atomic<bool> stopped{false};
   std::thread knocker([&] {
     while (!stopped.load()) {
-      for (const KnockTarget& target : targets) Knock(target);
+      for (const KnockAddress& address : addresses) Knock(address);
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   });

@@ -261,35 +261,29 @@ void StreamReactor::SupersedeOlderFrames(Slot* slot) {
     for (auto& s : slots_) {
       if (s.get() == slot) break;  // only frames that came before this one
       if (s->state != Slot::State::kWaiting || s->superseded) continue;
-      s->superseded = true;
-      s->superseded_by = slot->sequence;
-      if (s->control) actions.cancel.push_back(s->control);
+      MarkSupersededLocked(s.get(), *slot, actions);
     }
-    actions.cancel_status =
-        absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
   }
   Run(actions);
 }
 
+void StreamReactor::MarkSupersededLocked(Slot* older, const Slot& newer, Actions& actions) {
+  older->superseded = true;
+  older->superseded_by = newer.sequence;
+  if (older->control) actions.cancel.push_back(older->control);
+  actions.cancel_status =
+      absl::CancelledError(absl::StrCat("superseded by frame ", newer.sequence));
+}
+
 void StreamReactor::SupersedeUnpreparedFramesLocked(Slot* slot, Actions& actions) {
   Slot* fallback = nullptr;
-  bool superseded_any = false;
   for (auto& s : slots_) {
     if (s.get() == slot) break;
     if (s->state != Slot::State::kWaiting || s->superseded || s->prep_started) continue;
-    if (fallback != nullptr) {
-      fallback->superseded = true;
-      fallback->superseded_by = slot->sequence;
-      // Reads are sequential: every older frame's Submit has returned and its control
-      // is stored.
-      if (fallback->control) actions.cancel.push_back(fallback->control);
-      superseded_any = true;
-    }
+    // Reads are sequential: every older frame's Submit has returned and its control is
+    // stored, so the cancel reaches it.
+    if (fallback != nullptr) MarkSupersededLocked(fallback, *slot, actions);
     fallback = s.get();
-  }
-  if (superseded_any) {
-    actions.cancel_status =
-        absl::CancelledError(absl::StrCat("superseded by frame ", slot->sequence));
   }
 }
 

@@ -85,6 +85,9 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   // ever be superseded, and would hold places in the shared preprocessing queue meanwhile.
   void SupersedeUnpreparedFramesLocked(Slot* slot, Actions& actions)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Marks a waiting `older` frame as made way for `newer`, and queues its job's cancel.
+  void MarkSupersededLocked(Slot* older, const Slot& newer, Actions& actions)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result);
   // Starts the next write, or Finishes when nothing is left. 'mu_' must be held.
   void PumpLocked(Actions& actions) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
