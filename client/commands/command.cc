@@ -69,11 +69,22 @@ const CLI::Validator kFiniteNumber(
     },
     "FINITE");
 
+// The server takes 0 (the model's threshold) or a score below 1: a box scored 1 is no box
+// a sigmoid gives, so 1 would only ever return nothing.
+const CLI::Validator kScoreThreshold(
+    [](std::string& s) {
+      char* end = nullptr;
+      const double v = std::strtod(s.c_str(), &end);
+      if (end == s.c_str() || (v >= 0 && v < 1)) return std::string();
+      return std::string("not in [0, 1)");
+    },
+    "[0, 1)");
+
 void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--score-threshold", flags->score_threshold,
                   "minimum box score in (0, 1); 0 = the model's (info: score_threshold)")
       ->check(kFiniteNumber)
-      ->check(CLI::Range(0.0f, 1.0f))
+      ->check(kScoreThreshold)
       ->capture_default_str();
   app->add_option("--max-targets", flags->max_targets,
                   "at most this many targets; 0 = server default")

@@ -90,5 +90,5 @@ groups:
         labels:
           severity: warning
         annotations:
-          summary: "potamoi-server {{ $labels.instance }} sheds {{ $value | humanize }} inferences/s with RESOURCE_EXHAUSTED"
+          summary: "potamoi-server {{ $labels.instance }} sheds {{ $value | humanize }} requests or frames/s with RESOURCE_EXHAUSTED"
           description: "A preprocessing, batch or stream queue is full: the daemon is refusing work. Scale out, or raise the queue bounds if latency allows."

@@ -52,7 +52,7 @@ tests:
         exp_alerts:
           - exp_labels: {severity: warning, job: potamoi, instance: "a:9464"}
             exp_annotations:
-              summary: "potamoi-server a:9464 sheds 1 inferences/s with RESOURCE_EXHAUSTED"
+              summary: "potamoi-server a:9464 sheds 1 requests or frames/s with RESOURCE_EXHAUSTED"
               description: "A preprocessing, batch or stream queue is full: the daemon is refusing work. Scale out, or raise the queue bounds if latency allows."
       - eval_time: 10m
         alertname: PotamoiQueueSaturated

@@ -204,6 +204,12 @@ ParseResult ParseServerConfig(int argc, const char* const* argv,
     config.config_file = opt->as<std::string>();
   }
   if (!config.auth_token_file.empty()) {
+    // Which one wins would be a guess: the operator named two tokens.
+    if (!config.auth_token.empty()) {
+      std::cerr << "potamoi-server: --auth-token and --auth-token-file (or their POTAMOI_ "
+                   "variables) are both set; give one\n";
+      return {std::nullopt, 2};
+    }
     auto token = data::ReadTokenFile(config.auth_token_file, "--auth-token-file");
     if (!token.ok()) {
       std::cerr << "potamoi-server: " << token.status().message() << "\n";

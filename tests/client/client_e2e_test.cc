@@ -591,15 +591,18 @@ TEST_F(ClientE2E, RetriesMoveOnToTheNextTargetUnderConcurrency) {
   EXPECT_EQ(r.err.find("failed"), std::string::npos) << r.err;
 }
 
-// Float options refuse NaN, bench windows must be positive and limits non-negative: usage
+// Float options refuse NaN, bench windows must be positive, limits non-negative and a
+// score threshold below 1 (the server refuses 1): usage
 // errors (exit 2).
-TEST_F(ClientE2E, FloatOptionsRefuseNanAndZeroWindows) {
+TEST_F(ClientE2E, FloatOptionsRefuseNanZeroWindowsAndOutOfRangeScores) {
   for (const std::string& args :
        {"stream --dataset " + Quote(dataset().string()) + " --fps nan",
         "bench --dataset " + Quote(dataset().string()) + " --window-s 0",
         "bench --dataset " + Quote(dataset().string()) + " --warmup-s nan",
         "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
             " --score-threshold nan",
+        "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
+            " --score-threshold 1",
         "eval --dataset " + Quote(dataset().string()) + " --radar-min-score nan",
         "eval --dataset " + Quote(dataset().string()) + " --limit -1",
         "bench --dataset " + Quote(dataset().string()) + " --limit -2"}) {

@@ -115,6 +115,13 @@ TEST(ServerConfig, ReadsTokenFile) {
   EXPECT_NE(Parse({"--auth-token-file", "/nonexistent/token"}).exit_code, 0);
 }
 
+TEST(ServerConfig, RefusesATokenAndATokenFileTogether) {
+  const std::string file = WriteFile("token", "from-file\n");
+  ParseResult r = Parse({"--auth-token", "on-the-line", "--auth-token-file", file});
+  EXPECT_FALSE(r.config.has_value());
+  EXPECT_EQ(r.exit_code, 2);
+}
+
 // A directory opens as a file and reads as empty: TLS material would reach gRPC as an
 // empty PEM. The error names the flag and says what the path is.
 TEST(ServerConfig, ReadTextFileRefusesADirectoryAndNamesTheFlag) {
