@@ -59,26 +59,29 @@ const CLI::Validator kUtf8Text(
     [](std::string& s) { return IsValidUtf8(s) ? std::string() : std::string("not valid UTF-8"); },
     "UTF-8");
 
-const CLI::Validator kFiniteNumber(
-    [](std::string& s) {
-      char* end = nullptr;
-      const double v = std::strtod(s.c_str(), &end);
-      // Text that is no number at all is left to the option's own conversion error.
-      if (end == s.c_str() || std::isfinite(v)) return std::string();
-      return std::string("not a finite number");
-    },
-    "FINITE");
+namespace {
+
+// A check of an option's number; text that is no number at all is left to the option's own
+// conversion error.
+CLI::Validator NumberCheck(bool (*accepts)(double), const char* refusal, const char* name) {
+  return CLI::Validator(
+      [accepts, refusal](std::string& s) {
+        char* end = nullptr;
+        const double v = std::strtod(s.c_str(), &end);
+        return end == s.c_str() || accepts(v) ? std::string() : std::string(refusal);
+      },
+      name);
+}
 
 // The server takes 0 (the model's threshold) or a score below 1: a box scored 1 is no box
 // a sigmoid gives, so 1 would only ever return nothing.
-const CLI::Validator kScoreThreshold(
-    [](std::string& s) {
-      char* end = nullptr;
-      const double v = std::strtod(s.c_str(), &end);
-      if (end == s.c_str() || (v >= 0 && v < 1)) return std::string();
-      return std::string("not in [0, 1)");
-    },
-    "[0, 1)");
+const CLI::Validator kScoreThreshold =
+    NumberCheck([](double v) { return v >= 0 && v < 1; }, "not in [0, 1)", "[0, 1)");
+
+}  // namespace
+
+const CLI::Validator kFiniteNumber =
+    NumberCheck([](double v) { return std::isfinite(v); }, "not a finite number", "FINITE");
 
 void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
   app->add_option("--score-threshold", flags->score_threshold,
