@@ -42,13 +42,16 @@ class BenchCommand : public Command {
         ->check(CLI::IsMember({"latest", "queue"}))
         ->capture_default_str();
     cmd->add_option("--max-queued", max_queued_, "stream queue bound (0 = server default)");
+    // Bounded as --max-duration-s, which ends a level anyway: far larger values would
+    // overflow the clock's nanoseconds and end the warm-up or window at once.
     cmd->add_option("--warmup-s", load_.warmup_s, "warm-up per level")
         ->check(kFiniteNumber)
-        ->check(CLI::NonNegativeNumber)
+        ->check(CLI::Range(0.0, 3600.0))
         ->capture_default_str();
     cmd->add_option("--window-s", load_.window_s, "measurement window")
         ->check(kFiniteNumber)
         ->check(CLI::PositiveNumber)
+        ->check(CLI::Range(0.0, 3600.0))
         ->capture_default_str();
     cmd->add_option("--stability-pct", load_.stability_pct,
                     "windows agree when throughput and p50 are within this percent")

@@ -591,14 +591,16 @@ TEST_F(ClientE2E, RetriesMoveOnToTheNextTargetUnderConcurrency) {
   EXPECT_EQ(r.err.find("failed"), std::string::npos) << r.err;
 }
 
-// Float options refuse NaN, bench windows must be positive, limits non-negative and a
-// score threshold below 1 (the server refuses 1): usage
-// errors (exit 2).
+// Float options refuse NaN, bench windows must be positive and at most an hour (as
+// --max-duration-s), limits non-negative and a score threshold below 1 (the server
+// refuses 1): usage errors (exit 2).
 TEST_F(ClientE2E, FloatOptionsRefuseNanZeroWindowsAndOutOfRangeScores) {
   for (const std::string& args :
        {"stream --dataset " + Quote(dataset().string()) + " --fps nan",
         "bench --dataset " + Quote(dataset().string()) + " --window-s 0",
         "bench --dataset " + Quote(dataset().string()) + " --warmup-s nan",
+        "bench --dataset " + Quote(dataset().string()) + " --warmup-s 1e12",
+        "bench --dataset " + Quote(dataset().string()) + " --window-s 1e12",
         "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
             " --score-threshold nan",
         "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
