@@ -37,7 +37,6 @@ void Reply(mg_connection* conn, int code, const char* reason, const std::string&
 struct KnockAddress {
   sockaddr_storage address;
   socklen_t length;
-  int family;
 };
 
 std::vector<KnockAddress> ResolveKnockTargets(const std::vector<KnockTarget>& targets) {
@@ -53,7 +52,6 @@ std::vector<KnockAddress> ResolveKnockTargets(const std::vector<KnockTarget>& ta
       KnockAddress knock{};
       std::memcpy(&knock.address, a->ai_addr, a->ai_addrlen);
       knock.length = a->ai_addrlen;
-      knock.family = a->ai_family;
       resolved.push_back(knock);
     }
     freeaddrinfo(found);
@@ -63,7 +61,7 @@ std::vector<KnockAddress> ResolveKnockTargets(const std::vector<KnockTarget>& ta
 
 // One connect, result ignored: the accept is what wakes civetweb's loop.
 void Knock(const KnockAddress& knock) {
-  const int fd = socket(knock.family, SOCK_STREAM, 0);
+  const int fd = socket(knock.address.ss_family, SOCK_STREAM, 0);
   if (fd < 0) return;
   connect(fd, reinterpret_cast<const sockaddr*>(&knock.address), knock.length);
   close(fd);
