@@ -136,17 +136,26 @@ class ClosedStreamDriver : public StreamDriverBase {
         ++sent_;
         in_flight = true;
         v1::StreamResponse resp;
-        if (!session.Send(FrameAt(frame_index++), sequence++) || !session.Receive(&resp)) {
+        if (!session.Send(FrameAt(frame_index++), sequence) ||
+            !ReceiveAnswer(session, sequence, &resp)) {
           broken = true;
           break;
         }
+        ++sequence;
         rec.done = Clock::now();
         FillFromStream(resp, &rec);
         recorder_.Add(rec);
         in_flight = false;
         --outstanding_;
       }
-      if (!broken) session.WritesDone();
+      if (!broken) {
+        session.WritesDone();
+        // Finish expects every message read first; nothing is due, so this only meets the
+        // end of the stream (or whatever a server sends unasked).
+        v1::StreamResponse unasked;
+        while (session.Receive(&unasked)) {
+        }
+      }
       // Finish waits for the server to close the stream: still registered, so that Stop
       // can cancel a server that never does.
       const grpc::Status st = session.Finish();
@@ -161,6 +170,15 @@ class ClosedStreamDriver : public StreamDriverBase {
       if (in_flight) --outstanding_;
       if (!SleepUntil(Clock::now() + std::chrono::milliseconds(100))) return;
     }
+  }
+
+  // Reads up to the answer to `sequence`, passing over any message for another frame (a
+  // server may repeat itself): pairing by order would give a frame another's latency.
+  static bool ReceiveAnswer(StreamSession& session, uint64_t sequence, v1::StreamResponse* resp) {
+    while (session.Receive(resp)) {
+      if (resp->sequence() == sequence) return true;
+    }
+    return false;
   }
 
   const int streams_;

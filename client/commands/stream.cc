@@ -230,7 +230,13 @@ class StreamCommand : public Command {
         writing_ = true;
       });
       const bool written = rw.Write(req);
-      Progress([&] { writing_ = false; });
+      Progress([&] {
+        writing_ = false;
+        // The stream closed before this frame went out: it was never sent, so it is not
+        // counted as sent and unanswered. (The record is set before the write because the
+        // answer can arrive before Write returns.)
+        if (!written && !records_[i].answered) records_[i].sequence = 0;
+      });
       if (!written) return;
     }
     Progress([&] { writing_ = true; });

@@ -210,5 +210,22 @@ TEST(RunLevel, ClosedLoopStreamHeldOpenByTheServerIsCancelledAtTheEnd) {
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
 }
 
+// A closed-loop stream pairs each frame with the answer carrying its sequence: messages
+// for no frame of ours are passed over, not taken as the frame's answer (paired by order,
+// every frame here was an INTERNAL error), and the one after the half-close is read
+// before Finish.
+TEST(RunLevel, ClosedLoopStreamPairsAnswersBySequence) {
+  using Server = testing::MisbehavingStreamServer;
+  Server server(Server::Behaviour::kStrayBeforeAnswer);
+  auto conn = ConnectionTo(server.target());
+  LoadOptions o = Short();
+  o.streaming = true;
+  absl::StatusOr<LevelResult> r = RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_GT(r->summary.ok, 0);
+  EXPECT_TRUE(r->summary.errors.empty());
+  EXPECT_EQ(server.streams(), 2);  // one per worker: no stream broke
+}
+
 }  // namespace
 }  // namespace potamoi::client::bench

@@ -11,7 +11,10 @@
 //   kStopReading             reads the config and nothing more, holding the stream open
 //                            until the client cancels (its writes back up);
 //   kAnswerWithErrors        answers every frame with an INVALID_ARGUMENT status, then
-//                            ends the stream with OK after the half-close.
+//                            ends the stream with OK after the half-close;
+//   kStrayBeforeAnswer       sends an INTERNAL message for sequence 0 (no frame's) before
+//                            each answer, and one more after the half-close, then ends the
+//                            stream with OK.
 #pragma once
 
 #include <atomic>
@@ -33,7 +36,8 @@ class MisbehavingStreamServer {
     kNeverAnswer,
     kAnswerTwice,
     kStopReading,
-    kAnswerWithErrors
+    kAnswerWithErrors,
+    kStrayBeforeAnswer
   };
 
   explicit MisbehavingStreamServer(Behaviour behaviour, int break_after = 0)
@@ -72,6 +76,12 @@ class MisbehavingStreamServer {
           rw->Write(answer);
           if (behaviour == Behaviour::kAnswerTwice) rw->Write(answer);
         }
+        if (behaviour == Behaviour::kStrayBeforeAnswer) {
+          rw->Write(Stray());
+          v1::StreamResponse answer;
+          answer.set_sequence(request.frame().sequence());
+          rw->Write(answer);
+        }
         if (behaviour == Behaviour::kAnswerWithErrors) {
           v1::StreamResponse answer;
           answer.set_sequence(request.frame().sequence());
@@ -80,6 +90,10 @@ class MisbehavingStreamServer {
           rw->Write(answer);
         }
       }
+      if (behaviour == Behaviour::kStrayBeforeAnswer) {
+        rw->Write(Stray());
+        return grpc::Status::OK;
+      }
       if (behaviour == Behaviour::kAnswerTwice || behaviour == Behaviour::kAnswerWithErrors) {
         return grpc::Status::OK;
       }
@@ -87,6 +101,12 @@ class MisbehavingStreamServer {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
       return grpc::Status(grpc::StatusCode::CANCELLED, "held open until cancelled");
+    }
+    static v1::StreamResponse Stray() {
+      v1::StreamResponse stray;
+      stray.set_status_code(grpc::StatusCode::INTERNAL);
+      stray.set_status_message("an answer to no frame (on purpose)");
+      return stray;
     }
     const Behaviour behaviour;
     const int break_after;
