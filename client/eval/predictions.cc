@@ -1,10 +1,10 @@
 #include "client/eval/predictions.h"
 
+#include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <set>
-#include <sstream>
+#include <string_view>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -107,13 +107,19 @@ absl::StatusOr<Prediction> ParsePrediction(std::string_view line) {
 }
 
 absl::StatusOr<std::vector<Prediction>> ReadPredictions(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat(path.string(), ": cannot open"));
+  // Read whole: a directory or a read error mid-file is an error, not the end of the
+  // predictions (an ifstream opens a directory and reads it as empty).
+  POTAMOI_CLIENT_ASSIGN_OR_RETURN(const std::string text, data::ReadFile(path));
   std::vector<Prediction> out;
   std::set<std::string> seen;
-  std::string line;
-  for (int line_no = 1; std::getline(in, line); ++line_no) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+  const std::string_view all(text);
+  int line_no = 0;
+  for (size_t begin = 0; begin < all.size();) {
+    const size_t end = std::min(all.find('\n', begin), all.size());
+    const std::string_view line = all.substr(begin, end - begin);
+    begin = end + 1;
+    ++line_no;
+    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
     absl::StatusOr<Prediction> p = ParsePrediction(line);
     if (!p.ok()) {
       return absl::InvalidArgumentError(

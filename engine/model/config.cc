@@ -233,7 +233,9 @@ absl::Status ParsePan(ObjectReader& r, PanConfig* c) {
 // and a bad one must be refused at load rather than stall or exhaust memory per request.
 constexpr int kMaxInputSide = 4096;
 constexpr int kMaxTextLayers = 64;
-constexpr int kMaxPooledSide = 64;  // MHSCA's agent grid and SPPM's bins (7 and 1-4 here)
+constexpr int kMaxPooledSide = 64;
+constexpr int kMaxRegMax = 64;  // DFL bins per box side (16 in YOLOv8 and here)  // MHSCA's agent
+                                // grid and SPPM's bins (7 and 1-4 here)
 
 absl::Status CheckConsistency(const ModelConfig& c) {
   const auto& ie = c.image;
@@ -305,6 +307,11 @@ absl::Status CheckConsistency(const ModelConfig& c) {
   POTAMOI_RETURN_IF_ERROR(Need(c.pan.repblock_n >= 1, "config key 'pan.repblock_n' must be >= 1"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.reg_max > 0 && c.rec.nc > 0 && c.rec.c2 > 0 && c.rec.c3 > 0,
                                "rec_head sizes must be positive"));
+  // No tensor has reg_max as a dimension, only 4 * reg_max: a huge value could wrap that
+  // product onto the file's shape and pass every shape check.
+  POTAMOI_RETURN_IF_ERROR(
+      Need(c.rec.reg_max <= kMaxRegMax,
+           absl::StrCat("config key 'rec_head.reg_max' must be in [1, ", kMaxRegMax, "]")));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.nms_iou_threshold > 0 && c.rec.nms_iou_threshold <= 1,
                                "config key 'rec_head.nms_iou_threshold' must be in (0, 1]"));
   POTAMOI_RETURN_IF_ERROR(Need(c.rec.score_threshold > 0 && c.rec.score_threshold < 1,
@@ -346,8 +353,7 @@ absl::Status CheckConsistency(const ModelConfig& c) {
   POTAMOI_RETURN_IF_ERROR(
       Need(rh.num_classes > 0 && rh.cm_out_ch > 0, "res_head sizes must be positive"));
   // The mask decode keeps a pixel's class in a byte.
-  POTAMOI_RETURN_IF_ERROR(
-      Need(rh.num_classes <= 255, "res_head.num_classes must be at most 255"));
+  POTAMOI_RETURN_IF_ERROR(Need(rh.num_classes <= 255, "res_head.num_classes must be at most 255"));
   POTAMOI_RETURN_IF_ERROR(Need(rh.mask_threshold > 0 && rh.mask_threshold < 1,
                                "config key 'res_head.mask_threshold' must be in (0, 1)"));
   POTAMOI_RETURN_IF_ERROR(

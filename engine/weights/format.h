@@ -26,7 +26,8 @@
 //   [out, in]. The tokenizer's SentencePiece model is embedded as the U8 tensor
 //   "tokenizer.model" (its bytes, shape [size]).
 //   F16/BF16 tensors are converted to F32 when the file is opened; F32 tensors are used in
-//   place from the memory mapping when 4-byte aligned (copied otherwise).
+//   place from the file's bytes (read into memory, not mapped) when 4-byte aligned (copied
+//   otherwise).
 //
 // VALIDATION (engine/weights/reader.h)
 //   DataLoss: file shorter than 8 bytes, header_size beyond the file or over 100 MB,

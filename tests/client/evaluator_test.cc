@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "client/eval/predictions.h"
+#include "data/file_io.h"
 #include "gtest/gtest.h"
 
 namespace potamoi::client::eval {
@@ -232,6 +233,25 @@ TEST(Predictions, RoundTripThroughJsonLines) {
   EXPECT_EQ(q.mask, p.mask);
   EXPECT_TRUE((*back)[1].mask.empty());
   EXPECT_TRUE((*back)[1].targets.empty());
+}
+
+// A directory opens as a stream that reads as empty: every sample would have scored as
+// unpredicted, and the command succeeded. Missing files and bad lines name the path.
+TEST(Predictions, ADirectoryOrMissingFileIsAnErrorNotAnEmptyFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "potamoi_predictions_dir_test";
+  std::filesystem::create_directories(dir);
+  absl::StatusOr<std::vector<Prediction>> r = ReadPredictions(dir);
+  std::filesystem::remove(dir);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << r.status();
+  r = ReadPredictions(dir / "absent.jsonl");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound) << r.status();
+  const auto path = std::filesystem::temp_directory_path() / "potamoi_predictions_bad_test.jsonl";
+  ASSERT_TRUE(data::WriteFileAtomically(path, "\n{\"id\": \"a\", \"targets\": []}\r\n{").ok());
+  r = ReadPredictions(path);
+  std::filesystem::remove(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("potamoi_predictions_bad_test.jsonl:3: "), std::string::npos)
+      << r.status();
 }
 
 TEST(Predictions, MalformedLinesAreRejectedWithTheField) {

@@ -147,12 +147,15 @@ void ExpectGroup(const Json& cpp, const Json& py, const std::string& where) {
                         "iou_foreground", "mean_sample_iou"}) {
     ExpectNumber(cpp[k], py[k], where + "." + k);
   }
-  ASSERT_EQ(cpp["ap_per_iou"].size(), py["ap_per_iou"].size()) << where;
-  for (size_t t = 0; t < py["ap_per_iou"].size(); ++t) {
-    ExpectNumber(cpp["ap_per_iou"][t], py["ap_per_iou"][t],
-                 where + ".ap_per_iou[" + std::to_string(t) + "]");
+  for (const char* k : {"ap_per_iou", "recall_per_iou"}) {
+    ASSERT_EQ(cpp[k].size(), py[k].size()) << where << "." << k;
+    for (size_t t = 0; t < py[k].size(); ++t) {
+      ExpectNumber(cpp[k][t], py[k][t], where + "." + k + "[" + std::to_string(t) + "]");
+    }
   }
   EXPECT_EQ(cpp["confusion"], py["confusion"]) << where;
+  // docs/client.md: the C++ groups have the Python reference's keys (it adds nothing else).
+  for (const auto& [k, v] : cpp.items()) EXPECT_TRUE(py.contains(k)) << where << "." << k;
 }
 
 TEST(PythonParity, SameFiguresOnTheSamePredictionsFile) {

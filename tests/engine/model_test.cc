@@ -141,6 +141,9 @@ TEST(ModelConfig, RejectsValuesOutOfRange) {
               HasSubstr("num_hidden_layers' must be at most 64"));
   EXPECT_THAT(message([](J& j) { j["mhsca"]["agent_size"] = 1'000'000; }),
               HasSubstr("'mhsca.agent_size' must be in [1, 64]"));
+  // 4 * (2^30 + 16) wraps to 64, the shipped box conv's rows: caught before the shapes.
+  EXPECT_THAT(message([](J& j) { j["rec_head"]["reg_max"] = 1073741840; }),
+              HasSubstr("'rec_head.reg_max' must be in [1, 64]"));
   EXPECT_THAT(message([](J& j) {
                 j["res_head"]["cm_bins"] = {1, 2, 100'000};
               }),

@@ -252,7 +252,8 @@ def _metrics_for(evals, cms):
            "ground_truth": int(sum(e["n_gt"] for e in valid)),
            "detections": int(sum(len(e["scores"]) for e in valid)),
            "ap50": box["ap50"], "ap50_95": box["ap50_95"], "ap75": box["ap75"],
-           "ar50_95": box["ar50_95"], "ap_per_iou": box["ap_per_iou"]}
+           "ar50_95": box["ar50_95"], "ap_per_iou": box["ap_per_iou"],
+           "recall_per_iou": box["recall_per_iou"]}
     cm = sum(cms) if cms else np.zeros((2, 2), np.int64)
     out.update(miou_from_confusion(cm))
     out["mean_sample_iou"] = mean_sample_iou(cms)

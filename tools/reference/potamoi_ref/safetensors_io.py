@@ -68,16 +68,43 @@ def load_safetensors(path, as_torch=True):
         header = json.loads(data[8:8 + n].decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         raise SafetensorsError(f"{path}: bad header JSON: {e}")
+    if not isinstance(header, dict):
+        raise SafetensorsError(f"{path}: header is not a JSON object")
     meta = header.pop("__metadata__", {}) or {}
     body = memoryview(data)[8 + n:]
-    out = {}
+    out, ranges = {}, []
     for name, info in header.items():
-        dt, shape, (b, e) = info["dtype"], info["shape"], info["data_offsets"]
-        if dt not in _NP:
-            raise SafetensorsError(f"{path}: tensor '{name}': unsupported dtype {dt}")
-        npdt = np.dtype(_NP[dt]).newbyteorder("<")
-        if e > len(body) or e - b != int(np.prod(shape, dtype=np.int64)) * npdt.itemsize:
-            raise SafetensorsError(f"{path}: tensor '{name}': bad data_offsets {[b, e]} for shape {shape}")
+        b, e, shape, npdt = _checked_entry(path, name, info, len(body))
+        ranges.append((b, e, name))
         a = np.frombuffer(body[b:e], dtype=npdt).reshape(shape).astype(npdt.newbyteorder("="))
         out[name] = torch.from_numpy(a.copy()) if as_torch else a
+    # Two tensors sharing bytes is a corrupt file (the engine refuses it too).
+    ranges.sort()
+    for (_, e0, n0), (b1, _, n1) in zip(ranges, ranges[1:]):
+        if b1 < e0:
+            raise SafetensorsError(f"{path}: tensors '{n0}' and '{n1}' overlap")
     return out, meta
+
+
+def _is_int(v):
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _checked_entry(path, name, info, body_len):
+    """(begin, end, shape, dtype) of one header entry, or SafetensorsError saying what is wrong."""
+    where = f"{path}: tensor '{name}'"
+    if not isinstance(info, dict) or not {"dtype", "shape", "data_offsets"} <= info.keys():
+        raise SafetensorsError(f"{where}: expected an object with dtype, shape and data_offsets")
+    dt, shape, offsets = info["dtype"], info["shape"], info["data_offsets"]
+    if dt not in _NP:
+        raise SafetensorsError(f"{where}: unsupported dtype {dt}")
+    if not isinstance(shape, list) or not all(_is_int(d) and d >= 0 for d in shape):
+        raise SafetensorsError(f"{where}: shape must be a list of non-negative integers, got {shape}")
+    if not (isinstance(offsets, list) and len(offsets) == 2 and all(_is_int(o) for o in offsets)):
+        raise SafetensorsError(f"{where}: data_offsets must be two integers, got {offsets}")
+    b, e = offsets
+    npdt = np.dtype(_NP[dt]).newbyteorder("<")
+    if not 0 <= b <= e <= body_len or e - b != int(np.prod(shape, dtype=object)) * npdt.itemsize:
+        raise SafetensorsError(f"{where}: bad data_offsets {offsets} for shape {shape} "
+                               f"({body_len} bytes of data)")
+    return b, e, shape, npdt

@@ -51,6 +51,30 @@ class SafetensorsTest(unittest.TestCase):
             with self.assertRaisesRegex(SafetensorsError, "'x'"):
                 load_safetensors(p)
 
+    def test_offsets_outside_the_data_or_shared_are_refused(self):
+        # Python slices count a negative offset from the end: [-8, -4] read another
+        # tensor's bytes; two tensors on the same bytes loaded as if both were there.
+        two = {"a": {"dtype": "F32", "shape": [1], "data_offsets": [0, 4]},
+               "b": {"dtype": "F32", "shape": [1], "data_offsets": [4, 8]}}
+        cases = [
+            ({"x": {"dtype": "F32", "shape": [1], "data_offsets": [-8, -4]}}, "bad data_offsets"),
+            ({"x": {"dtype": "F32", "shape": [-1], "data_offsets": [0, 4]}}, "non-negative"),
+            ({"x": {"dtype": "F32", "shape": [1], "data_offsets": [0]}}, "two integers"),
+            ({"x": {"dtype": "F32", "shape": [1]}}, "data_offsets"),
+            ({**two, "c": {"dtype": "F32", "shape": [1], "data_offsets": [2, 6]}}, "overlap"),
+            ([1, 2], "not a JSON object"),
+        ]
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "bad.safetensors")
+            for header, message in cases:
+                h = json.dumps(header).encode()
+                write_bytes(p, struct.pack("<Q", len(h)) + h + b"\0" * 8)
+                with self.assertRaisesRegex(SafetensorsError, message, msg=str(header)):
+                    load_safetensors(p)
+            h = json.dumps(two).encode()
+            write_bytes(p, struct.pack("<Q", len(h)) + h + b"\0" * 8)
+            self.assertEqual(sorted(load_safetensors(p)[0]), ["a", "b"])
+
 
 class ExportTest(unittest.TestCase):
     @classmethod
