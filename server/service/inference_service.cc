@@ -252,7 +252,7 @@ grpc::ServerUnaryReactor* GroundingService::Ground(grpc::CallbackServerContext* 
   return reactor;
 }
 
-grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* GroundingService::GroundStream(
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* GroundingService::GroundStream(
     grpc::CallbackServerContext* context) {
   auto* reactor = new StreamReactor(this, context);
   reactor->Start();

@@ -44,7 +44,15 @@ struct ServiceOptions {
 // The service settings of a daemon configuration.
 ServiceOptions ServiceOptionsFrom(const ServerConfig& config);
 
-class GroundingService final : public v1::Grounding::CallbackService {
+// GroundStream is registered raw (bytes in, bytes out) and its reactor parses each message
+// itself: gRPC reports a message it cannot parse (a prompt that is not UTF-8, say) to a
+// typed reactor exactly as it reports the client's half-close, so that frame went
+// unanswered under an OK status. Every method of the service must be named here.
+using GroundingServiceBase =
+    v1::Grounding::WithCallbackMethod_Ground<v1::Grounding::WithRawCallbackMethod_GroundStream<
+        v1::Grounding::WithCallbackMethod_GetModelInfo<v1::Grounding::Service>>>;
+
+class GroundingService final : public GroundingServiceBase {
  public:
   GroundingService(const ServiceOptions& options, metrics::Metrics* metrics,
                    const batcher::Clock* clock);
@@ -60,7 +68,7 @@ class GroundingService final : public v1::Grounding::CallbackService {
   grpc::ServerUnaryReactor* Ground(grpc::CallbackServerContext* context,
                                    const v1::GroundRequest* request,
                                    v1::GroundResponse* response) override;
-  grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse>* GroundStream(
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* GroundStream(
       grpc::CallbackServerContext* context) override;
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
                                          const v1::GetModelInfoRequest* request,

@@ -39,7 +39,7 @@ void StreamReactor::Start() {
     if (!admitted.ok()) {
       FinishLocked(actions, admitted);
     } else if (!finished_) {
-      StartRead(&incoming_);
+      StartRead(&incoming_bytes_);
     }
   }
   Run(actions);
@@ -59,6 +59,13 @@ void StreamReactor::OnReadDone(bool ok) {
       PumpLocked(actions);
     }
     Run(actions);
+    return;
+  }
+  if (!grpc::SerializationTraits<v1::StreamRequest>::Deserialize(&incoming_bytes_, &incoming_)
+           .ok()) {
+    EndReadsWithError(absl::InvalidArgumentError(
+        "GroundStream: a message does not parse as a StreamRequest (is every string in it, "
+        "the prompt and stream_id, valid UTF-8?)"));
     return;
   }
   bool configured = false;
@@ -83,18 +90,9 @@ void StreamReactor::OnReadDone(bool ok) {
     frame->Swap(incoming_.mutable_frame());
     HandleFrame(std::move(frame));
   } else {
-    // A protocol error ends the stream as a half-close does, with the error: frames
-    // already accepted are still answered, then the call finishes.
-    Actions actions;
-    {
-      absl::MutexLock lock(&mu_);
-      read_done_ = true;
-      end_status_ = absl::InvalidArgumentError(
-          incoming_.has_config() ? "GroundStream: `config` is allowed only in the first message"
-                                 : "GroundStream: message carries neither config nor frame");
-      PumpLocked(actions);
-    }
-    Run(actions);
+    EndReadsWithError(absl::InvalidArgumentError(
+        incoming_.has_config() ? "GroundStream: `config` is allowed only in the first message"
+                               : "GroundStream: message carries neither config nor frame"));
     return;
   }
   incoming_.Clear();
@@ -105,8 +103,21 @@ void StreamReactor::OnReadDone(bool ok) {
   if (slots_.size() >= kMaxPendingSlots) {
     read_paused_ = true;  // OnWriteDone resumes
   } else {
-    StartRead(&incoming_);
+    StartRead(&incoming_bytes_);
   }
+}
+
+void StreamReactor::EndReadsWithError(absl::Status error) {
+  // A protocol error ends the stream as a half-close does, with the error: frames already
+  // accepted are still answered, then the call finishes (at once before the config).
+  Actions actions;
+  {
+    absl::MutexLock lock(&mu_);
+    read_done_ = true;
+    end_status_ = std::move(error);
+    PumpLocked(actions);
+  }
+  Run(actions);
 }
 
 void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
@@ -350,12 +361,22 @@ void StreamReactor::PumpLocked(Actions& actions) {
   if (finished_) return;
   if (!writing_ && !slots_.empty() && slots_.front()->state == Slot::State::kReady &&
       !slots_.front()->submitting) {
-    outgoing_ = std::move(slots_.front()->answer);
+    const v1::StreamResponse answer = std::move(slots_.front()->answer);
     slots_.pop_front();
+    bool own_buffer = false;
+    outgoing_bytes_.Clear();  // the last answer's: Serialize wants an empty buffer
+    const grpc::Status serialized = grpc::SerializationTraits<v1::StreamResponse>::Serialize(
+        answer, &outgoing_bytes_, &own_buffer);
+    if (!serialized.ok()) {  // over protobuf's 2 GiB: cannot happen with the size limits
+      FinishLocked(actions,
+                   absl::InternalError(absl::StrCat("GroundStream: cannot serialize an answer: ",
+                                                    serialized.error_message())));
+      return;
+    }
     writing_ = true;
     // Under mu_, as gRPC's route_guide callback example does: reactions never run
     // inline from StartWrite/Finish, so this cannot re-enter.
-    StartWrite(&outgoing_);
+    StartWrite(&outgoing_bytes_);
     return;
   }
   if (writing_ || !slots_.empty()) return;
@@ -389,7 +410,7 @@ void StreamReactor::OnWriteDone(bool ok) {
     } else {
       if (read_paused_ && !finished_ && !shutting_down_ && slots_.size() < kMaxPendingSlots) {
         read_paused_ = false;
-        StartRead(&incoming_);
+        StartRead(&incoming_bytes_);
       }
       PumpLocked(actions);
     }

@@ -12,11 +12,11 @@
 //                  QUEUE: beyond max_queued_frames waiting, RESOURCE_EXHAUSTED for it;
 //                Answers leave from the front of slots_ only, one write at a time, so they
 //                come in order even when batches finish out of order;
-//   finishing    the client half-closed (OK), sent a second config or an empty message
-//                (INVALID_ARGUMENT), the server is shutting down (UNAVAILABLE: no more
-//                reads), the call was cancelled (CANCELLED) or a write failed; Finish is
-//                called once every frame read is answered and written (at once when
-//                cancelled).
+//   finishing    the client half-closed (OK), sent a second config, an empty message or
+//                one that does not parse as a StreamRequest (INVALID_ARGUMENT), the server is
+//                shutting down (UNAVAILABLE: no more reads), the call was cancelled (CANCELLED) or
+//                a write failed; Finish is called once every frame read is answered and written (at
+//                once when cancelled).
 // The reactor deletes itself once gRPC's OnDone has run and every job has called back.
 #pragma once
 
@@ -38,7 +38,9 @@ namespace potamoi::server {
 
 class GroundingService;
 
-class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1::StreamResponse> {
+// Raw bytes each way (see GroundingServiceBase): the reactor parses what it reads and
+// serializes what it writes.
+class StreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
  public:
   StreamReactor(GroundingService* service, grpc::CallbackServerContext* context);
   ~StreamReactor() override;
@@ -74,6 +76,8 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
     absl::Status cancel_status;
   };
 
+  // Reads stop and the stream ends with `error` once the frames already read are answered.
+  void EndReadsWithError(absl::Status error) ABSL_LOCKS_EXCLUDED(mu_);
   void HandleConfig(const v1::StreamConfig& config);
   void HandleFrame(std::unique_ptr<v1::Frame> frame);
   // LATEST_ONLY: once `slot`'s frame is in the batch queue, the frames before it still
@@ -105,8 +109,9 @@ class StreamReactor final : public grpc::ServerBidiReactor<v1::StreamRequest, v1
   const absl::Time arrival_;
   const absl::Time deadline_;  // the call's, on the service's clock
   std::string stream_id_;
-  v1::StreamRequest incoming_;   // the read buffer; only touched between reads
-  v1::StreamResponse outgoing_;  // the write buffer; only touched while writing_
+  grpc::ByteBuffer incoming_bytes_;  // the read buffer; only touched between reads
+  v1::StreamRequest incoming_;       // parsed from it
+  grpc::ByteBuffer outgoing_bytes_;  // the write buffer; only touched while writing_
 
   absl::Mutex mu_;
   int refs_ ABSL_GUARDED_BY(mu_) = 2;  // Start and OnDone, plus one per job in flight

@@ -887,11 +887,26 @@ TEST(ServerE2E, StreamConfigWithASingularCalibrationIsRefused) {
               HasSubstr("config.calibration.intrinsics: K (3x3) is singular"));
 }
 
-// A second config, or an empty message, ends the stream with INVALID_ARGUMENT, but only
-// after the frames it had accepted are answered (every frame gets one answer).
+// A second config, an empty message or one that does not parse ends the stream with
+// INVALID_ARGUMENT, but only after the frames it had accepted are answered (every frame
+// gets one answer).
 TEST(ServerE2E, StreamProtocolErrorAnswersTheAcceptedFramesFirst) {
-  for (bool second_config : {true, false}) {
-    SCOPED_TRACE(second_config ? "second config" : "empty message");
+  struct Case {
+    const char* name;
+    v1::StreamRequest message;
+    const char* error;
+  };
+  std::vector<Case> cases(3);
+  cases[0] = {"second config", {}, "`config` is allowed only in the first message"};
+  cases[0].message.mutable_config()->set_prompt("the kayak");
+  cases[1] = {"empty message", {}, "neither config nor frame"};
+  // proto3 strings must be UTF-8: gRPC cannot parse this, and used to report it to the
+  // reactor as a half-close (the frame unanswered, the stream OK).
+  cases[2] = {"prompt not UTF-8", {}, "does not parse as a StreamRequest"};
+  *cases[2].message.mutable_frame() = RawFrame(3);
+  cases[2].message.mutable_frame()->set_prompt("the \xff boat");
+  for (const Case& bad : cases) {
+    SCOPED_TRACE(bad.name);
     InProcessServer s;
     s.backend().Hold();
     StreamClient c(s.stub());
@@ -899,9 +914,7 @@ TEST(ServerE2E, StreamProtocolErrorAnswersTheAcceptedFramesFirst) {
     ASSERT_TRUE(c.Send(RawFrame(1)));
     ASSERT_TRUE(c.Send(RawFrame(2)));
     s.backend().AwaitBatchesStarted(1);
-    v1::StreamRequest bad;
-    if (second_config) bad.mutable_config()->set_prompt("the kayak");
-    ASSERT_TRUE(c.Write(bad));
+    ASSERT_TRUE(c.Write(bad.message));
     // Give the server time to read the bad message while both frames are unanswered.
     absl::SleepFor(absl::Milliseconds(100));
     s.backend().Release();
@@ -910,10 +923,19 @@ TEST(ServerE2E, StreamProtocolErrorAnswersTheAcceptedFramesFirst) {
     EXPECT_EQ(answers[0].status_code(), 0);
     EXPECT_EQ(answers[1].status_code(), 0);
     EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
-    EXPECT_THAT(c.status().error_message(),
-                HasSubstr(second_config ? "`config` is allowed only in the first message"
-                                        : "neither config nor frame"));
+    EXPECT_THAT(c.status().error_message(), HasSubstr(bad.error));
   }
+}
+
+TEST(ServerE2E, StreamWhoseConfigDoesNotParseIsInvalid) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  v1::StreamRequest config;
+  config.mutable_config()->set_stream_id("usv-\xc3");  // a UTF-8 sequence cut short
+  ASSERT_TRUE(c.Write(config));
+  EXPECT_TRUE(c.CloseAndReadAll().empty());
+  EXPECT_EQ(c.status().error_code(), Code::INVALID_ARGUMENT);
+  EXPECT_THAT(c.status().error_message(), HasSubstr("does not parse as a StreamRequest"));
 }
 
 TEST(ServerE2E, StreamFramesGoAheadOfQueuedBulkCalls) {
