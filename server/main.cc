@@ -148,8 +148,8 @@ int RunServer(const ServerConfig& config) {
   // Drain: refuse new work, let what was accepted finish within the grace period.
   SetServing(grpc->server.get(), false);
   metrics->model_ready().Set(0);
-  service.BeginShutdown();
   const auto grace = std::chrono::milliseconds(config.shutdown_grace_ms);
+  service.BeginShutdown(absl::FromChrono(grace));
   grpc->server->Shutdown(std::chrono::system_clock::now() + grace);
   grpc->server->Wait();
   pipeline->Stop();

@@ -53,7 +53,8 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
   Flag(app, "metrics-listen", c.metrics_listen,
        "HTTP address for /metrics (host:port; port 0 = any; empty = off)", ep);
   Flag(app, "shutdown-grace-ms", c.shutdown_grace_ms,
-       "On SIGTERM/SIGINT, time given to in-flight RPCs before they are cancelled", ep);
+       "On SIGTERM/SIGINT, time given to in-flight RPCs before they are cancelled", ep)
+      ->check(CLI::Range(int64_t{0}, int64_t{24} * 3600 * 1000));
 
   Flag(app, "model", c.model_path, "Model file (.safetensors from tools/reference/export.py)",
        model);

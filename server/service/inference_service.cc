@@ -57,8 +57,9 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
   void OnCancel() override {
     std::shared_ptr<JobControl> control;
-    absl::Status status = CancelStatus(arrival_, deadline_, service_->clock().Now(),
-                                       "cancelled by the client", service_->shutting_down());
+    const absl::Time now = service_->clock().Now();
+    absl::Status status = CancelStatus(arrival_, deadline_, now, "cancelled by the client",
+                                       service_->drain_over(now));
     {
       absl::MutexLock lock(&mu_);
       cancelled_ = status;
@@ -162,8 +163,8 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 }  // namespace
 
 absl::Status CancelStatus(absl::Time arrival, absl::Time deadline, absl::Time now,
-                          absl::string_view cancelled_message, bool shutting_down) {
-  if (shutting_down) {
+                          absl::string_view cancelled_message, bool drain_over) {
+  if (drain_over) {
     return absl::UnavailableError(
         "server shutting down: the call outlasted the drain (--shutdown-grace-ms); retry "
         "on another server");
@@ -205,10 +206,18 @@ void GroundingService::SetPipeline(InferencePipeline* pipeline, const engine::Mo
   pipeline_.store(pipeline, std::memory_order_release);
 }
 
-void GroundingService::BeginShutdown() {
+void GroundingService::BeginShutdown(absl::Duration grace) {
+  drain_end_us_.store(absl::ToUnixMicros(clock_->Now() + grace));
   shutting_down_.store(true);
   absl::MutexLock lock(&streams_mu_);
   for (StreamReactor* s : streams_) s->BeginShutdown();
+}
+
+bool GroundingService::drain_over(absl::Time now) const {
+  // A little early: gRPC's cut, timed from its own clock read just after ours, must not
+  // be taken for the client's cancel.
+  return shutting_down_.load() &&
+         now + absl::Milliseconds(5) >= absl::FromUnixMicros(drain_end_us_.load());
 }
 
 absl::Status GroundingService::Admit(const grpc::CallbackServerContext& context) const {

@@ -8,7 +8,7 @@
 //   ...                                     // FAILED_PRECONDITION until SetPipeline
 //   service.SetPipeline(pipeline.get(), backend.info());
 //   ...
-//   service.BeginShutdown();                // streams finish after their pending frames
+//   service.BeginShutdown(grace);           // streams finish after their pending frames
 //
 // Every RPC gets exactly one answer; every stream frame exactly one StreamResponse.
 // Thread-safety: all public methods are thread-safe.
@@ -62,8 +62,9 @@ class GroundingService final : public GroundingServiceBase {
   // down. Before this every RPC answers FAILED_PRECONDITION ("model not loaded").
   void SetPipeline(InferencePipeline* pipeline, const engine::ModelInfo& info);
   // Open streams stop taking frames (answered UNAVAILABLE) and finish once their pending
-  // frames are answered. Unary calls already received run to completion.
-  void BeginShutdown();
+  // frames are answered. Unary calls already received run to completion. `grace` is the
+  // drain's length (gRPC cuts the calls still open when it ends).
+  void BeginShutdown(absl::Duration grace);
 
   grpc::ServerUnaryReactor* Ground(grpc::CallbackServerContext* context,
                                    const v1::GroundRequest* request,
@@ -84,6 +85,8 @@ class GroundingService final : public GroundingServiceBase {
   const batcher::Clock& clock() const { return *clock_; }
   const std::string& model_version() const { return model_version_; }
   bool shutting_down() const { return shutting_down_.load(); }
+  // The drain's grace period has run out at `now`: gRPC is cutting the calls still open.
+  bool drain_over(absl::Time now) const;
   std::string NextRequestId(const char* prefix);
   // Registered streams hear BeginShutdown. Register returns false once shutting down.
   bool RegisterStream(StreamReactor* stream);
@@ -97,6 +100,7 @@ class GroundingService final : public GroundingServiceBase {
   engine::ModelInfo info_;     // written once before pipeline_ is published
   std::string model_version_;  // likewise
   std::atomic<bool> shutting_down_{false};
+  std::atomic<int64_t> drain_end_us_{INT64_MAX};  // on clock_, as Unix microseconds
   std::atomic<uint64_t> next_request_{1};
   absl::Mutex streams_mu_;
   std::set<StreamReactor*> streams_ ABSL_GUARDED_BY(streams_mu_);
@@ -108,10 +112,11 @@ class GroundingService final : public GroundingServiceBase {
 absl::Time DeadlineOf(const grpc::CallbackServerContext& context, const batcher::Clock& clock);
 
 // The status a call (its arrival and DeadlineOf on the service's clock) cancelled at `now`
-// ends with: UNAVAILABLE while the server shuts down (gRPC cancels the calls still open
-// when the drain's grace period ends), DEADLINE_EXCEEDED when the cancel is the client's
-// deadline timer (it fires a little before ours), else CANCELLED with `cancelled_message`.
+// ends with: UNAVAILABLE once the drain is over (gRPC cancels the calls still open when
+// the grace period ends), DEADLINE_EXCEEDED when the cancel is the client's deadline
+// timer (it fires a little before ours), else CANCELLED with `cancelled_message`. During
+// the drain a deadline or a client's cancel is still just that.
 absl::Status CancelStatus(absl::Time arrival, absl::Time deadline, absl::Time now,
-                          absl::string_view cancelled_message, bool shutting_down);
+                          absl::string_view cancelled_message, bool drain_over);
 
 }  // namespace potamoi::server

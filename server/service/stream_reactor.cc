@@ -459,8 +459,9 @@ void StreamReactor::OnDone() {
 }
 
 absl::Status StreamReactor::CancelledCallStatus() const {
-  return CancelStatus(arrival_, deadline_, service_->clock().Now(),
-                      "stream cancelled by the client", service_->shutting_down());
+  const absl::Time now = service_->clock().Now();
+  return CancelStatus(arrival_, deadline_, now, "stream cancelled by the client",
+                      service_->drain_over(now));
 }
 
 void StreamReactor::Unref() {

@@ -5,9 +5,11 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gmock/gmock.h"
+#include "grpc/support/time.h"
 #include "gtest/gtest.h"
 #include "tests/integration/server_harness.h"
 
@@ -754,7 +756,7 @@ TEST(ServerE2E, StreamStopsReadingWhenTheDrainBegins) {
   ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8));
   ASSERT_TRUE(c.Send(RawFrame(1)));
   ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 1; }));
-  s.service().BeginShutdown();
+  s.service().BeginShutdown(absl::Seconds(10));
   for (uint64_t seq = 2; seq <= 6; ++seq) c.Send(RawFrame(seq));  // may fail once finished
   s.backend().Release();
   auto answers = c.CloseAndReadAll();
@@ -777,7 +779,7 @@ TEST(ServerE2E, IdleStreamEndsUnavailableWhenTheDrainBegins) {
   ASSERT_TRUE(c.Send(RawFrame(1)));
   v1::StreamResponse answer;
   ASSERT_TRUE(c.Read(&answer));
-  s.service().BeginShutdown();
+  s.service().BeginShutdown(absl::Seconds(10));
   EXPECT_FALSE(c.Read(&answer)) << "no answer without a frame";
   EXPECT_TRUE(c.CloseAndReadAll().empty());
   EXPECT_EQ(c.status().error_code(), Code::UNAVAILABLE);
@@ -1075,6 +1077,50 @@ TEST(ServerE2E, CallsQueuedPastTheShutdownGraceAreUnavailable) {
   EXPECT_TRUE(WaitFor([&] { return MetricValue(s->Scrape(), unavailable) == 2; })) << s->Scrape();
   EXPECT_LE(
       MetricValue(s->Scrape(), "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}"), 0);
+}
+
+// During the drain a client's cancel is CANCELLED in the metrics (and a deadline
+// DEADLINE_EXCEEDED); only the calls gRPC cuts when the grace ends count UNAVAILABLE
+// (every cancel during the drain used to).
+TEST(ServerE2E, CancelDuringTheDrainCountsAsCancelled) {
+  HarnessOptions o;
+  o.config.instances = 1;
+  auto s = std::make_unique<InProcessServer>(o);
+  s->backend().Hold();
+  AsyncGround running, queued;
+  running.request = RawRequest();
+  running.Start(s->stub());
+  ASSERT_TRUE(WaitFor([&] { return s->backend().batches_started() == 1; }));
+  queued.request = RawRequest();
+  queued.Start(s->stub());
+  ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 2; }));
+  std::thread stopper([&] { s->Shutdown(absl::Seconds(20), /*release_backend=*/false); });
+  ASSERT_TRUE(WaitFor([&] { return s->service().shutting_down(); }));
+  queued.context.TryCancel();
+  ASSERT_TRUE(queued.Wait());
+  s->backend().Release();
+  ASSERT_TRUE(running.Wait());
+  stopper.join();
+  EXPECT_EQ(queued.status.error_code(), Code::CANCELLED) << queued.status.error_message();
+  EXPECT_TRUE(running.status.ok()) << running.status.error_message();
+  const std::string cancelled = "potamoi_requests_total{code=\"CANCELLED\",method=\"Ground\"}";
+  EXPECT_TRUE(WaitFor([&] { return MetricValue(s->Scrape(), cancelled) == 1; })) << s->Scrape();
+  EXPECT_LE(
+      MetricValue(s->Scrape(), "potamoi_requests_total{code=\"UNAVAILABLE\",method=\"Ground\"}"),
+      0);
+}
+
+// "No deadline" spelt as a deadline centuries away (Python's timeout=1e10, Java's
+// withDeadlineAfter(Long.MAX_VALUE)) is served: a review feared that the server's
+// nanosecond clock wraps past 2262 and refuses the call; it does not (checked here).
+TEST(ServerE2E, ADeadlineCenturiesAwayIsNoDeadline) {
+  InProcessServer s;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(gpr_time_add(gpr_now(GPR_CLOCK_REALTIME),
+                                gpr_time_from_seconds(int64_t{300} * 365 * 86400, GPR_TIMESPAN)));
+  v1::GroundResponse resp;
+  const grpc::Status st = s.stub().Ground(&ctx, RawRequest(), &resp);
+  EXPECT_TRUE(st.ok()) << st.error_message();
 }
 
 TEST(ServerE2E, MetricsAgreeWithRequestsSent) {

@@ -123,7 +123,7 @@ class InProcessServer {
     if (server_ == nullptr) return;
     if (release_backend) backend_->Release();
     server::SetServing(server_.get(), false);
-    service_->BeginShutdown();
+    service_->BeginShutdown(grace);
     server_->Shutdown(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(grace));
     server_->Wait();
     if (pipeline_) pipeline_->Stop();

@@ -86,6 +86,10 @@ TEST(ServerConfig, RejectsBadValues) {
   EXPECT_EQ(Parse({"--max-batch-size", "0"}).exit_code, 2);
   EXPECT_EQ(Parse({"--log-format", "xml"}).exit_code, 2);
   EXPECT_EQ(Parse({"--no-such-flag"}).exit_code, 2);
+  // A negative grace cut every call at once; one past ~292 years wrapped the clock.
+  EXPECT_EQ(Parse({"--shutdown-grace-ms", "-1"}).exit_code, 2);
+  EXPECT_EQ(Parse({"--shutdown-grace-ms", "9223372036854775807"}).exit_code, 2);
+  EXPECT_EQ(Parse({"--shutdown-grace-ms", "0"}).exit_code, 0);
   EXPECT_NE(Parse({"--tls-cert", "a.pem"}).exit_code, 0) << "cert without key";
   EXPECT_NE(Parse({"--max-queue-size", "2", "--max-batch-size", "4"}).exit_code, 0);
   EXPECT_FALSE(Parse({"--max-batch-size", "0"}).config.has_value());
