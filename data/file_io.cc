@@ -46,7 +46,22 @@ absl::StatusOr<std::string> ReadTokenFile(const std::filesystem::path& path,
     return absl::InvalidArgumentError(
         internal::Cat(flag, " '", path.string(), "' holds more than one line"));
   }
+  if (absl::Status s = CheckTokenText(token, flag); !s.ok()) {
+    return absl::InvalidArgumentError(internal::Cat(s.message(), " (in '", path.string(), "')"));
+  }
   return std::string(token);
+}
+
+absl::Status CheckTokenText(std::string_view token, std::string_view flag) {
+  for (size_t i = 0; i < token.size(); ++i) {
+    const auto c = static_cast<unsigned char>(token[i]);
+    if (c < 0x20 || c > 0x7e) {
+      return absl::InvalidArgumentError(
+          internal::Cat(flag, ": the token has a byte outside printable ASCII at offset ",
+                        std::to_string(i), " (an HTTP/2 header cannot carry it)"));
+    }
+  }
+  return absl::OkStatus();
 }
 
 absl::Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes) {

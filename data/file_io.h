@@ -15,9 +15,13 @@ namespace potamoi::data {
 // InvalidArgument for a directory (an fopen of one succeeds and reads as empty), Internal
 // on another read error; the message names the path.
 absl::StatusOr<std::string> ReadFile(const std::filesystem::path& path);
+// A bearer token as an HTTP/2 header can carry it: InvalidArgument naming `flag` when a
+// byte is outside printable ASCII (0x20-0x7E; gRPC aborts a call whose metadata has one).
+absl::Status CheckTokenText(std::string_view token, std::string_view flag);
 // A secret kept in a file (a bearer token): its text, surrounding whitespace stripped.
-// InvalidArgument naming `flag` when the file is empty or holds more than one line (no
-// HTTP/2 header can carry a line break); ReadFile's errors otherwise, prefixed with `flag`.
+// InvalidArgument naming `flag` when the file is empty, holds more than one line (no
+// HTTP/2 header can carry a line break) or fails CheckTokenText; ReadFile's errors
+// otherwise, prefixed with `flag`.
 absl::StatusOr<std::string> ReadTokenFile(const std::filesystem::path& path, std::string_view flag);
 // Writes `<path>.tmp` and renames it over `path`, so a reader never sees half a file;
 // Internal on failure (tmp removed). An existing `path` that is a symlink, FIFO or device

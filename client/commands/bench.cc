@@ -223,8 +223,10 @@ class BenchCommand : public Command {
                                        {"max_duration_s", load_.max_duration_s},
                                        {"max_requests", load_.max_requests},
                                        {"slo_ms", load_.slo_ms}};
-      POTAMOI_CLIENT_RETURN_IF_ERROR(
-          data::WriteFileAtomically(json_, bench::ResultsToJson(results, config).dump(2) + "\n"));
+      POTAMOI_CLIENT_RETURN_IF_ERROR(data::WriteFileAtomically(
+          json_, bench::ResultsToJson(results, config)
+                         .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
+                     "\n"));
     }
     if (!plot_.empty()) {
       POTAMOI_CLIENT_RETURN_IF_ERROR(output::WritePng(

@@ -103,7 +103,8 @@ class EvalCommand : public Command {
       j["split"] = split_;
       j["source"] = predictions_in_.empty() ? "server" : predictions_in_;
       j["report"] = eval::ReportToJson(report);
-      POTAMOI_CLIENT_RETURN_IF_ERROR(data::WriteFileAtomically(json_out_, j.dump(2) + "\n"));
+      POTAMOI_CLIENT_RETURN_IF_ERROR(data::WriteFileAtomically(
+          json_out_, j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"));
     }
     return request_errors;
   }

@@ -84,9 +84,9 @@ absl::StatusOr<std::vector<rpc::FrameInput>> FromDirectory(const InputFlags& f) 
     if (!fs::exists(radar)) radar.clear();
     if (!fs::exists(calib)) calib = f.calib;
     if (!radar.empty() && calib.empty()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(radar.string(), ": radar without a calibration (give --calib or ",
-                       img.stem().string(), ".txt)"));
+      return UsageError(absl::StrCat(radar.string(),
+                                     ": radar without a calibration (give --calib or ",
+                                     img.stem().string(), ".txt)"));
     }
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(rpc::FrameInput in,
                                     rpc::LoadFileInput(img, radar, calib, f.prompt));

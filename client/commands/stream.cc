@@ -385,7 +385,8 @@ class StreamCommand : public Command {
                                   {"p99", summary_.p99},
                                   {"max", summary_.max}}},
                                 {"frames", std::move(frames)}};
-    return data::WriteFileAtomically(json_, j.dump(2) + "\n");
+    return data::WriteFileAtomically(
+        json_, j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
   }
 
   // The summary table's counts, kept for --json.

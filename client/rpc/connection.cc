@@ -15,8 +15,9 @@ namespace {
 absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
     const ConnectionOptions& o) {
   if (!o.tls) {
-    if (!o.ca_path.empty() || !o.cert_path.empty() || !o.key_path.empty()) {
-      return absl::InvalidArgumentError("--ca, --cert and --key need --tls");
+    if (!o.ca_path.empty() || !o.cert_path.empty() || !o.key_path.empty() ||
+        !o.tls_server_name.empty()) {
+      return absl::InvalidArgumentError("--ca, --cert, --key and --tls-server-name need --tls");
     }
     return grpc::InsecureChannelCredentials();
   }
@@ -37,7 +38,10 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
 // The bearer token: --token, or the one line of --token-file (kept out of `ps` and shell
 // history). Every problem with the file is a usage error.
 absl::StatusOr<std::string> ResolveToken(const ConnectionOptions& o) {
-  if (o.token_file.empty()) return o.token;
+  if (o.token_file.empty()) {
+    POTAMOI_CLIENT_RETURN_IF_ERROR(data::CheckTokenText(o.token, "--token"));
+    return o.token;
+  }
   if (!o.token.empty()) return absl::InvalidArgumentError("give --token or --token-file, not both");
   absl::StatusOr<std::string> token = data::ReadTokenFile(o.token_file, "--token-file");
   if (!token.ok()) return absl::InvalidArgumentError(token.status().message());

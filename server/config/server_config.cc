@@ -227,6 +227,8 @@ ParseResult ParseServerConfig(int argc, const char* const* argv,
 
 absl::Status Validate(const ServerConfig& c) {
   if (c.listen.empty()) return absl::InvalidArgumentError("--listen must not be empty");
+  // No client could send a token with other bytes: every call would be refused.
+  if (absl::Status s = data::CheckTokenText(c.auth_token, "--auth-token"); !s.ok()) return s;
   if (c.tls_cert.empty() != c.tls_key.empty()) {
     return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
   }

@@ -377,6 +377,18 @@ TEST_F(ClientE2E, EvalPredictionsRoundTripAndMatchPython) {
   ASSERT_EQ(r.rc, 0) << r.err;
   Json a = Json::parse(ReadFile(j1)), b = Json::parse(ReadFile(j2));
   EXPECT_EQ(a["report"], b["report"]);
+  // A dataset path that is not UTF-8 (Linux allows any bytes) is written with U+FFFD in
+  // its place: the JSON writer threw, and no --json file came out.
+  const fs::path latin1 = dir_ / "caf\xe9";
+  fs::remove(latin1);
+  fs::create_directory_symlink(dataset(), latin1);
+  r = Shell(Quote(client_.string()) + " eval --dataset " + Quote(latin1.string()) +
+            " --split train --from-predictions " + Quote(preds.string()) + " --json " +
+            Quote((dir_ / "latin1.json").string()));
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(Json::parse(ReadFile(dir_ / "latin1.json"))["dataset"].get<std::string>().find(
+                "caf\xef\xbf\xbd"),
+            std::string::npos);
   EXPECT_EQ(b["report"]["radar"]["min_score"], 0.25);
   // --radar-min-score 0 asks the server for the model's own cut, even for a file.
   const fs::path j3 = dir_ / "eval3.json";
@@ -619,6 +631,10 @@ TEST_F(ClientE2E, FlagCombinationsAreUsageErrors) {
   const std::string ds = Quote(dataset().string());
   const std::string dead_client =
       "timeout 60 " + Quote(client_.string()) + " --target 127.0.0.1:" + std::to_string(FreePort());
+  // A frame with radar points and no calibration, refused before the frame is read.
+  const fs::path radar_frames = dir_ / "radar_frames";
+  fs::create_directories(radar_frames);
+  for (const char* name : {"a.png", "a.csv"}) std::ofstream(radar_frames / name) << "x";
   for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
            {"ground --dataset " + ds, "--dataset and --sample go together"},
            {"ground --image x.png", "--prompt is required with --image"},
@@ -633,7 +649,13 @@ TEST_F(ClientE2E, FlagCombinationsAreUsageErrors) {
            {"bench --synthetic 2 --synth-width 8", "--synth-width/--synth-height"},
            {"bench --dataset " + ds + " --mode stream -r 5 --streams 4 --max-inflight 2",
             "exceeds --max-inflight 2"},
-           {"--ca ca.pem info", "--ca, --cert and --key need --tls"},
+           {"--ca ca.pem info", "--ca, --cert, --key and --tls-server-name need --tls"},
+           {"--tls-server-name api.example info", "and --tls-server-name need --tls"},
+           // gRPC aborts a call whose metadata has such a byte: the client crashed.
+           {"--token 'caf\xc3\xa9' info", "--token: the token has a byte outside printable ASCII"},
+           {"--token 'a\tb' info", "outside printable ASCII at offset 1"},
+           {"bench --frames-dir " + Quote(radar_frames.string()) + " --prompt boat",
+            "radar without a calibration"},
            {"--tls --cert c.pem info", "--cert and --key must be given together"}}) {
     Result r = Shell(dead_client + " " + args);
     EXPECT_EQ(r.rc, 2) << args << ": " << r.err;

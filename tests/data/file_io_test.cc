@@ -59,8 +59,8 @@ TEST(ReadFile, ReportsMissingFilesAndDirectories) {
   EXPECT_EQ(ReadFile(dir.path()).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-// A token file's one line, stripped; an empty or multi-line file, or none, is refused
-// with the flag's name in the message.
+// A token file's one line, stripped; an empty or multi-line file, one with a byte no
+// header can carry, or none, is refused with the flag's name in the message.
 TEST(ReadTokenFile, StripsOneLineAndRefusesTheRest) {
   TempDir dir;
   const auto write = [&](const std::string& name, const std::string& text) {
@@ -71,8 +71,10 @@ TEST(ReadTokenFile, StripsOneLineAndRefusesTheRest) {
   auto token = ReadTokenFile(write("ok", "  s3cret\n"), "--token-file");
   ASSERT_TRUE(token.ok()) << token.status();
   EXPECT_EQ(*token, "s3cret");
-  for (const auto& [name, text, why] : {std::tuple{"empty", " \n", "is empty"},
-                                        std::tuple{"two", "a\nb\n", "more than one line"}}) {
+  for (const auto& [name, text, why] :
+       {std::tuple{"empty", " \n", "is empty"}, std::tuple{"two", "a\nb\n", "more than one line"},
+        std::tuple{"tab", "ab\tcd\n", "printable ASCII"},
+        std::tuple{"utf8", "caf\xc3\xa9", "at offset 3"}}) {
     auto refused = ReadTokenFile(write(name, text), "--token-file");
     EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument) << name;
     EXPECT_NE(refused.status().message().find(why), std::string::npos) << refused.status();

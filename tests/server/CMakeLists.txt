@@ -21,3 +21,16 @@ if(TARGET potamoi::server_fake_backend)
   potamoi_cc_test(NAME server_pipeline_test SRCS pipeline_test.cc
     DEPS potamoi::server_fake_backend LABELS server TIMEOUT 120)
 endif()
+
+# The shipped alert rules against their own unit tests, and the sample Prometheus config
+# (deploy/prometheus), so that a renamed metric or a broken rule fails here.
+if(POTAMOI_PROMTOOL)
+  set(prometheus_dir ${PROJECT_SOURCE_DIR}/deploy/prometheus)
+  add_test(NAME deploy_alert_rules_test COMMAND ${POTAMOI_PROMTOOL} test rules alerts_test.yml
+           WORKING_DIRECTORY ${prometheus_dir})
+  add_test(NAME deploy_prometheus_config_test
+           COMMAND ${POTAMOI_PROMTOOL} check config prometheus.yml
+           WORKING_DIRECTORY ${prometheus_dir})
+  set_tests_properties(deploy_alert_rules_test deploy_prometheus_config_test
+                       PROPERTIES LABELS server TIMEOUT 60)
+endif()

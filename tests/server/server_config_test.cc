@@ -86,6 +86,7 @@ TEST(ServerConfig, RejectsBadValues) {
   EXPECT_EQ(Parse({"--max-batch-size", "0"}).exit_code, 2);
   EXPECT_EQ(Parse({"--log-format", "xml"}).exit_code, 2);
   EXPECT_EQ(Parse({"--no-such-flag"}).exit_code, 2);
+  EXPECT_EQ(Parse({"--auth-token", "caf\xc3\xa9"}).exit_code, 2) << "no client can send it";
   // A negative grace cut every call at once; one past ~292 years wrapped the clock.
   EXPECT_EQ(Parse({"--shutdown-grace-ms", "-1"}).exit_code, 2);
   EXPECT_EQ(Parse({"--shutdown-grace-ms", "9223372036854775807"}).exit_code, 2);
