@@ -196,15 +196,20 @@ TEST(RunLevel, OpenLoopStreamThatBreaksWithFramesPendingIsReopened) {
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
 }
 
+// A short closed-loop level of two streams against `server`.
+absl::StatusOr<LevelResult> ClosedLoopStreamsOn(const testing::MisbehavingStreamServer& server) {
+  auto conn = ConnectionTo(server.target());
+  LoadOptions o = Short();
+  o.streaming = true;
+  return RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), o);
+}
+
 // A closed-loop stream that the server keeps open after the client's half-close is
 // cancelled at the end: Finish waited for it out of Stop's reach, and the level hung.
 TEST(RunLevel, ClosedLoopStreamHeldOpenByTheServerIsCancelledAtTheEnd) {
   using Server = testing::MisbehavingStreamServer;
   Server server(Server::Behaviour::kAnswerButNeverClose);
-  auto conn = ConnectionTo(server.target());
-  LoadOptions o = Short();
-  o.streaming = true;
-  absl::StatusOr<LevelResult> r = RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), o);
+  absl::StatusOr<LevelResult> r = ClosedLoopStreamsOn(server);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_GT(r->summary.ok, 0);
   EXPECT_LE(r->elapsed_s, 1.0 + 1.0 + 0.5);
@@ -217,10 +222,7 @@ TEST(RunLevel, ClosedLoopStreamHeldOpenByTheServerIsCancelledAtTheEnd) {
 TEST(RunLevel, ClosedLoopStreamPairsAnswersBySequence) {
   using Server = testing::MisbehavingStreamServer;
   Server server(Server::Behaviour::kStrayBeforeAnswer);
-  auto conn = ConnectionTo(server.target());
-  LoadOptions o = Short();
-  o.streaming = true;
-  absl::StatusOr<LevelResult> r = RunLevel(*conn, OneRequest(), LevelSpec::Closed(2), o);
+  absl::StatusOr<LevelResult> r = ClosedLoopStreamsOn(server);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_GT(r->summary.ok, 0);
   EXPECT_TRUE(r->summary.errors.empty());

@@ -1049,6 +1049,17 @@ TEST(ServerE2E, ShutdownDrainsInFlightRequests) {
   EXPECT_FALSE(s->stub().Ground(&ctx, RawRequest(), &resp).ok()) << "no longer accepting";
 }
 
+// On a one-instance server: `running`'s batch starts and is held, `queued` waits behind it.
+void HoldOneRunningOneQueued(InProcessServer& s, AsyncGround& running, AsyncGround& queued) {
+  s.backend().Hold();
+  running.request = RawRequest();
+  running.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.backend().batches_started() == 1; }));
+  queued.request = RawRequest();
+  queued.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.pipeline().InFlightCount() == 2; }));
+}
+
 // Calls still out when the shutdown grace ends are cut: the client gets gRPC's own
 // UNAVAILABLE, and the server counts (and logs) them UNAVAILABLE too, not CANCELLED "by the
 // client": the queued one at once, the one whose batch was running when its too-late answer
@@ -1057,14 +1068,8 @@ TEST(ServerE2E, CallsQueuedPastTheShutdownGraceAreUnavailable) {
   HarnessOptions o;
   o.config.instances = 1;
   auto s = std::make_unique<InProcessServer>(o);
-  s->backend().Hold();
   AsyncGround running, queued;
-  running.request = RawRequest();
-  running.Start(s->stub());
-  ASSERT_TRUE(WaitFor([&] { return s->backend().batches_started() == 1; }));
-  queued.request = RawRequest();
-  queued.Start(s->stub());
-  ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 2; }));
+  ASSERT_NO_FATAL_FAILURE(HoldOneRunningOneQueued(*s, running, queued));
   std::thread stopper([&] { s->Shutdown(absl::Milliseconds(100), /*release_backend=*/false); });
   ASSERT_TRUE(queued.Wait());
   s->backend().Release();
@@ -1086,14 +1091,8 @@ TEST(ServerE2E, CancelDuringTheDrainCountsAsCancelled) {
   HarnessOptions o;
   o.config.instances = 1;
   auto s = std::make_unique<InProcessServer>(o);
-  s->backend().Hold();
   AsyncGround running, queued;
-  running.request = RawRequest();
-  running.Start(s->stub());
-  ASSERT_TRUE(WaitFor([&] { return s->backend().batches_started() == 1; }));
-  queued.request = RawRequest();
-  queued.Start(s->stub());
-  ASSERT_TRUE(WaitFor([&] { return s->pipeline().InFlightCount() == 2; }));
+  ASSERT_NO_FATAL_FAILURE(HoldOneRunningOneQueued(*s, running, queued));
   std::thread stopper([&] { s->Shutdown(absl::Seconds(20), /*release_backend=*/false); });
   ASSERT_TRUE(WaitFor([&] { return s->service().shutting_down(); }));
   queued.context.TryCancel();
