@@ -16,8 +16,9 @@ void MultiHeadAttention(const OpContext& ctx, const AttentionParams& p, const At
   const int64_t dh = p.head_dim, lk = p.lk;
   const int threads = ctx.n_threads();
   // Query blocks: scores of ~64K floats, and enough blocks to occupy the pool.
-  int64_t block =
-      std::clamp<int64_t>((1 << 16) / std::max<int64_t>(lk, 1), 16, std::max<int64_t>(p.lq, 1));
+  // min(max(...)), not std::clamp: with fewer than 16 queries the bounds cross (UB).
+  int64_t block = std::min(std::max<int64_t>((1 << 16) / std::max<int64_t>(lk, 1), 16),
+                           std::max<int64_t>(p.lq, 1));
   const int64_t bh = p.batch * p.heads;
   if (bh < threads)
     block = std::min(block, std::max<int64_t>(16, (p.lq * bh + threads - 1) / threads));

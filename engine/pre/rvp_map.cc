@@ -127,8 +127,13 @@ void RvpBuilder::Build(std::span<const RadarPoint> points, const Calibration& ca
     const int row = std::min(static_cast<int>(std::floor(yi)), h - 1);
     hits.push_back({int64_t{row} * w + col, range, static_cast<int>(i), static_cast<float>(range),
                     p.velocity, p.power});
+    // A double just below the frame's edge can round up to it as a float; Run refuses a
+    // point on the edge (and with it the whole batch), so keep it inside.
+    const auto inside = [](double x, int side) {
+      return std::min(static_cast<float>(x), std::nextafter(static_cast<float>(side), 0.0f));
+    };
     result->projected.push_back(
-        {static_cast<float>(u), static_cast<float>(v), static_cast<float>(range), p.velocity});
+        {inside(u, g.orig_w), inside(v, g.orig_h), static_cast<float>(range), p.velocity});
   }
   // Per pixel, the smallest range wins; on equal ranges the first point does.
   std::sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {

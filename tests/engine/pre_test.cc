@@ -158,6 +158,26 @@ TEST(Rvp, DropsAndCountsNonFiniteAndAbsurdPoints) {
   EXPECT_FLOAT_EQ(out[2 * 64 * 64 + 32 * 64 + 32], 2.0f);
 }
 
+// A point just inside the right edge whose column, a double, rounds up to the width as a
+// float: kept inside the frame, where Run's check wants it (it refused the whole batch).
+TEST(Rvp, APointJustInsideTheEdgeStaysInside) {
+  PreprocessConfig config;
+  config.input_h = config.input_w = 64;
+  Calibration c;
+  c.intrinsics = {1000, 0, 960, 0, 1000, 540, 0, 0, 1};
+  c.radar_to_camera = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const float x = std::nextafter(9.6f, 0.0f);  // u = 1919.99994..., 1920.0f as a float
+  ASSERT_LT(100.0 * x + 960, 1920.0);
+  ASSERT_EQ(static_cast<float>(100.0 * x + 960), 1920.0f);
+  std::vector<RadarPoint> pts = {{x, 0, 10, 1, 2, -1}};
+  std::vector<float> out(3 * 64 * 64);
+  RvpResult r;
+  RvpBuilder(config).Build(pts, c, ComputeGeometry(config, 1920, 1080), out.data(), &r);
+  ASSERT_EQ(r.projected.size(), 1u);
+  EXPECT_LT(r.projected[0].u, 1920.0f);
+  EXPECT_GT(r.projected[0].u, 1919.99f);
+}
+
 TEST(Rvp, SmallestRangeWinsAndStandardises) {
   PreprocessConfig config;
   config.input_h = config.input_w = 64;
