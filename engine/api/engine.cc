@@ -72,6 +72,7 @@ class EngineImpl {
   EngineImpl(std::shared_ptr<const Model> model, const EngineOptions& options);
 
   absl::StatusOr<PreparedSample> Prepare(const GroundInput& input) const;
+  absl::StatusOr<tokenizer::Tokens> EncodePrompt(std::string_view prompt) const;
   absl::StatusOr<std::vector<GroundOutput>> Run(std::span<const PreparedSample> samples,
                                                 std::span<const RunOptions> options);
   const ModelInfo& info() const { return state_ != nullptr ? state_->info : empty_info_; }
@@ -167,25 +168,36 @@ PromptCacheStats EngineImpl::cache_stats() const {
   return {c.hits, c.misses, c.entries};
 }
 
+absl::StatusOr<tokenizer::Tokens> EngineImpl::EncodePrompt(std::string_view prompt) const {
+  if (!init_status_.ok()) return init_status_;
+  const internal::ModelState& st = *state_;
+  const size_t n_chars = CodePoints(prompt);
+  if (n_chars > st.options.max_prompt_chars) {
+    return absl::InvalidArgumentError(absl::StrCat("prompt: ", n_chars,
+                                                   " characters, more than the ",
+                                                   st.options.max_prompt_chars, " allowed"));
+  }
+  auto tokens = st.tokenizer->Encode(prompt);
+  if (!tokens.ok()) return tokens.status();
+  // Blank: nothing the network could read. ALBERT's normalisation drops spaces and
+  // combining marks; SentencePiece's own rule then drops C0 controls, DEL, zero-width
+  // spaces and the like, leaving [CLS] [SEP] alone.
+  if (tokens->normalized.empty() || (tokens->ids.size() <= 2 && !tokens->truncated)) {
+    return absl::InvalidArgumentError(
+        "prompt: nothing left to read after normalisation (it holds only spaces, control, "
+        "zero-width or combining characters)");
+  }
+  return tokens;
+}
+
 absl::StatusOr<PreparedSample> EngineImpl::Prepare(const GroundInput& input) const {
   if (!init_status_.ok()) return init_status_;
   const auto t0 = Clock::now();
   const internal::ModelState& st = *state_;
   PreparedSample s;
   // Prompt first: cheap checks before decoding the image.
-  const size_t n_chars = CodePoints(input.prompt);
-  if (n_chars > st.options.max_prompt_chars) {
-    return absl::InvalidArgumentError(absl::StrCat("prompt: ", n_chars,
-                                                   " characters, more than the ",
-                                                   st.options.max_prompt_chars, " allowed"));
-  }
-  auto tokens = st.tokenizer->Encode(input.prompt);
+  auto tokens = EncodePrompt(input.prompt);
   if (!tokens.ok()) return tokens.status();
-  if (tokens->normalized.empty()) {
-    return absl::InvalidArgumentError(
-        "prompt: empty after normalisation (it holds only spaces, control or combining "
-        "characters)");
-  }
   s.token_ids = std::move(tokens->ids);
   s.prompt_truncated = tokens->truncated;
   s.prompt = std::move(tokens->normalized);
@@ -538,6 +550,9 @@ Engine::~Engine() = default;
 
 absl::StatusOr<PreparedSample> Engine::Prepare(const GroundInput& input) const {
   return impl_->Prepare(input);
+}
+absl::Status Engine::CheckPrompt(std::string_view prompt) const {
+  return impl_->EncodePrompt(prompt).status();
 }
 absl::StatusOr<std::vector<GroundOutput>> Engine::Run(std::span<const PreparedSample> samples,
                                                       const RunOptions& options) {

@@ -236,6 +236,9 @@ class Engine {
   // behind the camera or outside the image. FailedPrecondition when the Engine has no
   // usable model.
   absl::StatusOr<PreparedSample> Prepare(const GroundInput& input) const;
+  // Prepare's checks of a prompt alone (length, UTF-8, something left to read), for a
+  // caller that must know before it keeps the prompt (a stream's prompt). Thread-safe.
+  absl::Status CheckPrompt(std::string_view prompt) const;
 
   // Runs samples.size() <= max_batch_size samples as one batch and postprocesses each.
   // Not thread-safe: one caller at a time per Engine. An empty span gives an empty result.

@@ -23,6 +23,9 @@ class InferenceBackend {
   virtual absl::StatusOr<engine::PreparedSample> Prepare(
       const engine::GroundInput& input) const = 0;
 
+  // Thread-safe: Prepare's checks of a prompt alone (engine::Engine::CheckPrompt).
+  virtual absl::Status CheckPrompt(std::string_view prompt) const = 0;
+
   // Runs one batch on engine instance `instance` (0 <= instance < instances()); one
   // caller at a time per instance. One output per sample, in order.
   virtual absl::StatusOr<std::vector<engine::GroundOutput>> Run(

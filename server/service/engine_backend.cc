@@ -25,6 +25,9 @@ class EngineBackend final : public InferenceBackend {
   absl::StatusOr<engine::PreparedSample> Prepare(const engine::GroundInput& input) const override {
     return engines_[0]->Prepare(input);  // const and thread-safe
   }
+  absl::Status CheckPrompt(std::string_view prompt) const override {
+    return engines_[0]->CheckPrompt(prompt);
+  }
 
   absl::StatusOr<std::vector<engine::GroundOutput>> Run(
       int instance, std::span<const engine::PreparedSample> samples,

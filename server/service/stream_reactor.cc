@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/strip.h"
 #include "server/service/inference_service.h"
 #include "server/service/status_conversion.h"
 #include "spdlog/spdlog.h"
@@ -120,6 +121,20 @@ void StreamReactor::EndReadsWithError(absl::Status error) {
   Run(actions);
 }
 
+absl::Status StreamReactor::CheckStreamPrompt(const std::string& prompt,
+                                              const std::string& field) const {
+  if (absl::Status s = CheckPrompt(prompt, field, service_->options().limits); !s.ok()) return s;
+  // The model's own tokenizer too: a prompt it reads nothing of (only control characters,
+  // say) must not become the stream's prompt and fail every frame after it.
+  absl::Status readable = service_->pipeline()->backend().CheckPrompt(prompt);
+  if (!readable.ok()) {
+    return absl::Status(
+        readable.code(),
+        absl::StrCat(field, ": ", absl::StripPrefix(readable.message(), "prompt: ")));
+  }
+  return absl::OkStatus();
+}
+
 void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
   Actions actions;
   absl::StatusOr<engine::RunOptions> run_options = ToRunOptions(config.options());
@@ -128,7 +143,7 @@ void StreamReactor::HandleConfig(const v1::StreamConfig& config) {
   if (status.ok()) status = CheckClientId(config.stream_id(), "config.stream_id");
   // Empty: the frames carry the prompt.
   if (status.ok() && !config.prompt().empty()) {
-    status = CheckPrompt(config.prompt(), "config.prompt", service_->options().limits);
+    status = CheckStreamPrompt(config.prompt(), "config.prompt");
   }
   if (status.ok() && config.drop_policy() != v1::DROP_POLICY_UNSPECIFIED &&
       config.drop_policy() != v1::DROP_POLICY_LATEST_ONLY &&
@@ -187,7 +202,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
       // this frame alone, and the next frames keep the prompt in force.
       absl::Status valid;
       if (!frame->prompt().empty()) {
-        valid = CheckPrompt(frame->prompt(), "frame.prompt", service_->options().limits);
+        valid = CheckStreamPrompt(frame->prompt(), "frame.prompt");
         if (valid.ok()) prompt_ = frame->prompt();
       }
       slot->frame = std::move(frame);

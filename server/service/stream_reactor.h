@@ -78,6 +78,9 @@ class StreamReactor final : public grpc::ServerBidiReactor<grpc::ByteBuffer, grp
 
   // Reads stop and the stream ends with `error` once the frames already read are answered.
   void EndReadsWithError(absl::Status error) ABSL_LOCKS_EXCLUDED(mu_);
+  // CheckPrompt, then the model's tokenizer (InferenceBackend::CheckPrompt), with `field`
+  // in the message.
+  absl::Status CheckStreamPrompt(const std::string& prompt, const std::string& field) const;
   void HandleConfig(const v1::StreamConfig& config);
   void HandleFrame(std::unique_ptr<v1::Frame> frame);
   // LATEST_ONLY: once `slot`'s frame is in the batch queue, the frames before it still

@@ -1,5 +1,6 @@
 #include "server/testing/fake_backend.h"
 
+#include <algorithm>
 #include <string_view>
 #include <thread>
 
@@ -90,7 +91,7 @@ absl::StatusOr<engine::PreparedSample> FakeBackend::Prepare(const engine::Ground
     s.original_width = in.image.width;
     s.original_height = in.image.height;
   }
-  if (in.prompt.empty()) return absl::InvalidArgumentError("prompt: empty");
+  if (absl::Status s = CheckPrompt(in.prompt); !s.ok()) return s;
   SleepMs(options_.prep_ms);
   s.prompt = in.prompt;
   s.token_ids = {2, 100, 3};
@@ -149,6 +150,16 @@ absl::StatusOr<std::vector<engine::GroundOutput>> FakeBackend::Run(
     out[i].postprocess_ms = 0.01;
   }
   return out;
+}
+
+absl::Status FakeBackend::CheckPrompt(std::string_view prompt) const {
+  if (prompt.empty()) return absl::InvalidArgumentError("prompt: empty");
+  const bool readable = std::any_of(prompt.begin(), prompt.end(), [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return u >= 0x20 && u != 0x7f;
+  });
+  if (!readable) return absl::InvalidArgumentError("prompt: nothing left to read (fake backend)");
+  return absl::OkStatus();
 }
 
 engine::PromptCacheStats FakeBackend::prompt_cache_stats() const {

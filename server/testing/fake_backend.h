@@ -47,6 +47,9 @@ class FakeBackend final : public InferenceBackend {
   explicit FakeBackend(const FakeBackendOptions& options);
 
   absl::StatusOr<engine::PreparedSample> Prepare(const engine::GroundInput& input) const override;
+  // Empty, or only C0 controls and DEL (what the engine's tokenizer leaves nothing of):
+  // InvalidArgument, as the engine's.
+  absl::Status CheckPrompt(std::string_view prompt) const override;
   absl::StatusOr<std::vector<engine::GroundOutput>> Run(
       int instance, std::span<const engine::PreparedSample> samples,
       std::span<const engine::RunOptions> options) override;

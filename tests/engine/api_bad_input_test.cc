@@ -583,8 +583,16 @@ TEST_F(ApiBadInput, Prompts) {
   in.prompt = " \t\n ";
   EXPECT_EQ(PrepareCode(in), kInvalid);
   in.prompt = "\u3000\u3000";  // ideographic spaces: nothing left once normalised
-  EXPECT_NE(engine_->Prepare(in).status().message().find("empty after normalisation"),
+  EXPECT_NE(engine_->Prepare(in).status().message().find("nothing left to read"),
             std::string::npos);
+  // Kept by ALBERT's normalisation, dropped by SentencePiece's: the network would have
+  // read [CLS] [SEP] alone and answered as if prompted.
+  for (const char* unreadable : {"\x01\x02", "\x7f\x1b", "\u200b\ufeff"}) {
+    in.prompt = unreadable;
+    EXPECT_EQ(PrepareCode(in), kInvalid) << in.prompt;
+    EXPECT_EQ(engine_->CheckPrompt(in.prompt).code(), absl::StatusCode::kInvalidArgument);
+  }
+  EXPECT_TRUE(engine_->CheckPrompt("the \x01 boat").ok());
   in.prompt = std::string(10000, 'x');
   EXPECT_EQ(PrepareCode(in), kInvalid);  // over max_prompt_chars (4096)
   in.prompt = "bad \xff utf-8";
@@ -790,8 +798,11 @@ TEST_F(ApiBadInput, SampleWithOtherIdsThanItsPromptDoesNotPoisonTheCache) {
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok());
   // The prompt checks read the prompt, which the uncached sample lacks: network scores.
-  const RunOptions network{.score_threshold = 0.001f, .radar_check = false,
-                           .position_check = false, .color_check = false, .count_check = false};
+  const RunOptions network{.score_threshold = 0.001f,
+                           .radar_check = false,
+                           .position_check = false,
+                           .color_check = false,
+                           .count_check = false};
   PreparedSample uncached = *s;  // no prompt: encoded from its ids, the cache untouched
   uncached.prompt.clear();
   auto expected = engine_->Run({&uncached, 1}, network);

@@ -819,17 +819,24 @@ TEST(ServerE2E, StreamFrameWithAnInvalidPromptKeepsTheStreamsPrompt) {
   blank.set_prompt(" \t\xe3\x80\x80\x0b ");  // U+3000 and a vertical tab are blank too
   v1::Frame long_prompt = RawFrame(2);
   long_prompt.set_prompt("the red boat approaching us");
+  // Left by the normalisation, but nothing the model's tokenizer reads (the backend's
+  // check): it became the stream's prompt and failed every frame after it.
+  v1::Frame unreadable = RawFrame(3);
+  unreadable.set_prompt("\x01\x7f");
   ASSERT_TRUE(c.Send(blank));
   ASSERT_TRUE(c.Send(long_prompt));
-  ASSERT_TRUE(c.Send(RawFrame(3)));  // no prompt: the stream's
+  ASSERT_TRUE(c.Send(unreadable));
+  ASSERT_TRUE(c.Send(RawFrame(4)));  // no prompt: the stream's
   auto answers = c.CloseAndReadAll();
   ASSERT_TRUE(c.status().ok()) << c.status().error_message();
-  ASSERT_EQ(answers.size(), 3u);
+  ASSERT_EQ(answers.size(), 4u);
   EXPECT_EQ(answers[0].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
   EXPECT_THAT(answers[0].status_message(), HasSubstr("frame.prompt: must contain some text"));
   EXPECT_EQ(answers[1].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
   EXPECT_THAT(answers[1].status_message(), HasSubstr("frame.prompt: 27 characters exceeds"));
-  EXPECT_EQ(answers[2].status_code(), 0) << answers[2].status_message();
+  EXPECT_EQ(answers[2].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[2].status_message(), HasSubstr("frame.prompt: nothing left to read"));
+  EXPECT_EQ(answers[3].status_code(), 0) << answers[3].status_message();
 }
 
 // Without a prompt in the config or the frame, the frame's answer names where to put one.
