@@ -251,10 +251,12 @@ Json ObjectToJson(const SceneObject& o) {
 }  // namespace
 
 bool IsValidId(std::string_view id) {
-  if (id.empty()) return false;
+  // Dots: WaterScenes names frames by their timestamp ("1664246698.44130"). Not first, so
+  // no id is "." or ".." or a hidden file, and none leaves its folder.
+  if (id.empty() || id.front() == '.') return false;
   for (char c : id) {
     const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-';
+                    c == '_' || c == '-' || c == '.';
     if (!ok) return false;
   }
   return true;

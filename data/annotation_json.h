@@ -7,8 +7,8 @@
 // max_distance_m, min_distance_m, min_speed_mps, then superlative and count.
 //
 // Reading accepts masks with `counts` as a compressed string or as a list of run lengths,
-// and checks: required fields and their types, enum names, ids ([A-Za-z0-9_-]+), box arity,
-// RLE sums (Validate), that every mask's size equals image_size and that `mask` is the
+// and checks: required fields and their types, enum names, ids ([A-Za-z0-9_.-]+, no leading dot),
+// box arity, RLE sums (Validate), that every mask's size equals image_size and that `mask` is the
 // union of the target masks (EmptyMask(h, w) when there are no targets). Errors are
 // InvalidArgument naming the field path, e.g. "targets[1].mask.counts: ...".
 //
@@ -25,7 +25,8 @@
 
 namespace potamoi::data {
 
-// True when `id` is a valid sample or frame id: non-empty, only [A-Za-z0-9_-].
+// True when `id` is a valid sample or frame id: non-empty, only [A-Za-z0-9_.-], not
+// starting with '.' (WaterScenes frames are timestamps, "1664246698.44130").
 bool IsValidId(std::string_view id);
 
 // Checks the invariants listed above on an in-memory annotation; InvalidArgument naming the

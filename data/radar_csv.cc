@@ -135,11 +135,15 @@ absl::StatusOr<std::vector<RadarPoint>> ParseRadarCsv(std::string_view text,
       have_header = true;
       num_fields = fields.size();
       for (size_t c = 0; c < kColumns.size(); ++c) {
-        for (size_t f = 0; f < fields.size(); ++f) {
-          if (fields[f] == kColumns[c].name ||
-              (!kColumns[c].alias.empty() && fields[f] == kColumns[c].alias)) {
-            index[c] = static_cast<int>(f);
-            break;
+        // The name first, the alias only without it ("power" over "rcs" when a file has
+        // both, as the reference reads it).
+        for (std::string_view wanted : {kColumns[c].name, kColumns[c].alias}) {
+          if (wanted.empty() || index[c] >= 0) continue;
+          for (size_t f = 0; f < fields.size(); ++f) {
+            if (fields[f] == wanted) {
+              index[c] = static_cast<int>(f);
+              break;
+            }
           }
         }
         if (index[c] < 0 && kColumns[c].required) {

@@ -151,6 +151,13 @@ TEST(AnnotationJson, IdsAreRestricted) {
   EXPECT_FALSE(IsValidId(""));
   EXPECT_FALSE(IsValidId("../x"));
   EXPECT_FALSE(IsValidId("a b"));
+  // WaterScenes frames are named by their timestamps; a dot may not lead.
+  EXPECT_TRUE(IsValidId("1664246698.44130"));
+  EXPECT_TRUE(IsValidId("1664246698.44130_0"));
+  EXPECT_FALSE(IsValidId("."));
+  EXPECT_FALSE(IsValidId(".."));
+  EXPECT_FALSE(IsValidId(".hidden"));
+  EXPECT_FALSE(IsValidId("a/.."));
 }
 
 }  // namespace

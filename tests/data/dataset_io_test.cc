@@ -127,6 +127,33 @@ TEST(DatasetIo, WriteThenReadRoundTrips) {
   EXPECT_EQ(bytes->substr(0, 2), "\xff\xd8");  // JPEG SOI
 }
 
+// WaterScenes names its frames by their timestamps: such ids are written and read back
+// with every file of the frame (the reader refused them).
+TEST(DatasetIo, TimestampFrameIdsRoundTrip) {
+  const testing::TempDir tmp;
+  const std::string frame = "1664246698.44130";
+  {
+    absl::StatusOr<DatasetWriter> w = DatasetWriter::Create(tmp.path(), TestInfo());
+    ASSERT_TRUE(w.ok()) << w.status();
+    ASSERT_TRUE(w->WriteFrame(frame, TestImage(), 90, TestRadar(), TestCalib()).ok());
+    Annotation a = testing::MakeAnnotation(frame + "_0", frame);
+    a.split = Split::kTrain;
+    ASSERT_TRUE(w->WriteSample(a).ok());
+    ASSERT_TRUE(w->Finish().ok());
+  }
+  absl::StatusOr<DatasetReader> r = DatasetReader::Open(tmp.path());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_THAT(r->ids(Split::kTrain), ElementsAre(frame + "_0"));
+  absl::StatusOr<Annotation> a = r->ReadAnnotation(frame + "_0");
+  ASSERT_TRUE(a.ok()) << a.status();
+  EXPECT_EQ(a->frame, frame);
+  absl::StatusOr<std::vector<RadarPoint>> radar = r->ReadRadar(frame);
+  ASSERT_TRUE(radar.ok()) << radar.status();
+  EXPECT_EQ(*radar, TestRadar());
+  EXPECT_TRUE(r->ReadCalibration(frame).ok());
+  EXPECT_TRUE(r->ReadImage(frame).ok());
+}
+
 TEST(DatasetIo, ReadSampleLoadsRequestedParts) {
   const testing::TempDir tmp;
   WriteSmallDataset(tmp.path());

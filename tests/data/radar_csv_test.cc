@@ -95,6 +95,20 @@ TEST(RadarCsv, ReadsColumnsByNameWithRcsAliasAndDefaults) {
   EXPECT_EQ(p.instance, -1);
 }
 
+// A file with both: "power" is read, whichever comes first (as the reference reads it).
+TEST(RadarCsv, PowerWinsOverRcsInEitherOrder) {
+  for (const char* header : {"range,doppler,azimuth,elevation,rcs,x,y,z,power\n",
+                             "range,doppler,azimuth,elevation,power,x,y,z,rcs\n"}) {
+    const bool rcs_first =
+        std::string_view(header).find("rcs") < std::string_view(header).find("power");
+    const std::string row = rcs_first ? "4,0,0,0,5,1,2,3,30\n" : "4,0,0,0,30,1,2,3,5\n";
+    absl::StatusOr<std::vector<RadarPoint>> r = ParseRadarCsv(header + row, "both.csv");
+    ASSERT_TRUE(r.ok()) << r.status();
+    ASSERT_EQ(r->size(), 1u);
+    EXPECT_EQ((*r)[0].power, 30) << header;
+  }
+}
+
 TEST(RadarCsv, SkipsAUtf8ByteOrderMark) {
   absl::StatusOr<std::vector<RadarPoint>> r = ParseRadarCsv(
       "\xEF\xBB\xBFrange,doppler,azimuth,elevation,power,x,y,z\n4,0,0,0,1,1,2,3\n", "excel.csv");

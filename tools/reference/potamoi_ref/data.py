@@ -179,16 +179,41 @@ def gt_boxes(ann):
     return np.asarray(b, dtype=np.float64).reshape(-1, 4)
 
 
+# The columns read, as data/radar_csv.cc reads them: the required ones, and the optional
+# ones with their defaults when absent. Others (a text column, say) are not read.
+_RADAR_REQUIRED = ("range", "doppler", "azimuth", "elevation", "power", "x", "y", "z")
+_RADAR_OPTIONAL = {"timestamp": 0.0, "comp_height": 0.0, "comp_velocity": 0.0, "u": -1.0,
+                   "v": -1.0, "label": -1.0, "instance": -1.0}
+
+
 def read_radar_csv(path):
-    """Radar CSV -> dict column name -> float64 array (columns looked up by name)."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-        rows = [ln.strip().split(",") for ln in f if ln.strip()]
-    header = [h.strip() for h in header]
-    arr = np.asarray(rows, dtype=np.float64).reshape(-1, len(header))
-    cols = {h: arr[:, i] for i, h in enumerate(header)}
-    if "power" not in cols and "rcs" in cols:
-        cols["power"] = cols["rcs"]
+    """Radar CSV -> dict column name -> float64 array, columns looked up by name as the C++
+    reader does: a UTF-8 byte-order mark skipped, "rcs" read as "power" only without one,
+    other columns ignored, absent optional ones filled with their defaults."""
+    with open(path, encoding="utf-8-sig") as f:
+        lines = [ln.strip() for ln in f if ln.strip()]
+    if not lines:
+        raise DatasetError(f"{path}: no header")
+    header = [h.strip() for h in lines[0].split(",")]
+    rows = [[v.strip() for v in ln.split(",")] for ln in lines[1:]]
+    for i, r in enumerate(rows):
+        if len(r) != len(header):
+            raise DatasetError(f"{path}: row {i + 1} has {len(r)} fields, the header {len(header)}")
+    index = {h: i for i, h in reversed(list(enumerate(header)))}  # the first of a name
+    if "power" not in index and "rcs" in index:
+        index["power"] = index["rcs"]
+    miss = [k for k in _RADAR_REQUIRED if k not in index]
+    if miss:
+        raise DatasetError(f"{path}: header lacks column(s) {miss}")
+    cols = {}
+    for name in _RADAR_REQUIRED + tuple(_RADAR_OPTIONAL):
+        if name in index:
+            try:
+                cols[name] = np.asarray([float(r[index[name]]) for r in rows], np.float64)
+            except ValueError as e:
+                raise DatasetError(f"{path}: column '{name}': {e}")
+        else:
+            cols[name] = np.full(len(rows), _RADAR_OPTIONAL[name], np.float64)
     return cols
 
 

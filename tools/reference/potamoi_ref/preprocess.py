@@ -120,10 +120,29 @@ def build_rvp(points, t_camera_radar, projection, orig_hw, cfg):
     return out
 
 
+def _is_number(token):
+    try:
+        float(token)
+        return True
+    except ValueError:
+        return False
+
+
 def parse_calib(text):
-    """WaterScenes calib file: line 0 = name + 16 floats (t_camera_radar, row-major),
-    line 1 = name + 12 floats (3x4 projection). Returns (4x4, 3x4) float64 arrays."""
-    lines = [ln.split() for ln in text.strip().splitlines() if ln.strip()]
-    t = np.array([float(x) for x in lines[0][1:17]]).reshape(4, 4)
-    pm = np.array([float(x) for x in lines[1][1:13]]).reshape(3, 4)
-    return t, pm
+    """WaterScenes calib file, as data/calibration.cc reads it: exactly two non-blank lines,
+    each an optional name token (one that is not a number) and then exactly 16 floats
+    (t_camera_radar, row-major) and 12 (the 3x4 projection). Returns (4x4, 3x4) float64
+    arrays; ValueError saying what is wrong otherwise."""
+    lines = [ln.split() for ln in text.splitlines() if ln.strip()]
+    if len(lines) != 2:
+        raise ValueError(f"calibration: expected 2 lines (t_camera_radar, camera_projection), "
+                         f"got {len(lines)}")
+    out = []
+    for tokens, n, what in ((lines[0], 16, "t_camera_radar (4x4)"),
+                            (lines[1], 12, "camera_projection (3x4)")):
+        if tokens and not _is_number(tokens[0]):
+            tokens = tokens[1:]
+        if len(tokens) != n:
+            raise ValueError(f"calibration: {what}: expected {n} numbers, got {len(tokens)}")
+        out.append(np.array([float(x) for x in tokens], np.float64))
+    return out[0].reshape(4, 4), out[1].reshape(3, 4)

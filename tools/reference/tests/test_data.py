@@ -156,6 +156,31 @@ class TinyDatasetTest(unittest.TestCase):
             D.read_dataset_info(bad.name)
         bad.cleanup()
 
+    def test_radar_csv_like_the_cpp_reader(self):
+        # The cases of tests/data/radar_csv_test.cc: columns by name, a text column and a
+        # byte-order mark passed over, "power" over "rcs", optional columns defaulted.
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "r.csv")
+            cases = [
+                ("z,x,y,rcs,extra,elevation,azimuth,doppler,range\r\n 10 , 1,2,3.5,hello,0,0,-1,10.2\r\n\n",
+                 {"z": 10, "x": 1, "power": 3.5, "range": 10.2, "comp_velocity": 0, "u": -1, "label": -1}),
+                ("\ufeffrange,doppler,azimuth,elevation,power,x,y,z\n4,0,0,0,1,1,2,3\n",
+                 {"range": 4, "x": 1}),
+                ("range,doppler,azimuth,elevation,rcs,x,y,z,power\n4,0,0,0,5,1,2,3,30\n", {"power": 30}),
+            ]
+            for text, want in cases:
+                with open(p, "w", encoding="utf-8") as f:
+                    f.write(text)
+                cols = D.read_radar_csv(p)
+                for k, v in want.items():
+                    self.assertAlmostEqual(float(cols[k][0]), v, places=5, msg=(text, k))
+            # The CSV's range, not |xyz| = 3.74 (a byte-order mark on 'range' swapped them).
+            self.assertAlmostEqual(float(D.radar_points(cols)[0, 5]), 4.0)
+            with open(p, "w") as f:
+                f.write("range,doppler,azimuth,elevation,power,x,y\n1,0,0,0,1,1,2\n")
+            with self.assertRaisesRegex(D.DatasetError, "lacks column"):
+                D.read_radar_csv(p)
+
     def test_item(self):
         ds = D.WaterVGDataset(self.root, "train", self.cfg, self.tok)
         self.assertEqual(len(ds), 4)

@@ -79,6 +79,16 @@ class PreprocessTest(unittest.TestCase):
                            "\nP: " + " ".join(str(float(i)) for i in range(12)) + "\n")
         self.assertEqual(t[1, 2], 6.0)
         self.assertEqual(p[2, 3], 11.0)
+        # As data/calibration.cc: the name token is optional, the counts exact, 2 lines.
+        numbers = lambda n: " ".join(str(float(i)) for i in range(n))
+        t2, p2 = parse_calib(numbers(16) + "\n" + numbers(12) + "\n")
+        np.testing.assert_array_equal(t2, t)
+        np.testing.assert_array_equal(p2, p)
+        for bad, why in ((numbers(20) + "\n" + numbers(12), "expected 16 numbers, got 20"),
+                         (numbers(16) + "\n" + numbers(12) + "\n" + numbers(3), "got 3"),
+                         (numbers(16), "expected 2 lines")):
+            with self.assertRaisesRegex(ValueError, why):
+                parse_calib(bad)
 
 
 def rec_with_box(reg_max=16, hw=(128, 128)):
