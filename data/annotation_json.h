@@ -28,6 +28,8 @@ namespace potamoi::data {
 // True when `id` is a valid sample or frame id: non-empty, only [A-Za-z0-9_.-], not
 // starting with '.' (WaterScenes frames are timestamps, "1664246698.44130").
 bool IsValidId(std::string_view id);
+// IsValidId's rule, for messages.
+inline constexpr char kIdRule[] = "[A-Za-z0-9_.-]+, not starting with '.'";
 
 // Checks the invariants listed above on an in-memory annotation; InvalidArgument naming the
 // field otherwise. AnnotationFromJson and DatasetWriter::WriteSample call it.

@@ -16,7 +16,7 @@ namespace {
 
 absl::Status CheckId(std::string_view what, std::string_view id) {
   if (!IsValidId(id)) {
-    return absl::InvalidArgumentError(internal::Cat(what, " id '", id, "' is not [A-Za-z0-9_.-]+ (not starting with '.')"));
+    return absl::InvalidArgumentError(internal::Cat(what, " id '", id, "' is not ", kIdRule));
   }
   return absl::OkStatus();
 }
@@ -33,7 +33,7 @@ absl::StatusOr<std::vector<std::string>> ReadSplit(const std::filesystem::path& 
     if (line.empty()) continue;
     if (!IsValidId(line)) {
       return absl::InvalidArgumentError(
-          internal::Cat(path.string(), ":", line_no, ": id '", line, "' is not [A-Za-z0-9_.-]+ (not starting with '.')"));
+          internal::Cat(path.string(), ":", line_no, ": id '", line, "' is not ", kIdRule));
     }
     ids.emplace_back(line);
   }

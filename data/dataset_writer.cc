@@ -18,8 +18,7 @@ namespace {
 
 absl::Status CheckFrameId(std::string_view frame_id) {
   if (!IsValidId(frame_id)) {
-    return absl::InvalidArgumentError(
-        internal::Cat("frame id '", frame_id, "' is not [A-Za-z0-9_.-]+ (not starting with '.')"));
+    return absl::InvalidArgumentError(internal::Cat("frame id '", frame_id, "' is not ", kIdRule));
   }
   return absl::OkStatus();
 }

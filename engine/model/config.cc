@@ -233,9 +233,8 @@ absl::Status ParsePan(ObjectReader& r, PanConfig* c) {
 // and a bad one must be refused at load rather than stall or exhaust memory per request.
 constexpr int kMaxInputSide = 4096;
 constexpr int kMaxTextLayers = 64;
-constexpr int kMaxPooledSide = 64;
-constexpr int kMaxRegMax = 64;  // DFL bins per box side (16 in YOLOv8 and here)  // MHSCA's agent
-                                // grid and SPPM's bins (7 and 1-4 here)
+constexpr int kMaxPooledSide = 64;  // MHSCA's agent grid and SPPM's bins (7 and 1-4 here)
+constexpr int kMaxRegMax = 64;      // DFL bins per box side (16 in YOLOv8 and here)
 
 absl::Status CheckConsistency(const ModelConfig& c) {
   const auto& ie = c.image;
