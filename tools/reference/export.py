@@ -6,7 +6,8 @@
       [--mask-threshold T] [--nms-iou T]
 
 --checkpoint also takes an exported .safetensors file: its weights and tokenizer are written
-again with the config changes asked for (e.g. a recalibrated --nms-iou), tensors unchanged.
+again with the config changes asked for (e.g. a recalibrated --nms-iou), tensors unchanged
+(an F16 file stays F16 without --fp16).
 
 --random-init: randomly initialised model with randomised BN statistics and layer scales
 (non-degenerate; for daemon tests). Without --tokenizer a small SentencePiece model is trained
@@ -26,6 +27,7 @@ from potamoi_ref.config import (COLOR_CHECK_DEFAULTS, COUNT_CHECK_DEFAULTS,  # n
                                 POSITION_CHECK_DEFAULTS, RADAR_CHECK_DEFAULTS, load_config,
                                 validate_config)
 from potamoi_ref.model import Potamoi, randomize_for_testing_  # noqa: E402
+from potamoi_ref.safetensors_io import stored_dtypes  # noqa: E402
 from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes  # noqa: E402
 
 
@@ -83,9 +85,11 @@ def main(argv=None):
                          f"{', '.join(known)})")
     torch.set_num_threads(max(1, min(2, torch.get_num_threads())))
 
+    fp16 = a.fp16
     if a.checkpoint and a.checkpoint.endswith(".safetensors"):
         model, meta, tok_bytes = load_inference(a.checkpoint)
         ck = {"tokenizer": tok_bytes}
+        fp16 = fp16 or "F16" in stored_dtypes(a.checkpoint)  # written back as it was stored
         version = a.version or str(meta.get("version", os.path.basename(a.checkpoint)))
     elif a.checkpoint:
         model, ck = load_checkpoint(a.checkpoint)
@@ -120,7 +124,7 @@ def main(argv=None):
     n_vocab = Tokenizer(tok).vocab_size
     if n_vocab > cfg["text_encoder"]["vocab_size"]:
         ap.error(f"tokenizer has {n_vocab} pieces but the config's vocab_size is {cfg['text_encoder']['vocab_size']}")
-    export_inference(model, a.out, tok, version, fp16=a.fp16)
+    export_inference(model, a.out, tok, version, fp16=fp16)
     print(f"wrote {a.out} ({os.path.getsize(a.out)} bytes, config {cfg['name']}, version {version})")
 
 

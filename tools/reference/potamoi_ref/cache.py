@@ -18,8 +18,9 @@ is rebuilt densely from its exact float32 nonzero pixels, boxes/geometry are rec
 tokens come from the live tokenizer). `check_cache` compares the two bit for bit.
 
 Build (parallel over a slice of the samples, then merge):
-  python3 -m potamoi_ref.cache build --data DIR --cache DIR/cache_128x256 --size 128 256
-  python3 -m potamoi_ref.cache check --data DIR --cache DIR/cache_128x256 --n 20
+  cd tools/reference
+  /usr/bin/python3 -m potamoi_ref.cache build --data DIR --cache DIR/cache_128x256 --size 128 256
+  /usr/bin/python3 -m potamoi_ref.cache check --data DIR --cache DIR/cache_128x256 --n 20
 Training with it: tools/reference/train_cached.py (train.py's CLI plus --cache DIR).
 """
 
@@ -205,7 +206,10 @@ def install(cache_dir, log=print):
     orig = D.WaterVGDataset
 
     def factory(root, split, cfg, tokenizer, ids=None):
-        if cache.usable_for(cfg) and os.path.abspath(root) == cache.index["root"]:
+        # The same folder is not enough: a set regenerated there (another seed) keeps the
+        # ids, and the cache would feed the old scenes against the new annotations.
+        if (cache.usable_for(cfg) and os.path.abspath(root) == cache.index["root"]
+                and cache.index.get("dataset") == D.read_dataset_info(root)):
             return CachedWaterVGDataset(root, split, cfg, tokenizer, ids=ids, cache=cache)
         log(f"cache {cache_dir} does not match this config/dataset; reading the dataset files")
         return orig(root, split, cfg, tokenizer, ids=ids)

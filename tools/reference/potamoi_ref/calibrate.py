@@ -132,10 +132,11 @@ NMS_GRID = tuple(round(0.05 * k, 2) for k in range(6, 19))  # 0.30 .. 0.90
 
 def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
     """-> [(the sample's candidate boxes [N, 4] in input pixels in descending score order (NMS
-    runs there), the same boxes in original pixels, scores [N], ground-truth boxes)] per
-    sample: everything NMS needs at any threshold, from one pass of the model."""
+    runs there), the same N boxes in original pixels (clipped, none dropped), scores [N],
+    ground-truth boxes)] per sample: everything NMS needs at any threshold, from one pass
+    of the model."""
     from . import data as D
-    from .decode import candidate_boxes, to_original
+    from .decode import candidate_boxes, to_original_clipped
     reg_max = model.cfg["rec_head"]["reg_max"]
     out_list, n = [], len(dataset)
     model.eval()
@@ -149,9 +150,12 @@ def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
                                                 score_thr)
                 order = torch.sort(scores, descending=True, stable=True).indices
                 boxes, scores = boxes[order], scores[order]
-                orig_boxes, orig_scores = to_original(boxes, scores, it["geometry"])
+                # Aligned with `boxes`: the boxes without a pixel of the frame are dropped
+                # after NMS (kept_boxes), as decode_boxes does; dropping them here shifted
+                # NMS's indices onto the wrong boxes.
+                orig_boxes = to_original_clipped(boxes, it["geometry"])
                 gt = D.gt_boxes(D.read_annotation(dataset.root, it["id"]))
-                out_list.append((boxes, orig_boxes, orig_scores, gt))
+                out_list.append((boxes, orig_boxes, scores.numpy().astype(np.float32), gt))
             if log and (start // batch_size) % 20 == 0:
                 log(f"calibrate: {min(start + batch_size, n)}/{n}")
     return out_list
@@ -160,9 +164,11 @@ def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
 def kept_boxes(input_boxes, boxes, scores, iou_thr, max_det, nested):
     """The boxes and scores greedy NMS keeps at iou_thr, then the nested-box suppression
     (decode.suppress_nested's values, or None), as decode_boxes answers."""
-    from .decode import greedy_keep, suppress_nested
+    from .decode import greedy_keep, has_area, suppress_nested
     keep = greedy_keep(input_boxes, iou_thr, max_det)
     boxes, scores = boxes[keep], scores[keep]
+    inside = has_area(boxes)
+    boxes, scores = boxes[inside], scores[inside]
     if nested is not None:
         boxes, scores = suppress_nested(boxes, scores, 0.0, **nested)
     return boxes, scores

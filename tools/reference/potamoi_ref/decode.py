@@ -122,18 +122,29 @@ def suppress_nested(boxes, scores, score_thr, factor, cover, area_ratio, score_r
     return boxes[keep], out[keep]
 
 
-def to_original(boxes, scores, geometry):
-    """Boxes [K, 4] in input pixels -> float32 numpy (boxes in original pixels, clipped,
-    those left without area dropped; scores)."""
-    boxes, scores = boxes.double().numpy(), scores.numpy()
+def to_original_clipped(boxes, geometry):
+    """Boxes [K, 4] in input pixels -> float32 numpy [K, 4] in original pixels, clipped to
+    the frame (none dropped: one per input box)."""
+    boxes = boxes.double().numpy()
     x1, y1 = geometry.to_orig(boxes[:, 0], boxes[:, 1])
     x2, y2 = geometry.to_orig(boxes[:, 2], boxes[:, 3])
     out = np.stack([np.clip(x1, 0, geometry.w0), np.clip(y1, 0, geometry.h0),
                     np.clip(x2, 0, geometry.w0), np.clip(y2, 0, geometry.h0)], 1)
-    out = out.astype(np.float32).reshape(-1, 4)
-    # No pixel of the frame (a box in the letterbox's bar, a degenerate one): no answer.
-    inside = (out[:, 2] > out[:, 0]) & (out[:, 3] > out[:, 1])
-    return out[inside], scores.astype(np.float32)[inside]
+    return out.astype(np.float32).reshape(-1, 4)
+
+
+def has_area(boxes):
+    """Rows of float32 boxes [K, 4] with a pixel of the frame (not a box in the letterbox's
+    bar, not a degenerate one)."""
+    return (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+
+
+def to_original(boxes, scores, geometry):
+    """Boxes [K, 4] in input pixels -> float32 numpy (boxes in original pixels, clipped,
+    those left without area dropped: no answer; scores)."""
+    out = to_original_clipped(boxes, geometry)
+    inside = has_area(out)
+    return out[inside], scores.numpy().astype(np.float32)[inside]
 
 
 def decode_mask(seg, geometry, threshold=0.5):

@@ -117,6 +117,14 @@ def build_parser():
 def run(args, log=print):
     torch.set_num_threads(max(1, args.threads))
     if args.predictions:
+        # A file's boxes were decoded when it was written: these would change nothing.
+        ignored = [flag for flag, given in (("--conf", args.conf != EVAL_SCORE_THR),
+                                            ("--iou", args.iou is not None),
+                                            ("--max-det", args.max_det != EVAL_MAX_DET),
+                                            ("--batch", args.batch != 8)) if given]
+        if ignored:
+            raise ValueError(f"{', '.join(ignored)} decode a model's outputs and do nothing with "
+                             "--predictions (its boxes are already decoded)")
         ids = D.read_split(args.data, args.split)
         res, warns = M.score_predictions(args.predictions, args.data, args.split, strict=args.strict,
                                          ids=ids[:args.limit] if args.limit else ids)

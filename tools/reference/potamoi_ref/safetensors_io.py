@@ -108,3 +108,20 @@ def _checked_entry(path, name, info, body_len):
         raise SafetensorsError(f"{where}: bad data_offsets {offsets} for shape {shape} "
                                f"({body_len} bytes of data)")
     return b, e, shape, npdt
+
+
+def stored_dtypes(path):
+    """The set of dtypes ("F32", "F16", ...) of a file's tensors, from its header alone."""
+    with open(path, "rb") as f:
+        head = f.read(8)
+        if len(head) < 8:
+            raise SafetensorsError(f"{path}: file too short")
+        (n,) = struct.unpack("<Q", head)
+        try:
+            header = json.loads(f.read(n).decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise SafetensorsError(f"{path}: bad header JSON: {e}")
+    if not isinstance(header, dict):
+        raise SafetensorsError(f"{path}: header is not a JSON object")
+    return {v["dtype"] for k, v in header.items() if k != "__metadata__" and isinstance(v, dict)
+            and "dtype" in v}

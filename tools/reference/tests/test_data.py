@@ -181,6 +181,34 @@ class TinyDatasetTest(unittest.TestCase):
             with self.assertRaisesRegex(D.DatasetError, "lacks column"):
                 D.read_radar_csv(p)
 
+    def test_cache_is_used_only_for_its_own_dataset(self):
+        # A set regenerated into the same folder (another seed) keeps its ids: the cache
+        # must not feed the old scenes against the new annotations.
+        from potamoi_ref import cache as C
+        cfg = dict(self.cfg, rvp_norm={"mode": "none", "mean": [0, 0, 0], "std": [1, 1, 1]})
+        with tempfile.TemporaryDirectory() as d:
+            cdir = os.path.join(d, "cache")
+            C.build_part(self.root, cdir, (64, 64), cfg["resize"], 0, 1, log=lambda *_: None)
+            C.merge(self.root, cdir, (64, 64), cfg["resize"], 1)
+            orig = D.WaterVGDataset
+            info_path = os.path.join(self.root, "dataset.json")
+            with open(info_path) as f:
+                info_text = f.read()
+            try:
+                C.install(cdir, log=lambda *_: None)
+                ds = D.WaterVGDataset(self.root, "train", cfg, self.tok)
+                self.assertIsInstance(ds, C.CachedWaterVGDataset)
+                info = json.loads(info_text)
+                info["seed"] = info.get("seed", 0) + 1
+                with open(info_path, "w") as f:
+                    json.dump(info, f)
+                ds = D.WaterVGDataset(self.root, "train", cfg, self.tok)
+                self.assertNotIsInstance(ds, C.CachedWaterVGDataset)
+            finally:
+                D.WaterVGDataset = orig
+                with open(info_path, "w") as f:
+                    f.write(info_text)
+
     def test_item(self):
         ds = D.WaterVGDataset(self.root, "train", self.cfg, self.tok)
         self.assertEqual(len(ds), 4)

@@ -10,7 +10,8 @@ import export as export_cli
 from potamoi_ref.checkpoint import (export_inference, load_checkpoint, load_inference, save_checkpoint)
 from potamoi_ref.config import load_config
 from potamoi_ref.reparam import reparameterize
-from potamoi_ref.safetensors_io import SafetensorsError, load_safetensors, save_safetensors
+from potamoi_ref.safetensors_io import (SafetensorsError, load_safetensors, save_safetensors,
+                                         stored_dtypes)
 from potamoi_ref.tokenizer import Tokenizer, default_tokenizer_bytes
 from tests.util import inputs_for, max_rel_err, random_model
 
@@ -210,6 +211,15 @@ class ExportTest(unittest.TestCase):
             _, meta2, tok2 = load_inference(out2)
             self.assertEqual(meta2["version"], "random-seed0")
             self.assertEqual(Tokenizer(tok2).sp.id_to_piece(2), "[CLS]")
+            # Re-exported with a new threshold, an F16 file keeps its F16 tensors (it came
+            # back F32, twice the size), and the same values.
+            out3 = os.path.join(d, "rand-nms.safetensors")
+            export_cli.main(["--checkpoint", out2, "--out", out3, "--nms-iou", "0.5"])
+            self.assertEqual(stored_dtypes(out3), {"F16", "U8"})
+            a_t, _ = load_safetensors(out2)
+            b_t, _ = load_safetensors(out3)
+            for k, v in a_t.items():
+                self.assertTrue(torch.equal(b_t[k], v), k)
         with torch.no_grad():
             o = m3(*self.x)
         self.assertTrue(torch.equal(o["seg"], self.ref["seg"]))

@@ -200,5 +200,18 @@ class ScorePredictionsTest(unittest.TestCase):
                 M.score_predictions(path, root, "val")
 
 
+class EvaluateCliTest(unittest.TestCase):
+    def test_decode_flags_with_predictions_are_refused(self):
+        # They were parsed and silently ignored: a --conf sweep over a file printed the
+        # same figures every time.
+        from potamoi_ref import evaluate as E
+        base = ["--predictions", "p.jsonl", "--data", "nowhere"]
+        for extra in (["--conf", "0.25"], ["--iou", "0.5"], ["--max-det", "10"], ["--batch", "2"]):
+            args = E.build_parser().parse_args(base + extra)
+            with self.assertRaisesRegex(ValueError, extra[0]):
+                E.run(args)
+            self.assertEqual(E.main(base + extra), 1)
+
+
 if __name__ == "__main__":
     unittest.main()

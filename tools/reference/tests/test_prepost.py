@@ -220,6 +220,18 @@ class CalibrateTest(unittest.TestCase):
                 self.assertLess(ap50, 0.9, msg=thr)
         self.assertEqual(t, 0.3)  # the first of the tied best
 
+    def test_kept_boxes_drop_boxes_without_a_pixel_after_nms(self):
+        # As decode_boxes: NMS over every candidate, then the boxes without a pixel of the
+        # frame (here the first, in a letterbox bar) go. They used to be dropped before, so
+        # NMS's indices picked the duplicate instead of dropping it.
+        from potamoi_ref import calibrate
+        inp = torch.tensor([[0, 0, 10, 10], [20, 20, 30, 30], [20, 20, 30, 31]], dtype=torch.float32)
+        orig = np.array([[0, 0, 0, 10], [20, 20, 30, 30], [20, 20, 30, 31]], np.float32)
+        boxes, scores = calibrate.kept_boxes(inp, orig, np.array([0.8, 0.7, 0.6], np.float32),
+                                             0.5, 100, None)
+        np.testing.assert_array_equal(boxes, [[20, 20, 30, 30]])
+        np.testing.assert_array_equal(scores, np.array([0.7], np.float32))
+
     def test_best_score_threshold_from_served_boxes(self):
         from potamoi_ref import calibrate
 
