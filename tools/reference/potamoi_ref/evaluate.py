@@ -118,10 +118,9 @@ def run(args, log=print):
     torch.set_num_threads(max(1, args.threads))
     if args.predictions:
         # A file's boxes were decoded when it was written: these would change nothing.
-        ignored = [flag for flag, given in (("--conf", args.conf != EVAL_SCORE_THR),
-                                            ("--iou", args.iou is not None),
-                                            ("--max-det", args.max_det != EVAL_MAX_DET),
-                                            ("--batch", args.batch != 8)) if given]
+        parser = build_parser()
+        ignored = ["--" + k.replace("_", "-") for k in ("conf", "iou", "max_det", "batch")
+                   if getattr(args, k) != parser.get_default(k)]
         if ignored:
             raise ValueError(f"{', '.join(ignored)} decode a model's outputs and do nothing with "
                              "--predictions (its boxes are already decoded)")
