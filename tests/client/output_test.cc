@@ -39,8 +39,12 @@ TEST(ProgressBar, RenderAndDisabledIsSilent) {
   EXPECT_EQ(ProgressBar::Render(0.5, "c=4", 10), "[#####-----]   50%  c=4");
   EXPECT_EQ(ProgressBar::Render(2, "", 4), "[####]  100%  ");
   ProgressBar off(false);
-  off.Update(0.5, "x");  // must not write
+  ::testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStdout();
+  off.Update(0.5, "x");
   off.Finish();
+  EXPECT_EQ(::testing::internal::GetCapturedStdout(), "");
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
   EXPECT_FALSE(off.enabled());
 }
 

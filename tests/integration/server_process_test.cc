@@ -255,7 +255,10 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     FAIL() << "tools/reference/export.py could not export the tiny model:\n"
            << ReadFile(dir + "/export.log");
   }
-  Daemon d = StartDaemon(bin, model, {"--max-batch-size", "4", "--max-queue-size", "16"}, dir);
+  // A batch waits up to 200 ms to fill, so that the six concurrent calls below batch.
+  Daemon d = StartDaemon(
+      bin, model,
+      {"--max-batch-size", "4", "--max-queue-size", "16", "--max-queue-delay-us", "200000"}, dir);
   ASSERT_GT(d.grpc_port, 0) << d.process->log();
   bool exited = false;
   ASSERT_TRUE(WaitFor(
@@ -290,7 +293,7 @@ TEST(ServerProcess, RealEngineOnTinyModel) {
     largest_batch = std::max(largest_batch, c->response.timings().batch_size());
     EXPECT_EQ(c->response.mask().width(), 96u);
   }
-  EXPECT_GE(largest_batch, 1u);
+  EXPECT_GT(largest_batch, 1u) << "the real engine ran the concurrent calls one at a time";
 
   // The radar check over the wire: every box holds points at 20 m, so "within 1 meters"
   // lowers each one's score tenfold and marks it; RADAR_CHECK_OFF leaves them as they are.

@@ -3,6 +3,8 @@
 // client certificate.
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "gmock/gmock.h"
@@ -17,9 +19,15 @@ namespace fs = std::filesystem;
 
 class Pki {
  public:
-  bool Make() {
+  // Whether openssl is there to make the certificates (CMake found it).
+  static bool Available() {
     const char* openssl = std::getenv("POTAMOI_OPENSSL");
-    if (openssl == nullptr || *openssl == '\0') return false;
+    return openssl != nullptr && *openssl != '\0';
+  }
+  // Empty when the certificates are made; else what openssl said (a broken script is a
+  // failure, not a reason to skip: CI has openssl).
+  std::string Make() {
+    const char* openssl = std::getenv("POTAMOI_OPENSSL");
     dir_ = fs::path(::testing::TempDir()) / "potamoi-pki";
     fs::remove_all(dir_);
     fs::create_directories(dir_);
@@ -35,7 +43,12 @@ class Pki {
         o + " req" + key + " -keyout client.key -out client.csr -subj /CN=potamoi-client && " + o +
         " x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out client.pem "
         "-days 1";
-    return std::system((script + " > openssl.log 2>&1").c_str()) == 0;
+    if (std::system(("(" + script + ") > " + (dir_ / "openssl.log").string() + " 2>&1").c_str()) ==
+        0) {
+      return "";
+    }
+    std::ifstream log(dir_ / "openssl.log");
+    return std::string(std::istreambuf_iterator<char>(log), {}) + "(openssl failed)";
   }
   std::string Path(const char* name) const { return (dir_ / name).string(); }
   std::string Read(const char* name) const { return *server::ReadPemFile(Path(name), name); }
@@ -66,8 +79,9 @@ grpc::Status Ground(const std::shared_ptr<grpc::Channel>& channel) {
 }
 
 TEST(ServerTls, ServesTlsClientsAndRefusesPlaintext) {
+  if (!Pki::Available()) GTEST_SKIP() << "openssl not installed";
   Pki pki;
-  if (!pki.Make()) GTEST_SKIP() << "openssl not installed (or failed)";
+  ASSERT_EQ(pki.Make(), "");
   HarnessOptions o;
   o.config.tls_cert = pki.Path("server.pem");
   o.config.tls_key = pki.Path("server.key");
@@ -78,8 +92,9 @@ TEST(ServerTls, ServesTlsClientsAndRefusesPlaintext) {
 }
 
 TEST(ServerTls, MutualTlsRequiresAClientCertificate) {
+  if (!Pki::Available()) GTEST_SKIP() << "openssl not installed";
   Pki pki;
-  if (!pki.Make()) GTEST_SKIP() << "openssl not installed (or failed)";
+  ASSERT_EQ(pki.Make(), "");
   HarnessOptions o;
   o.config.tls_cert = pki.Path("server.pem");
   o.config.tls_key = pki.Path("server.key");

@@ -6,6 +6,8 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -31,6 +33,7 @@ class Answers {
     return [this, job](absl::StatusOr<JobResult> r) {
       absl::MutexLock lock(&mu_);
       by_job_[job].push_back(r.status());
+      if (r.ok()) results_.emplace(job, *std::move(r));
     };
   }
   int count() const {
@@ -50,9 +53,17 @@ class Answers {
     }
     return it->second.front();
   }
+  // The job's first successful result, if any.
+  std::optional<JobResult> ResultOf(int job) const {
+    absl::MutexLock lock(&mu_);
+    auto it = results_.find(job);
+    if (it == results_.end()) return std::nullopt;
+    return it->second;
+  }
   void Clear() {
     absl::MutexLock lock(&mu_);
     by_job_.clear();
+    results_.clear();
   }
   std::map<int, std::vector<absl::Status>> all() const {
     absl::MutexLock lock(&mu_);
@@ -62,6 +73,7 @@ class Answers {
  private:
   mutable absl::Mutex mu_;
   std::map<int, std::vector<absl::Status>> by_job_ ABSL_GUARDED_BY(mu_);
+  std::map<int, JobResult> results_ ABSL_GUARDED_BY(mu_);
 };
 
 class PipelineTest : public ::testing::Test {
@@ -81,12 +93,16 @@ class PipelineTest : public ::testing::Test {
     return o;
   }
 
-  // A job whose prepare is the fake engine's on a small raw frame.
-  JobSpec Spec(int job) {
+  // A job whose prepare is the fake engine's on a small raw frame (4 x 4, or `width` x
+  // `height`: the fake answers a box and masks of the frame's size).
+  JobSpec Spec(int job, int width = 4, int height = 4) {
     JobSpec spec;
-    spec.prepare = [this] {
+    spec.prepare = [this, width, height] {
       engine::GroundInput in;
-      in.image = {.format = engine::PixelFormat::kRgb8, .bytes = pixels_, .width = 4, .height = 4};
+      in.image = {.format = engine::PixelFormat::kRgb8,
+                  .bytes = std::span<const uint8_t>(pixels_).first(size_t(width) * height * 3),
+                  .width = width,
+                  .height = height};
       in.prompt = "the boat";
       return backend_->Prepare(in);
     };
@@ -117,7 +133,7 @@ class PipelineTest : public ::testing::Test {
   }
 
   // Declared before the pipeline, so they outlive the answers its destructor may give.
-  const std::vector<uint8_t> pixels_ = std::vector<uint8_t>(4 * 4 * 3, 128);
+  const std::vector<uint8_t> pixels_ = std::vector<uint8_t>(16 * 16 * 3, 128);
   Answers answers_;
   batcher::MonotonicClock clock_;
   metrics::Metrics metrics_;
@@ -130,6 +146,33 @@ TEST_F(PipelineTest, AnswersAJobWithTheEnginesResult) {
   pipeline_->Submit(Spec(0));
   ASSERT_TRUE(WaitFor([&] { return answers_.count() == 1; }));
   EXPECT_TRUE(answers_.Of(0).ok()) << answers_.Of(0);
+  const std::optional<JobResult> r = answers_.ResultOf(0);
+  ASSERT_TRUE(r.has_value());
+  ASSERT_EQ(r->output.targets.size(), 1u);
+  EXPECT_FLOAT_EQ(r->output.targets[0].box[2], 3.0f);  // the fake's box: 3/4 of the width
+  EXPECT_EQ(r->batch_size, 1);
+}
+
+// Each job of a batch gets its own sample's output: identical requests everywhere else in
+// the suites could not tell a pipeline that handed job i the answer of job j.
+TEST_F(PipelineTest, EachJobOfABatchGetsItsOwnOutput) {
+  PipelineOptions o = OneAtATime();
+  o.policy.max_batch_size = 4;
+  o.policy.max_queue_delay = absl::Seconds(5);  // the batch closes when full, not by time
+  Start(o);
+  const std::vector<std::pair<int, int>> sizes = {{4, 4}, {16, 8}, {8, 2}, {2, 16}};
+  for (int j = 0; j < 4; ++j) pipeline_->Submit(Spec(j, sizes[j].first, sizes[j].second));
+  ASSERT_TRUE(WaitFor([&] { return answers_.count() == 4; }));
+  for (int j = 0; j < 4; ++j) {
+    const std::optional<JobResult> r = answers_.ResultOf(j);
+    ASSERT_TRUE(r.has_value()) << "job " << j << ": " << answers_.Of(j);
+    EXPECT_EQ(r->batch_size, 4) << "job " << j;
+    ASSERT_EQ(r->output.targets.size(), 1u) << "job " << j;
+    EXPECT_FLOAT_EQ(r->output.targets[0].box[2], 0.75f * sizes[j].first) << "job " << j;
+    EXPECT_FLOAT_EQ(r->output.targets[0].box[3], 0.75f * sizes[j].second) << "job " << j;
+    EXPECT_EQ(r->output.mask.width, sizes[j].first) << "job " << j;
+    EXPECT_EQ(r->output.mask.height, sizes[j].second) << "job " << j;
+  }
 }
 
 TEST_F(PipelineTest, SubmitAfterStopIsUnavailableAndAnsweredAtOnce) {

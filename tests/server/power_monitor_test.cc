@@ -2,6 +2,7 @@
 // model with an injected clock and CPU time, and batch energy attribution.
 #include "server/power/power_monitor.h"
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -185,7 +186,17 @@ TEST(PowerMonitor, AttributesOverlappingBatchesWithoutDoubleCounting) {
 TEST(ProcessStats, ReadsOwnUsage) {
   auto cpu = ProcessCpuSeconds();
   ASSERT_TRUE(cpu.ok());
-  EXPECT_GE(*cpu, 0);
+  // It counts: a reader that always said 0 passed a ">= 0" check. Spin until 20 ms of CPU
+  // more are read (bounded at 5 s of wall time, for a loaded machine).
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  volatile double sink = 0;
+  absl::StatusOr<double> later = cpu;
+  while (later.ok() && *later <= *cpu + 0.02 && std::chrono::steady_clock::now() < give_up) {
+    for (int i = 0; i < 100000; ++i) sink = sink + 1;
+    later = ProcessCpuSeconds();
+  }
+  ASSERT_TRUE(later.ok());
+  EXPECT_GT(*later, *cpu + 0.02);
   auto rss = ResidentMemoryBytes();
   ASSERT_TRUE(rss.ok());
   EXPECT_GT(*rss, 1u << 20);
