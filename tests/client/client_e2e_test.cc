@@ -284,9 +284,24 @@ TEST_F(ClientE2E, GroundFromFiles) {
   Result r = Client("ground --image " + Quote((d / "image" / (frame + ".jpg")).string()) +
                     " --radar " + Quote((d / "radar" / (frame + ".csv")).string()) + " --calib " +
                     Quote((d / "calib" / (frame + ".txt")).string()) +
-                    " --prompt 'the boat on the left' --compact --mask-output per-target");
+                    " --prompt 'the boat on the left' --compact --mask-output per-target"
+                    " --score-threshold 0.001");
   ASSERT_EQ(r.rc, 0) << r.err;
-  EXPECT_NO_THROW(Json::parse(r.out)) << r.out;
+  const Json answer = Json::parse(r.out);
+  // What the flags asked for reached the answer: a mask per target, and the radar file's
+  // points (in a box or dropped outside the frame; with the fake daemon, which reads no
+  // points, only the masks can show).
+  ASSERT_FALSE(answer["targets"].empty()) << r.out;
+  int64_t points = answer["radar_points_dropped"].get<int64_t>();
+  for (const Json& t : answer["targets"]) {
+    ASSERT_TRUE(t.contains("mask")) << t.dump();
+    EXPECT_FALSE(t["mask"]["counts"].get<std::string>().empty()) << t.dump();
+    EXPECT_GT(t["mask"]["width"].get<int64_t>(), 0) << t.dump();
+    points += t["radar_point_count"].get<int64_t>();
+  }
+  if (server_kind_ == "real") {
+    EXPECT_GT(points, 0) << r.out;
+  }
   // Radar without calibration is refused before any request, as a usage error.
   r = Client("ground --image " + Quote((d / "image" / (frame + ".jpg")).string()) + " --radar " +
              Quote((d / "radar" / (frame + ".csv")).string()) + " --prompt x");
