@@ -33,6 +33,20 @@ std::span<const uint8_t> Bytes(const std::string& s) {
   return {reinterpret_cast<const uint8_t*>(s.data()), s.size()};
 }
 
+// The radar map tests' setting: a 64 x 64 input, and a pinhole camera K (f, cx, cy) at the
+// radar's own frame (identity extrinsic).
+PreprocessConfig Input64() {
+  PreprocessConfig config;
+  config.input_h = config.input_w = 64;
+  return config;
+}
+Calibration PinholeAtRadar(double f, double cx, double cy) {
+  Calibration c;
+  c.intrinsics = {f, 0, cx, 0, f, cy, 0, 0, 1};
+  c.radar_to_camera = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  return c;
+}
+
 class PreFixture : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { fx_ = new Fixtures(); }
@@ -135,11 +149,8 @@ TEST_F(PreFixture, RvpMapIsBitIdentical) {
 }
 
 TEST(Rvp, DropsAndCountsNonFiniteAndAbsurdPoints) {
-  PreprocessConfig config;
-  config.input_h = config.input_w = 64;
-  Calibration c;
-  c.intrinsics = {50, 0, 32, 0, 50, 32, 0, 0, 1};
-  c.radar_to_camera = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const PreprocessConfig config = Input64();
+  const Calibration c = PinholeAtRadar(50, 32, 32);
   ASSERT_TRUE(ValidateCalibration(c).ok());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
@@ -161,11 +172,8 @@ TEST(Rvp, DropsAndCountsNonFiniteAndAbsurdPoints) {
 // A point just inside the right edge whose column, a double, rounds up to the width as a
 // float: kept inside the frame, where Run's check wants it (it refused the whole batch).
 TEST(Rvp, APointJustInsideTheEdgeStaysInside) {
-  PreprocessConfig config;
-  config.input_h = config.input_w = 64;
-  Calibration c;
-  c.intrinsics = {1000, 0, 960, 0, 1000, 540, 0, 0, 1};
-  c.radar_to_camera = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const PreprocessConfig config = Input64();
+  const Calibration c = PinholeAtRadar(1000, 960, 540);
   const float x = std::nextafter(9.6f, 0.0f);  // u = 1919.99994..., 1920.0f as a float
   ASSERT_LT(100.0 * x + 960, 1920.0);
   ASSERT_EQ(static_cast<float>(100.0 * x + 960), 1920.0f);
@@ -179,14 +187,11 @@ TEST(Rvp, APointJustInsideTheEdgeStaysInside) {
 }
 
 TEST(Rvp, SmallestRangeWinsAndStandardises) {
-  PreprocessConfig config;
-  config.input_h = config.input_w = 64;
+  PreprocessConfig config = Input64();
   config.rvp_standardize = true;
   config.rvp_mean = {10, 0, 0};
   config.rvp_std = {2, 1, 1};
-  Calibration c;
-  c.intrinsics = {50, 0, 32, 0, 50, 32, 0, 0, 1};
-  c.radar_to_camera = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+  const Calibration c = PinholeAtRadar(50, 32, 32);
   std::vector<RadarPoint> pts = {{0, 0, 20, 5, 1, -1}, {0, 0, 12, 7, 1, -1}, {0, 0, 30, 9, 1, 12}};
   std::vector<float> out(3 * 64 * 64);
   RvpResult r;
