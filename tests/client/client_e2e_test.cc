@@ -25,6 +25,7 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/imgcodecs.hpp"
+#include "tests/client/counting_ground_server.h"
 #include "tests/client/misbehaving_stream_server.h"
 
 namespace {
@@ -595,13 +596,16 @@ TEST_F(ClientE2E, StreamRefusesFramesWithDifferentCalibrations) {
   EXPECT_NE(r.err.find("frame 'b' has another calibration than 'a'"), std::string::npos) << r.err;
 }
 
+// With two --target values the calls alternate between them: each of two counting servers
+// gets half of a sequential eval's requests (one more at most). A dns:/// name works as a target too.
 TEST_F(ClientE2E, RoundRobinOverTwoTargetsAndDnsName) {
-  const std::string t = "127.0.0.1:" + std::to_string(port_);
-  Result r =
-      Shell("timeout 60 " + Quote(client_.string()) + " --target " + t + " --target " + t +
-            " bench --dataset " + Quote(dataset().string()) +
-            " --split train -c 2 --warmup-s 0.1 --window-s 0.3 --max-windows 1 --max-duration-s 2");
-  EXPECT_EQ(r.rc, 0) << r.err;
+  potamoi::client::testing::CountingGroundServer a, b;
+  Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + a.target() +
+                   " --target " + b.target() + " --retries 1 eval --dataset " +
+                   Quote(dataset().string()) + " --split train --concurrency 1 --mask-output none");
+  EXPECT_GE(a.calls(), 1) << r.out << r.err;
+  EXPECT_GE(b.calls(), 1) << r.out << r.err;
+  EXPECT_LE(std::abs(a.calls() - b.calls()), 1) << a.calls() << " vs " << b.calls();
   r = Shell("timeout 60 " + Quote(client_.string()) +
             " --target dns:///localhost:" + std::to_string(port_) + " info --compact");
   EXPECT_EQ(r.rc, 0) << r.err;
