@@ -8,7 +8,7 @@
 #   potamoi-server (real engine), potamoi-server-fake (fake backend, for tests)
 
 potamoi_cc_library(NAME server_batcher
-  SRCS batcher/request_queue.cc batcher/dynamic_batcher.cc
+  SRCS batcher/request_queue.cc batcher/dynamic_batcher.cc batcher/latency_model.cc
   DEPS absl::status absl::statusor absl::time absl::str_format Threads::Threads)
 
 potamoi_cc_library(NAME server_metrics

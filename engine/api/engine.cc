@@ -27,6 +27,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// NMS survivors the prompt checks weigh against each other before the answer is cut to the
+// request's max_targets (the reference decoder's default max_det).
+constexpr int kCheckedCandidates = 300;
+
 double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -333,8 +337,11 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
       o.score_threshold > 0 ? o.score_threshold : model_->cfg().rec.score_threshold;
   post::NestedSuppression nested = model_->cfg().rec.nested;
   if (!o.nested_suppression) nested.factor = 1;
-  boxes_.Decode(levels, model_->reg_max(), g, {min_score, nms_iou, o.max_targets, nested},
-                &detections_);
+  // The checks compare a box with the others (the nearest, the leftmost, the colour among
+  // the candidates, the count), so they see the same pool of NMS survivors whatever the
+  // request's max_targets, and the cut comes after them.
+  const int pool = std::max(o.max_targets, kCheckedCandidates);
+  boxes_.Decode(levels, model_->reg_max(), g, {min_score, nms_iou, pool, nested}, &detections_);
   const bool has_radar = !detections_.empty() && !s.projected_points.empty();
   const bool radar_by_mask = o.radar_region == RadarRegion::kMask;
   const bool need_mask = o.mask_mode != MaskMode::kNone || (has_radar && radar_by_mask);
@@ -360,9 +367,12 @@ void EngineImpl::Postprocess(const PreparedSample& s, int b, const Session::Outp
       t.radial_velocity_mps = radar.velocity_mps;
       t.radar_from_box = radar.from_box;
     }
-    if (o.mask_mode == MaskMode::kPerTarget) t.mask = masks_.TargetRle(t.box);
   }
   if (!r->targets.empty()) ApplyPromptChecks(s, o, has_radar, min_score, r);
+  if (r->targets.size() > static_cast<size_t>(o.max_targets)) r->targets.resize(o.max_targets);
+  if (o.mask_mode == MaskMode::kPerTarget) {
+    for (GroundedTarget& t : r->targets) t.mask = masks_.TargetRle(t.box);
+  }
 }
 
 namespace {

@@ -75,6 +75,8 @@ struct RunOptions {
   // 0: the model's rec_head.nms_iou_threshold (0.7 unless calibrated on validation by
   // tools/reference/calibrate_nms.py); else a value in (0, 1].
   float nms_iou_threshold = 0;
+  // The answer's first max_targets targets (best first, after every check): a smaller
+  // value cuts the same answer shorter, it never changes which targets come first.
   int max_targets = 100;
   MaskMode mask_mode = MaskMode::kUnion;
   RadarRegion radar_region = RadarRegion::kBox;

@@ -31,7 +31,9 @@ DynamicBatcher::DynamicBatcher(const BatcherOptions& options)
       queue_(options.policy.stream_priority_boost),
       executing_(options.policy.n_instances, 0),
       busy_(options.policy.n_instances, false),
-      latency_estimate_(options.policy.initial_latency_estimate) {}
+      started_(options.policy.n_instances),
+      latency_(options.policy.max_batch_size, options.policy.initial_latency_estimate,
+               options.policy.latency_ewma_alpha) {}
 
 DynamicBatcher::~DynamicBatcher() { Stop(); }
 
@@ -47,18 +49,17 @@ absl::Status DynamicBatcher::Enqueue(std::unique_ptr<Request>& request) {
       return absl::ResourceExhaustedError(
           absl::StrFormat("batch queue is full (%d requests waiting); retry later", queue_.size()));
     }
-    if (latency_estimate_ > absl::ZeroDuration()) {
-      // Rounds of batches ahead of this request, if every instance took full batches.
-      const size_t ahead =
-          request->priority() == Priority::kStream ? queue_.size(Priority::kStream) : queue_.size();
-      const size_t per_round = static_cast<size_t>(policy_.max_batch_size) * policy_.n_instances;
-      const int64_t rounds = static_cast<int64_t>(ahead / per_round) + 1;
-      const absl::Duration needed = latency_estimate_ * rounds;
+    const size_t ahead =
+        request->priority() == Priority::kStream ? queue_.size(Priority::kStream) : queue_.size();
+    // Shedding is for a backlog: an idle server runs the request, and learns from it.
+    if (ahead > 0 || FreeInstanceLocked() < 0) {
+      const absl::Duration needed = NeededLocked(ahead, now);
       if (now + needed > request->deadline()) {
         return absl::DeadlineExceededError(absl::StrFormat(
-            "cannot finish before its deadline: needs about %.1f ms (%d batch(es) of %.1f ms), "
-            "%.1f ms left",
-            Ms(needed), rounds, Ms(latency_estimate_), Ms(request->deadline() - now)));
+            "cannot finish before its deadline: needs about %.1f ms (%d request(s) queued "
+            "ahead, %d of %d instance(s) busy), %.1f ms left",
+            Ms(needed), ahead, std::count(busy_.begin(), busy_.end(), true), policy_.n_instances,
+            Ms(request->deadline() - now)));
       }
     }
     queue_.Push(std::move(request), now);
@@ -85,17 +86,12 @@ void DynamicBatcher::OnBatchDone(int instance, absl::Duration execution_time) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (instance < 0 || instance >= policy_.n_instances) return;
+    // Not run (InfiniteDuration): nothing to learn about the latency.
+    if (execution_time != absl::InfiniteDuration()) {
+      latency_.Observe(static_cast<int>(std::max<size_t>(executing_[instance], 1)), execution_time);
+    }
     busy_[instance] = false;
     executing_[instance] = 0;
-    if (execution_time == absl::InfiniteDuration()) {
-      // Not run: nothing to learn about the latency.
-    } else if (!measured_) {
-      latency_estimate_ = execution_time;
-      measured_ = true;
-    } else {
-      const double a = policy_.latency_ewma_alpha;
-      latency_estimate_ = a * execution_time + (1 - a) * latency_estimate_;
-    }
     wake_ = true;
   }
   cv_.notify_one();
@@ -145,9 +141,27 @@ int DynamicBatcher::busy_instances() const {
   return static_cast<int>(std::count(busy_.begin(), busy_.end(), true));
 }
 
-absl::Duration DynamicBatcher::latency_estimate() const {
+absl::Duration DynamicBatcher::latency_estimate(int batch_size) const {
   std::lock_guard<std::mutex> lock(mu_);
-  return latency_estimate_;
+  return latency_.Estimate(batch_size > 0 ? batch_size : policy_.max_batch_size);
+}
+
+absl::Duration DynamicBatcher::NeededLocked(size_t ahead, absl::Time now) const {
+  const size_t max_batch = static_cast<size_t>(policy_.max_batch_size);
+  const size_t per_round = max_batch * policy_.n_instances;
+  // Its own batch holds at least the requests ahead of it in that batch, and itself.
+  const absl::Duration own = latency_.Estimate(static_cast<int>(ahead % per_round % max_batch) + 1);
+  if (own == absl::ZeroDuration()) return absl::ZeroDuration();
+  absl::Duration wait = absl::ZeroDuration();
+  if (FreeInstanceLocked() < 0) {
+    wait = absl::InfiniteDuration();
+    for (int i = 0; i < policy_.n_instances; ++i) {
+      const absl::Time done = started_[i] + latency_.Estimate(static_cast<int>(executing_[i]));
+      wait = std::min(wait, std::max(done - now, absl::ZeroDuration()));
+    }
+  }
+  const int64_t full_rounds = static_cast<int64_t>(ahead / per_round);
+  return wait + latency_.Estimate(policy_.max_batch_size) * full_rounds + own;
 }
 
 int DynamicBatcher::FreeInstanceLocked() const {
@@ -161,9 +175,10 @@ std::optional<CloseReason> DynamicBatcher::CloseReasonLocked(absl::Time now) con
   if (queue_.empty()) return std::nullopt;
   if (queue_.size() >= static_cast<size_t>(policy_.max_batch_size)) return CloseReason::kFull;
   if (now >= *queue_.OldestArrival() + policy_.max_queue_delay) return CloseReason::kDelay;
+  const absl::Duration latency = latency_.Estimate(static_cast<int>(queue_.size()));
   bool urgent = false;
   queue_.ForEach([&](const Request& r) {
-    if (r.deadline() - latency_estimate_ <= now) urgent = true;
+    if (r.deadline() - latency <= now) urgent = true;
   });
   if (urgent) return CloseReason::kDeadline;
   return std::nullopt;
@@ -178,7 +193,7 @@ std::optional<absl::Time> DynamicBatcher::NextWakeupLocked() const {
   if (FreeInstanceLocked() >= 0) {
     wake = std::min(wake, *queue_.OldestArrival() + policy_.max_queue_delay);
     if (earliest_deadline != absl::InfiniteFuture()) {
-      wake = std::min(wake, earliest_deadline - latency_estimate_);
+      wake = std::min(wake, earliest_deadline - latency_.Estimate(static_cast<int>(queue_.size())));
     }
   }
   if (wake == absl::InfiniteFuture()) return std::nullopt;
@@ -202,6 +217,7 @@ DynamicBatcher::Pass DynamicBatcher::RunPassLocked(absl::Time now) {
     }
     busy_[instance] = true;
     executing_[instance] = batch.requests.size();
+    started_[instance] = now;
     pass.batches.push_back(std::move(batch));
   }
   pass.next_wakeup = NextWakeupLocked();

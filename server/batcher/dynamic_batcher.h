@@ -15,7 +15,8 @@
 //   full      the queue holds max_batch_size requests;
 //   delay     the oldest queued request arrived max_queue_delay ago or more;
 //   deadline  some queued request would miss its deadline if it waited any longer,
-//             judged by the latency estimate (EWMA of measured batch execution times).
+//             judged by the latency estimate (BatchLatencyModel: a moving average of
+//             measured execution times per batch size).
 // Requests whose deadline passes while queued are rejected with DeadlineExceeded.
 //
 // Determinism for tests (cf. Triton's TRITONSERVER_DELAY_SCHEDULER, here an explicit
@@ -43,6 +44,7 @@
 #include "absl/time/time.h"
 #include "server/batcher/batch_policy.h"
 #include "server/batcher/clock.h"
+#include "server/batcher/latency_model.h"
 #include "server/batcher/request.h"
 #include "server/batcher/request_queue.h"
 
@@ -78,7 +80,10 @@ class DynamicBatcher {
   //   Unavailable        the batcher is stopped
   //   ResourceExhausted  max_queue_size requests are already waiting
   //   DeadlineExceeded   the deadline has passed, or the request cannot finish before it
-  //                      given the queue ahead and the latency estimate (shed at once)
+  //                      given the running batches, the queue ahead and the latency
+  //                      estimate (shed at once). A request that finds the queue empty
+  //                      and an instance free is never shed: it runs at once, and its
+  //                      batch corrects an estimate that had grown too long.
   absl::Status Enqueue(std::unique_ptr<Request>& request);
 
   // If the request is still queued, removes it, calls its Reject(status) on this thread
@@ -109,7 +114,8 @@ class DynamicBatcher {
   // Queued plus executing requests.
   size_t InFlightCount() const;
   int busy_instances() const;
-  absl::Duration latency_estimate() const;
+  // The expected execution time of a batch of `batch_size` (default: a full one).
+  absl::Duration latency_estimate(int batch_size = 0) const;
   const BatchPolicy& policy() const { return policy_; }
 
  private:
@@ -127,6 +133,11 @@ class DynamicBatcher {
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // When a pass could next change something. 'mu_' must be held.
   std::optional<absl::Time> NextWakeupLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // How long a request with `ahead` requests queued before it would take to finish: the
+  // wait for an instance (the soonest running batch's expected rest), the full rounds
+  // ahead, then its own batch. Zero when no latency is known. 'mu_' must be held.
+  absl::Duration NeededLocked(size_t ahead, absl::Time now) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // The lowest free instance, or -1. 'mu_' must be held.
   int FreeInstanceLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   // Hands out batches and rejects expired requests; 'mu_' must NOT be held.
@@ -144,8 +155,8 @@ class DynamicBatcher {
   RequestQueue queue_ ABSL_GUARDED_BY(mu_);
   std::vector<size_t> executing_ ABSL_GUARDED_BY(mu_);  // per instance; 0 = free
   std::vector<bool> busy_ ABSL_GUARDED_BY(mu_);
-  absl::Duration latency_estimate_ ABSL_GUARDED_BY(mu_);
-  bool measured_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<absl::Time> started_ ABSL_GUARDED_BY(mu_);  // per instance, while busy
+  BatchLatencyModel latency_ ABSL_GUARDED_BY(mu_);
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   bool wake_ ABSL_GUARDED_BY(mu_) = false;  // state changed since the thread last looked
   std::thread thread_;

@@ -597,7 +597,8 @@ TEST_F(ClientE2E, StreamRefusesFramesWithDifferentCalibrations) {
 }
 
 // With two --target values the calls alternate between them: each of two counting servers
-// gets half of a sequential eval's requests (one more at most). A dns:/// name works as a target too.
+// gets half of a sequential eval's requests (one more at most). A dns:/// name works as a target
+// too.
 TEST_F(ClientE2E, RoundRobinOverTwoTargetsAndDnsName) {
   potamoi::client::testing::CountingGroundServer a, b;
   Result r = Shell("timeout 60 " + Quote(client_.string()) + " --target " + a.target() +

@@ -28,6 +28,10 @@ constexpr auto kInvalid = absl::StatusCode::kInvalidArgument;
 
 // The answer the engine gives after a prompt check: the unchecked targets as the check
 // should leave them, sorted again (stable) and cut at the score threshold.
+// More than the test model's NMS survivors at a 1e-4 threshold: a check's answer and the
+// expectation a test makes by hand from the unchecked answer then hold the same boxes.
+constexpr int kEveryCandidate = 1000;
+
 std::vector<GroundedTarget> SortedAndCut(std::vector<GroundedTarget> targets, float threshold) {
   std::stable_sort(
       targets.begin(), targets.end(),
@@ -161,6 +165,7 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok()) << s.status();
   RunOptions o{.score_threshold = 1e-4f,
+               .max_targets = kEveryCandidate,
                .mask_mode = MaskMode::kNone,
                .color_check = false,
                .count_check = false};
@@ -224,6 +229,32 @@ TEST_F(ApiBadInput, RadarCheckLowersTargetsThatContradictThePrompt) {
   }
 }
 
+// max_targets cuts the answer the checks made, it does not choose their candidates: with
+// "the nearest" and "on the left" weighing each box against the others, the first k
+// targets of a request for k are the first k of the full answer, masks included.
+TEST_F(ApiBadInput, MaxTargetsCutsTheCheckedAnswer) {
+  GroundInput in = Good();
+  in.prompt = "the nearest red buoy on the left";
+  auto s = engine_->Prepare(in);
+  ASSERT_TRUE(s.ok()) << s.status();
+  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kPerTarget};
+  auto full = engine_->Run({&*s, 1}, o);
+  ASSERT_TRUE(full.ok()) << full.status();
+  const std::vector<GroundedTarget>& all = (*full)[0].targets;
+  ASSERT_GT(all.size(), 3u);
+  EXPECT_GT((*full)[0].radar_check_lowered + (*full)[0].position_check_lowered, 0)
+      << "no check moved a box: the test checks nothing";
+  for (int k : {1, 2, 3}) {
+    o.max_targets = k;
+    auto cut = engine_->Run({&*s, 1}, o);
+    ASSERT_TRUE(cut.ok()) << cut.status();
+    const std::vector<GroundedTarget> want(all.begin(), all.begin() + k);
+    ExpectTargets((*cut)[0].targets, want,
+                  {&GroundedTarget::radar_outside_order, &GroundedTarget::position_mismatch});
+    for (int i = 0; i < k; ++i) EXPECT_EQ((*cut)[0].targets[i].mask, want[i].mask) << k << " " << i;
+  }
+}
+
 // "on the left": the targets whose box centre is outside the frame's left third get a
 // tenth of their score; "the leftmost" lowers the candidates right of the first.
 TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
@@ -231,6 +262,7 @@ TEST_F(ApiBadInput, PositionCheckLowersTargetsOutsideTheNamedThird) {
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok()) << s.status();
   RunOptions o{.score_threshold = 1e-4f,
+               .max_targets = kEveryCandidate,
                .mask_mode = MaskMode::kNone,
                .radar_check = false,
                .color_check = false,
@@ -303,6 +335,7 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
             map.hits);
 
   RunOptions o{.score_threshold = 1e-4f,
+               .max_targets = kEveryCandidate,
                .mask_mode = MaskMode::kNone,
                .radar_check = false,
                .position_check = false,
@@ -365,7 +398,8 @@ TEST_F(ApiBadInput, ColorCheckLowersTargetsOfAnotherColour) {
 TEST_F(ApiBadInput, NestedSuppressionLowersPartsOfBetterScoredBoxes) {
   auto s = engine_->Prepare(Good());
   ASSERT_TRUE(s.ok()) << s.status();
-  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone};
+  RunOptions o{
+      .score_threshold = 1e-4f, .max_targets = kEveryCandidate, .mask_mode = MaskMode::kNone};
   o.radar_check = o.position_check = o.color_check = o.count_check = false;
   auto on = engine_->Run({&*s, 1}, o);
   o.nested_suppression = false;
@@ -395,7 +429,10 @@ TEST_F(ApiBadInput, CountCheckLowersTheTargetsAfterTheNamedNumber) {
   in.prompt = "the two red buoys";
   auto s = engine_->Prepare(in);
   ASSERT_TRUE(s.ok()) << s.status();
-  RunOptions o{.score_threshold = 1e-4f, .mask_mode = MaskMode::kNone, .color_check = false};
+  RunOptions o{.score_threshold = 1e-4f,
+               .max_targets = kEveryCandidate,
+               .mask_mode = MaskMode::kNone,
+               .color_check = false};
   auto checked = engine_->Run({&*s, 1}, o);
   o.count_check = false;
   auto unchecked = engine_->Run({&*s, 1}, o);

@@ -364,6 +364,8 @@ TEST(ServerE2E, CancelWhileRunningCountsAsCancelled) {
   EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_requests_total{code=\"OK\",method=\"Ground\"}"), 1);
 }
 
+// With the only instance busy on a batch measured at ~1.5 s, a call with 600 ms left is
+// refused at once; the same call on the idle server runs (an idle server never sheds).
 TEST(ServerE2E, ShedsRequestThatCannotMeetItsDeadline) {
   HarnessOptions o;
   o.backend.batch_ms = 1500;
@@ -373,15 +375,29 @@ TEST(ServerE2E, ShedsRequestThatCannotMeetItsDeadline) {
     v1::GroundResponse resp;
     ASSERT_TRUE(s.stub().Ground(&ctx, RawRequest(), &resp).ok());  // measures ~1.5 s
   }
+  AsyncGround busy;
+  busy.request = RawRequest();
+  busy.Start(s.stub());
+  ASSERT_TRUE(WaitFor([&] { return s.backend().batches_started() == 2; }));
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(600));
+    v1::GroundResponse resp;
+    const absl::Time start = absl::Now();
+    grpc::Status status = s.stub().Ground(&ctx, RawRequest(), &resp);
+    EXPECT_EQ(status.error_code(), Code::DEADLINE_EXCEEDED);
+    EXPECT_THAT(status.error_message(), HasSubstr("cannot finish before its deadline"));
+    EXPECT_THAT(status.error_message(), HasSubstr("1 of 1 instance(s) busy"));
+    EXPECT_LT(absl::Now() - start, absl::Milliseconds(500)) << "shed at once, not at the deadline";
+  }
+  ASSERT_TRUE(busy.Wait());
+  EXPECT_TRUE(busy.status.ok()) << busy.status.error_message();
+  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_batch_size_count"), 2) << "the shed call never ran";
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(600));
   v1::GroundResponse resp;
-  const absl::Time start = absl::Now();
-  grpc::Status status = s.stub().Ground(&ctx, RawRequest(), &resp);
-  EXPECT_EQ(status.error_code(), Code::DEADLINE_EXCEEDED);
-  EXPECT_THAT(status.error_message(), HasSubstr("cannot finish before its deadline"));
-  EXPECT_LT(absl::Now() - start, absl::Milliseconds(500)) << "shed at once, not at the deadline";
-  EXPECT_EQ(MetricValue(s.Scrape(), "potamoi_batch_size_count"), 1) << "it never ran";
+  EXPECT_EQ(s.stub().Ground(&ctx, RawRequest(), &resp).error_code(), Code::DEADLINE_EXCEEDED);
+  EXPECT_TRUE(WaitFor([&] { return s.backend().batches_started() == 3; })) << "it ran";
 }
 
 TEST(ServerE2E, CancelledRequestLeavesTheQueue) {

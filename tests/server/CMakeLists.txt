@@ -7,6 +7,7 @@ endif()
 # std + absl; the service-level tests run a real gRPC server on loopback and live in
 # tests/integration/.
 potamoi_cc_test(NAME server_batcher_test SRCS dynamic_batcher_test.cc request_queue_test.cc
+  latency_model_test.cc
   DEPS potamoi::server_batcher LABELS server TIMEOUT 120)
 potamoi_cc_test(NAME server_metrics_test SRCS registry_test.cc exposer_test.cc
   DEPS potamoi::server_metrics LABELS server TIMEOUT 120

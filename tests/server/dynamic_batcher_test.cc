@@ -240,16 +240,64 @@ TEST_F(DynamicBatcherTest, RefusesRequestWithPastDeadline) {
 
 TEST_F(DynamicBatcherTest, ShedsRequestThatCannotFinishInTime) {
   Make(Policy(2, absl::Milliseconds(1)));
-  batcher_->OnBatchDone(0, absl::Milliseconds(10));  // a measured batch: 10 ms
-  EXPECT_EQ(batcher_->latency_estimate(), absl::Milliseconds(10));
-  absl::Status s = Add(1, Priority::kBulk, clock_.Now() + absl::Milliseconds(9));
+  batcher_->OnBatchDone(0, absl::Milliseconds(10));  // a measured batch of one: 10 ms
+  EXPECT_EQ(batcher_->latency_estimate(1), absl::Milliseconds(10));
+  EXPECT_EQ(batcher_->latency_estimate(), absl::Milliseconds(20)) << "scaled to a full batch";
+  // An idle server runs even a hopeless request: nothing waits behind it.
+  EXPECT_TRUE(Add(1, Priority::kBulk, clock_.Now() + absl::Milliseconds(9)).ok());
+  // One ahead: its batch holds two, 20 ms.
+  absl::Status s = Add(2, Priority::kBulk, clock_.Now() + absl::Milliseconds(19));
   EXPECT_EQ(s.code(), absl::StatusCode::kDeadlineExceeded);
-  EXPECT_THAT(std::string(s.message()), ::testing::HasSubstr("cannot finish before its deadline"));
-  EXPECT_TRUE(Add(2, Priority::kBulk, clock_.Now() + absl::Milliseconds(11)).ok());
-  EXPECT_TRUE(Add(3).ok());
-  // Two queued = one full round ahead: 2 x 10 ms needed, 15 ms left.
-  EXPECT_EQ(Add(4, Priority::kBulk, clock_.Now() + absl::Milliseconds(15)).code(),
+  EXPECT_THAT(std::string(s.message()),
+              ::testing::HasSubstr("cannot finish before its deadline: needs about 20.0 ms "
+                                   "(1 request(s) queued ahead, 0 of 1 instance(s) busy)"));
+  EXPECT_TRUE(Add(3, Priority::kBulk, clock_.Now() + absl::Milliseconds(21)).ok());
+  // Two ahead: a full batch of 20 ms, then its own of one, 10 ms.
+  EXPECT_EQ(Add(4, Priority::kBulk, clock_.Now() + absl::Milliseconds(29)).code(),
             absl::StatusCode::kDeadlineExceeded);
+  EXPECT_TRUE(Add(5, Priority::kBulk, clock_.Now() + absl::Milliseconds(31)).ok());
+}
+
+// A request that finds every instance busy waits for the soonest running batch's expected
+// rest before its own.
+TEST_F(DynamicBatcherTest, ShedsByTheRunningBatchesRestToo) {
+  Make(Policy(2, absl::Milliseconds(1)));
+  batcher_->OnBatchDone(0, absl::Milliseconds(10));  // a batch of one: 10 ms, of two: 20
+  ASSERT_TRUE(Add(1).ok());
+  ASSERT_TRUE(Add(2).ok());
+  ASSERT_EQ(batcher_->Pump().batches, 1);  // full: runs, expected to take 20 ms
+  clock_.Advance(absl::Milliseconds(5));
+  // 15 ms until the instance is free, then 10 ms.
+  EXPECT_EQ(Add(3, Priority::kBulk, clock_.Now() + absl::Milliseconds(24)).code(),
+            absl::StatusCode::kDeadlineExceeded);
+  EXPECT_TRUE(Add(4, Priority::kBulk, clock_.Now() + absl::Milliseconds(26)).ok());
+}
+
+// Full batches that ran slowly say little about a lone request: it is judged by the
+// (scaled) time of a batch of its own size, and an idle server always runs it, so a
+// measurement of its size corrects the estimate. (The single estimate this replaced
+// refused every request with a deadline shorter than a full batch's time, for good.)
+TEST_F(DynamicBatcherTest, SlowFullBatchesDoNotLockOutLoneRequests) {
+  Make(Policy(4, absl::Milliseconds(1)));
+  for (uint64_t id = 1; id <= 4; ++id) ASSERT_TRUE(Add(id).ok());
+  ASSERT_EQ(batcher_->Pump().batches, 1);
+  Batch full = std::move(executor_.Take().at(0));
+  batcher_->OnBatchDone(full.instance, absl::Milliseconds(500));
+  EXPECT_EQ(batcher_->latency_estimate(), absl::Milliseconds(500));
+  EXPECT_EQ(batcher_->latency_estimate(1), absl::Milliseconds(125));
+  ASSERT_TRUE(Add(5, Priority::kBulk, clock_.Now() + absl::Milliseconds(200)).ok());
+  clock_.Advance(absl::Milliseconds(1));
+  ASSERT_EQ(batcher_->Pump().batches, 1);
+  Batch lone = std::move(executor_.Take().at(0));
+  batcher_->OnBatchDone(lone.instance, absl::Milliseconds(40));
+  EXPECT_EQ(batcher_->latency_estimate(1), absl::Milliseconds(40));
+  EXPECT_EQ(batcher_->latency_estimate(), absl::Milliseconds(500));
+  // A second request behind a queued one is judged by a batch of two: 80 ms, scaled from
+  // the nearest measured size.
+  ASSERT_TRUE(Add(6).ok());
+  EXPECT_EQ(Add(7, Priority::kBulk, clock_.Now() + absl::Milliseconds(79)).code(),
+            absl::StatusCode::kDeadlineExceeded);
+  EXPECT_TRUE(Add(8, Priority::kBulk, clock_.Now() + absl::Milliseconds(81)).ok());
 }
 
 TEST_F(DynamicBatcherTest, ClosesEarlyToMeetDeadline) {
@@ -273,7 +321,7 @@ TEST_F(DynamicBatcherTest, LatencyEstimateIsMovingAverage) {
   Make(p);
   batcher_->OnBatchDone(0, absl::Milliseconds(10));
   batcher_->OnBatchDone(0, absl::Milliseconds(20));
-  EXPECT_EQ(batcher_->latency_estimate(), absl::Milliseconds(15));
+  EXPECT_EQ(batcher_->latency_estimate(1), absl::Milliseconds(15));
 }
 
 TEST_F(DynamicBatcherTest, CancelRemovesQueuedRequest) {

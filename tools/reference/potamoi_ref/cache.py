@@ -102,19 +102,22 @@ def merge(root, cache_dir, input_hw, resize, nparts):
     meta = [None] * n
     idx_parts, val_parts, cnt = [None] * n, [None] * n, np.zeros(n, np.int64)
     for k in range(nparts):
-        with np.load(os.path.join(cache_dir, f"part{k}.npz")) as zf:
-            z = {key: zf[key] for key in zf.files}  # NpzFile re-reads an array on every access
         with open(os.path.join(cache_dir, f"part{k}.json")) as f:
             m = json.load(f)
-        off = np.concatenate([[0], np.cumsum(z["rvp_cnt"])])
-        pos = z["pos"]
-        imgs[pos] = z["imgs"]
-        masks[pos] = z["masks"]
+        # One array of one part in memory at a time (NpzFile re-reads an array on every
+        # access, so each is read once): a part's images alone are ~10 GB at 448 x 768.
+        with np.load(os.path.join(cache_dir, f"part{k}.npz")) as zf:
+            pos = zf["pos"]
+            imgs[pos] = zf["imgs"]
+            masks[pos] = zf["masks"]
+            rvp_idx, rvp_val = zf["rvp_idx"], zf["rvp_val"]
+            off = np.concatenate([[0], np.cumsum(zf["rvp_cnt"])])
         for j, i in enumerate(pos.tolist()):
-            idx_parts[i] = z["rvp_idx"][off[j]:off[j + 1]]
-            val_parts[i] = z["rvp_val"][off[j]:off[j + 1]]
+            idx_parts[i] = rvp_idx[off[j]:off[j + 1]]
+            val_parts[i] = rvp_val[off[j]:off[j + 1]]
             cnt[i] = off[j + 1] - off[j]
             meta[i] = m[j]
+        del rvp_idx, rvp_val
     if any(x is None for x in meta):
         raise ValueError("cache merge: some samples are missing from the parts")
     imgs.flush()

@@ -163,15 +163,15 @@ def nms_candidates(model, dataset, batch_size=8, score_thr=0.001, log=None):
 
 def kept_boxes(input_boxes, boxes, scores, iou_thr, max_det, nested):
     """The boxes and scores greedy NMS keeps at iou_thr, then the nested-box suppression
-    (decode.suppress_nested's values, or None), as decode_boxes answers."""
-    from .decode import greedy_keep, has_area, suppress_nested
-    keep = greedy_keep(input_boxes, iou_thr, max_det)
+    (decode.suppress_nested's values, or None), cut to max_det, as decode_boxes answers."""
+    from .decode import CHECKED_CANDIDATES, greedy_keep, has_area, suppress_nested
+    keep = greedy_keep(input_boxes, iou_thr, max(max_det, CHECKED_CANDIDATES))
     boxes, scores = boxes[keep], scores[keep]
     inside = has_area(boxes)
     boxes, scores = boxes[inside], scores[inside]
     if nested is not None:
         boxes, scores = suppress_nested(boxes, scores, 0.0, **nested)
-    return boxes, scores
+    return boxes[:max_det], scores[:max_det]
 
 
 def box_metrics_at(candidates, iou_thr, max_det=100, nested=None):

@@ -59,6 +59,10 @@ def nms(boxes, scores, iou_thr, max_keep=None):
     return order[torch.tensor(keep, dtype=torch.long)] if keep else order[:0]
 
 
+# engine/api/engine.cc's kCheckedCandidates: the NMS survivors decoded before the cut to max_det.
+CHECKED_CANDIDATES = 300
+
+
 def greedy_keep(sorted_boxes, iou_thr, max_keep=None):
     """Boxes [N, 4] in descending score order -> the positions greedy NMS keeps: a box goes
     when its IoU with a kept, better box exceeds iou_thr. Only kept boxes' IoU rows are
@@ -85,13 +89,15 @@ def candidate_boxes(rec, geometry, reg_max, score_thr=0.25):
 def decode_boxes(rec, geometry, reg_max, score_thr=0.25, iou_thr=0.7, max_det=300, nested=None):
     """rec: 4 tensors [C, Hl, Wl] (one image). Returns (boxes [K, 4] xyxy in original pixels,
     scores [K]) as float32 numpy arrays, sorted by score. nested: suppress_nested's values
-    (config.nested_params; None: off)."""
+    (config.nested_params; None: off). As the engine does, NMS keeps a pool of at least
+    CHECKED_CANDIDATES boxes and the answer is cut to max_det last, so a smaller max_det
+    gives the first boxes of the same answer."""
     boxes, scores = candidate_boxes(rec, geometry, reg_max, score_thr)
-    keep = nms(boxes, scores, iou_thr, max_keep=max_det)
+    keep = nms(boxes, scores, iou_thr, max_keep=max(max_det, CHECKED_CANDIDATES))
     boxes, scores = to_original(boxes[keep], scores[keep], geometry)
     if nested is not None:
         boxes, scores = suppress_nested(boxes, scores, score_thr, **nested)
-    return boxes, scores
+    return boxes[:max_det], scores[:max_det]
 
 
 def suppress_nested(boxes, scores, score_thr, factor, cover, area_ratio, score_ratio):

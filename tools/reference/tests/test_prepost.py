@@ -123,6 +123,27 @@ class DecodeTest(unittest.TestCase):
         boxes2, _ = decode_boxes(rec_with_box(), g, 16, score_thr=0.25, iou_thr=0.9)
         self.assertEqual(len(boxes2), 2)
 
+    def test_max_det_cuts_the_answer_after_the_nested_suppression(self):
+        # A small box (score 0.88) inside a large one (0.73) is lowered below it: the one box
+        # of max_det=1 is the large one, the first of the full answer (engine.cc's pool).
+        from potamoi_ref.config import NESTED_DEFAULTS
+        reg_max, hw = 16, (64, 256)
+        rec = [torch.full((4 * reg_max + 1, hw[0] // s, hw[1] // s), -20.0) for s in (8, 16, 32, 64)]
+        for r in rec:
+            r[: 4 * reg_max] = 0.0
+        for (x, side, logit) in ((5, 1, 2.0), (6, 6, 1.0)):
+            for k in range(4):
+                rec[0][k * reg_max + side, 3, x] = 30.0
+            rec[0][4 * reg_max, 3, x] = logit
+        g = Geometry(hw, hw, "stretch")
+        full, full_s = decode_boxes(rec, g, reg_max, score_thr=0.25, iou_thr=0.5, nested=NESTED_DEFAULTS)
+        self.assertEqual(len(full), 2)
+        self.assertGreater(full[0, 2] - full[0, 0], full[1, 2] - full[1, 0])  # the large box first
+        one, one_s = decode_boxes(rec, g, reg_max, score_thr=0.25, iou_thr=0.5, max_det=1,
+                                  nested=NESTED_DEFAULTS)
+        np.testing.assert_array_equal(one, full[:1])
+        np.testing.assert_array_equal(one_s, full_s[:1])
+
     def test_boxes_without_a_pixel_of_the_frame_are_dropped(self):
         # tests/engine/post_test.cc's BoxDecoder.BoxesWithoutAPixelOfTheFrameAreNoAnswer.
         from potamoi_ref.decode import to_original
