@@ -185,8 +185,12 @@ absl::StatusOr<tokenizer::Tokens> EngineImpl::EncodePrompt(std::string_view prom
   if (!tokens.ok()) return tokens.status();
   // Blank: nothing the network could read. ALBERT's normalisation drops spaces and
   // combining marks; SentencePiece's own rule then drops C0 controls, DEL, zero-width
-  // spaces and the like, leaving [CLS] [SEP] alone.
-  if (tokens->normalized.empty() || (tokens->ids.size() <= 2 && !tokens->truncated)) {
+  // spaces and the like, leaving [CLS] [SEP] alone; NUL it keeps, as an unknown piece, so
+  // a text of ASCII controls alone is blank too.
+  const bool only_controls =
+      std::all_of(tokens->normalized.begin(), tokens->normalized.end(),
+                  [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; });
+  if (only_controls || (tokens->ids.size() <= 2 && !tokens->truncated)) {
     return absl::InvalidArgumentError(
         "prompt: nothing left to read after normalisation (it holds only spaces, control, "
         "zero-width or combining characters)");

@@ -624,7 +624,10 @@ TEST_F(ApiBadInput, Prompts) {
             std::string::npos);
   // Kept by ALBERT's normalisation, dropped by SentencePiece's: the network would have
   // read [CLS] [SEP] alone and answered as if prompted.
-  for (const char* unreadable : {"\x01\x02", "\x7f\x1b", "\u200b\ufeff"}) {
+  // NUL, which SentencePiece reads as an unknown piece, is no text either.
+  for (const std::string& unreadable :
+       {std::string("\x01\x02"), std::string("\x7f\x1b"), std::string("\u200b\ufeff"),
+        std::string(1, '\0'), std::string("\0\0\0", 3), std::string("\0\x01", 2)}) {
     in.prompt = unreadable;
     EXPECT_EQ(PrepareCode(in), kInvalid) << in.prompt;
     EXPECT_EQ(engine_->CheckPrompt(in.prompt).code(), absl::StatusCode::kInvalidArgument);
