@@ -61,7 +61,7 @@ ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends \
         libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 \
-        libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
+        libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libjpeg62-turbo \
         ca-certificates tini \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 potamoi \

@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "data/image_header.h"
 #include "data/image_read.h"
+#include "engine/pre/jpeg_decode.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
@@ -40,6 +41,9 @@ absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb
         !s.ok())
       return s;
     if (auto s = CheckPixels(w, h, max_pixels); !s.ok()) return s;
+    if (view.bytes.size() >= 2 && view.bytes[0] == 0xFF && view.bytes[1] == 0xD8) {
+      return DecodeJpegRgb(view.bytes, w, h, rgb);
+    }
     cv::Mat bgr;
     try {
       // The Mat header borrows the caller's bytes; imdecode only reads them.
@@ -47,7 +51,7 @@ absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb
                         const_cast<uint8_t*>(view.bytes.data()));
       bgr = cv::imdecode(buf, data::kImageReadFlags);
       if (bgr.empty()) {
-        return absl::InvalidArgumentError("image: corrupt JPEG/PNG data (decoding failed)");
+        return absl::InvalidArgumentError("image: corrupt PNG data (decoding failed)");
       }
       // EXIF orientation is ignored, so the decoded size is the header's.
       if (bgr.cols != w || bgr.rows != h) {
@@ -56,7 +60,7 @@ absl::Status DecodeImage(const ImageView& view, int64_t max_pixels, cv::Mat* rgb
       }
       cv::cvtColor(bgr, *rgb, cv::COLOR_BGR2RGB);
     } catch (const std::exception& e) {
-      return absl::InvalidArgumentError(absl::StrCat("image: corrupt JPEG/PNG data: ", e.what()));
+      return absl::InvalidArgumentError(absl::StrCat("image: corrupt PNG data: ", e.what()));
     }
     return absl::OkStatus();
   }

@@ -21,6 +21,8 @@ potamoi_cc_test(NAME post_test SRCS ${CMAKE_CURRENT_LIST_DIR}/post_test.cc
   DEPS potamoi::engine_post potamoi::data nlohmann_json::nlohmann_json opencv_imgproc LABELS engine
   ENV ${_api_fixture_env})
 set_tests_properties(pre_test post_test PROPERTIES FIXTURES_REQUIRED api_fixtures)
+potamoi_cc_test(NAME jpeg_decode_test SRCS ${CMAKE_CURRENT_LIST_DIR}/jpeg_decode_test.cc
+  DEPS potamoi::engine_pre opencv_imgproc JPEG::JPEG LABELS engine)
 potamoi_cc_test(NAME post_radar_check_test SRCS ${CMAKE_CURRENT_LIST_DIR}/radar_check_test.cc
   DEPS potamoi::engine_post nlohmann_json::nlohmann_json LABELS engine
   ENV "POTAMOI_RADAR_CHECK_PHRASES=${CMAKE_CURRENT_LIST_DIR}/radar_check_phrases.json"

@@ -246,8 +246,9 @@ TEST(ImageDecode, RejectsBadInput) {
   EXPECT_EQ(code({PixelFormat::kEncoded, {jpg.data(), 4}}), absl::StatusCode::kInvalidArgument);
   auto broken = jpg;
   for (size_t i = broken.size() / 3; i < broken.size(); ++i) broken[i] = 0;
-  // libjpeg may still return (grey) pixels for a damaged scan; it must not crash.
-  (void)code({PixelFormat::kEncoded, broken});
+  // libjpeg would return grey rows for the lost data; the engine refuses it
+  // (jpeg_decode_test.cc).
+  EXPECT_EQ(code({PixelFormat::kEncoded, broken}), absl::StatusCode::kInvalidArgument);
   // Oversized: the cap is checked from the header, before decoding.
   EXPECT_EQ(code({PixelFormat::kEncoded, png}, 599), absl::StatusCode::kInvalidArgument);
   auto huge = png;  // IHDR claims 100000 x 100000

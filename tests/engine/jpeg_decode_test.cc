@@ -1,0 +1,145 @@
+// The engine's own JPEG decoding (engine/pre/jpeg_decode.h, through DecodeImage): OpenCV's
+// pixels for good files, InvalidArgument for damaged ones that OpenCV answers with grey.
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+// jpeglib.h needs size_t and FILE declared first.
+#include <jpeglib.h>
+
+#include "engine/pre/image_decode.h"
+#include "gtest/gtest.h"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+
+namespace potamoi::engine::pre {
+namespace {
+
+cv::Mat Scene(int h, int w, int seed) {
+  cv::Mat img(h, w, CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(img, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(img, img, cv::Size(5, 5), 0);
+  cv::rectangle(img, cv::Rect(w / 4, h / 3, w / 3, h / 4), cv::Scalar(20, 40, 230), -1);
+  return img;
+}
+
+std::vector<uint8_t> Encode(const cv::Mat& img, std::vector<int> params = {}) {
+  std::vector<uint8_t> out;
+  EXPECT_TRUE(cv::imencode(".jpg", img, out, params));
+  return out;
+}
+
+absl::Status Decode(const std::vector<uint8_t>& bytes, cv::Mat* rgb) {
+  return DecodeImage({PixelFormat::kEncoded, bytes}, 1 << 24, rgb);
+}
+
+// What OpenCV makes of the same bytes, in RGB.
+cv::Mat OpenCvRgb(const std::vector<uint8_t>& bytes) {
+  cv::Mat bgr = cv::imdecode(bytes, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION), rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+// A CMYK JPEG (Adobe's kind, which OpenCV cannot write), through libjpeg.
+std::vector<uint8_t> EncodeCmyk(int h, int w) {
+  jpeg_compress_struct c;
+  jpeg_error_mgr err;
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  unsigned char* buf = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&c, &buf, &size);
+  c.image_width = w;
+  c.image_height = h;
+  c.input_components = 4;
+  c.in_color_space = JCS_CMYK;
+  jpeg_set_defaults(&c);
+  jpeg_start_compress(&c, TRUE);
+  std::vector<uint8_t> row(static_cast<size_t>(w) * 4);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      for (int k = 0; k < 4; ++k)
+        row[x * 4 + k] = static_cast<uint8_t>((x * 7 + y * 3 + k * 60) % 256);
+    }
+    JSAMPROW p = row.data();
+    jpeg_write_scanlines(&c, &p, 1);
+  }
+  jpeg_finish_compress(&c);
+  jpeg_destroy_compress(&c);
+  std::vector<uint8_t> out(buf, buf + size);
+  std::free(buf);
+  return out;
+}
+
+TEST(JpegDecode, PixelsAreOpenCvs) {
+  const cv::Mat scene = Scene(37, 53, 1), wide = Scene(90, 160, 2);
+  cv::Mat gray;
+  cv::cvtColor(wide, gray, cv::COLOR_BGR2GRAY);
+  const std::vector<std::vector<uint8_t>> files = {
+      Encode(scene),
+      Encode(wide, {cv::IMWRITE_JPEG_QUALITY, 50}),
+      Encode(wide, {cv::IMWRITE_JPEG_QUALITY, 98}),
+      Encode(wide, {cv::IMWRITE_JPEG_PROGRESSIVE, 1}),
+      Encode(wide, {cv::IMWRITE_JPEG_OPTIMIZE, 1}),
+      Encode(wide, {cv::IMWRITE_JPEG_RST_INTERVAL, 2}),
+      Encode(gray),
+      EncodeCmyk(24, 40),
+  };
+  for (size_t i = 0; i < files.size(); ++i) {
+    cv::Mat rgb;
+    ASSERT_TRUE(Decode(files[i], &rgb).ok()) << "file " << i;
+    const cv::Mat want = OpenCvRgb(files[i]);
+    ASSERT_EQ(rgb.size(), want.size()) << "file " << i;
+    ASSERT_EQ(rgb.type(), CV_8UC3);
+    EXPECT_EQ(cv::norm(rgb, want, cv::NORM_INF), 0) << "file " << i;
+  }
+}
+
+TEST(JpegDecode, TruncatedFilesAreCorrupt) {
+  const std::vector<uint8_t> good = Encode(Scene(120, 200, 3));
+  // The scan starts after the last SOS marker's header.
+  size_t scan = 0;
+  for (size_t i = 0; i + 1 < good.size(); ++i) {
+    if (good[i] == 0xFF && good[i + 1] == 0xDA) scan = i;
+  }
+  ASSERT_GT(scan, 0u);
+  for (size_t keep : {scan + 20, good.size() / 4, good.size() / 2, good.size() - 40}) {
+    const std::vector<uint8_t> cut(good.begin(), good.begin() + keep);
+    ASSERT_FALSE(OpenCvRgb(cut).empty()) << "OpenCV decodes it, or this test proves nothing";
+    cv::Mat rgb;
+    const absl::Status s = Decode(cut, &rgb);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << keep << " of " << good.size();
+    EXPECT_NE(s.message().find("image: corrupt JPEG data: "), std::string::npos) << s;
+  }
+}
+
+TEST(JpegDecode, AHeaderLargerThanItsDataIsCorrupt) {
+  std::vector<uint8_t> jpg = Encode(Scene(48, 64, 4));
+  size_t sof = 0;
+  for (size_t i = 0; i + 9 < jpg.size(); ++i) {
+    if (jpg[i] == 0xFF && jpg[i + 1] == 0xC0) sof = i;
+  }
+  ASSERT_GT(sof, 0u);
+  jpg[sof + 5] = 0x01;  // height 48 -> 256 + 48
+  cv::Mat rgb;
+  EXPECT_EQ(Decode(jpg, &rgb).code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(JpegDecode, BytesAfterTheEndAreIgnored) {
+  const std::vector<uint8_t> good = Encode(Scene(40, 60, 5));
+  const cv::Mat want = OpenCvRgb(good);
+  // Bytes after the end-of-image marker (padding some cameras write) are not read.
+  std::vector<uint8_t> trailing = good;
+  for (int i = 0; i < 100; ++i) trailing.push_back(static_cast<uint8_t>(i));
+  cv::Mat rgb;
+  ASSERT_TRUE(Decode(trailing, &rgb).ok());
+  EXPECT_EQ(cv::norm(rgb, want, cv::NORM_INF), 0);
+  // A file that lacks only that marker is cut short all the same.
+  const std::vector<uint8_t> no_eoi(good.begin(), good.end() - 2);
+  EXPECT_EQ(Decode(no_eoi, &rgb).code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace potamoi::engine::pre
