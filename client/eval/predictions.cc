@@ -33,6 +33,13 @@ absl::StatusOr<PredictedTarget> ParseTarget(const Json& t, const std::string& fi
     if (!(*box)[i].is_number()) return FieldError(field + ".box", "expected numbers");
     out.detection.box[i] = (*box)[i].get<double>();
   }
+  // A box with a negative side is no box: COCO's evaluator would ignore it unmatched (its
+  // area is outside every area range) where a false positive is counted here.
+  const auto& b = out.detection.box;
+  if (!(std::isfinite(b[0]) && std::isfinite(b[1]) && std::isfinite(b[2]) && std::isfinite(b[3]) &&
+        b[2] >= b[0] && b[3] >= b[1])) {
+    return FieldError(field + ".box", "expected finite x1 <= x2 and y1 <= y2");
+  }
   auto score = t.find("score");
   if (score == t.end() || !score->is_number()) {
     return FieldError(field + ".score", "expected a number");

@@ -263,6 +263,15 @@ TEST(Predictions, MalformedLinesAreRejectedWithTheField) {
   EXPECT_NE(p.status().message().find("score"), std::string::npos) << p.status();
   p = ParsePrediction(R"({"targets": []})");
   EXPECT_NE(p.status().message().find("id"), std::string::npos) << p.status();
+  // A box with a negative side (x2 < x1, y2 < y1): COCO's evaluator would ignore it where
+  // this one counted a false positive; refused instead. A flat box is still a box.
+  for (const char* bad : {"[5, 2, 3, 4]", "[1, 9, 3, 4]", "[1, 2, 1e400, 4]"}) {
+    p = ParsePrediction(
+        absl::StrCat(R"({"id": "a", "targets": [{"box": )", bad, R"(, "score": 0.5}]})"));
+    EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+  }
+  EXPECT_TRUE(
+      ParsePrediction(R"({"id": "a", "targets": [{"box": [1, 2, 1, 4], "score": 0.5}]})").ok());
 }
 
 TEST(Predictions, RadarFieldsAreCheckedWhenPresent) {

@@ -99,8 +99,10 @@ std::vector<Prediction> RandomPredictions(const std::vector<data::Annotation>& a
     for (const data::Target& t : anns[i].targets) {
       if (unit(rng) < 0.2) continue;  // missed target
       PredictedTarget pt;
-      pt.detection.box = {t.box[0] + jitter(rng), t.box[1] + jitter(rng), t.box[2] + jitter(rng),
-                          t.box[3] + jitter(rng)};
+      const double x1 = t.box[0] + jitter(rng), y1 = t.box[1] + jitter(rng);
+      // Jittered, but never with a negative side (the readers refuse those).
+      pt.detection.box = {x1, y1, std::max(x1, t.box[2] + jitter(rng)),
+                          std::max(y1, t.box[3] + jitter(rng))};
       // Quantised scores give ties within and across samples.
       pt.detection.score = std::round(unit(rng) * 20) / 20;
       p.targets.push_back(pt);

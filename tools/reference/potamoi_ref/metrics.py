@@ -237,6 +237,9 @@ def read_predictions(path):
                 box = t.get("box") if isinstance(t, dict) else None
                 if not isinstance(box, list) or len(box) != 4 or not all(isinstance(v, (int, float)) for v in box):
                     raise ValueError(f"{where}: targets[{i}].box: expected [x1, y1, x2, y2]")
+                # client/eval/predictions.cc's rule: a box with a negative side is no box.
+                if not (all(math.isfinite(v) for v in box) and box[2] >= box[0] and box[3] >= box[1]):
+                    raise ValueError(f"{where}: targets[{i}].box: expected finite x1 <= x2 and y1 <= y2")
                 if not isinstance(t.get("score"), (int, float)):
                     raise ValueError(f"{where}: targets[{i}].score: expected a number")
             rec["targets"] = targets

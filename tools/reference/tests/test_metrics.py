@@ -193,6 +193,10 @@ class ScorePredictionsTest(unittest.TestCase):
                 f.write(json.dumps({"id": "q", "targets": [{"box": [1, 2, 3], "score": 1}]}) + "\n")
             with self.assertRaisesRegex(ValueError, "pred.jsonl:3: targets\\[0\\].box"):
                 M.read_predictions(path)
+            # So is a box with a negative side (the C++ reader's rule).
+            M.write_predictions(path, [M.prediction_record("a", [[5, 2, 3, 4]], [0.5], None)])
+            with self.assertRaisesRegex(ValueError, "x1 <= x2"):
+                M.read_predictions(path)
             # A mask of the wrong size is an error.
             bad = [M.prediction_record("a", [], [], D.rle_encode(np.zeros((2, 2), np.uint8)))]
             M.write_predictions(path, bad)
