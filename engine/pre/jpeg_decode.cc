@@ -3,6 +3,7 @@
 #include <csetjmp>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 // jpeglib.h needs size_t and FILE declared first.
 #include <jerror.h>
@@ -57,8 +58,11 @@ void OnOutput(j_common_ptr) {}
 
 // The libjpeg part, free of objects with destructors: a longjmp out of it skips none.
 // Returns false with err->message set on damage; *cmyk set (and nothing decoded) for a
-// CMYK or YCCK file.
-bool Decode(std::span<const uint8_t> bytes, cv::Mat* rgb, bool* cmyk, ErrorManager* err) {
+// CMYK or YCCK file. `eoi_added`: the caller appended the end-of-image marker the file
+// lacked, which only a single-scan file can do without: its one scan decoded without a
+// warning is the whole image, where a progressive or multi-scan file may have lost scans.
+bool Decode(std::span<const uint8_t> bytes, bool eoi_added, cv::Mat* rgb, bool* cmyk,
+            ErrorManager* err) {
   jpeg_decompress_struct cinfo;
   cinfo.err = jpeg_std_error(&err->base);
   err->base.error_exit = OnError;
@@ -71,6 +75,14 @@ bool Decode(std::span<const uint8_t> bytes, cv::Mat* rgb, bool* cmyk, ErrorManag
   jpeg_create_decompress(&cinfo);
   jpeg_mem_src(&cinfo, bytes.data(), static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(&cinfo, TRUE);
+  if (eoi_added && (cinfo.progressive_mode || cinfo.comps_in_scan < cinfo.num_components)) {
+    std::snprintf(err->message, sizeof(err->message),
+                  "the file ends without its end-of-image marker, and a %s file may have lost "
+                  "scans",
+                  cinfo.progressive_mode ? "progressive" : "multi-scan");
+    jpeg_destroy_decompress(&cinfo);
+    return false;
+  }
   *cmyk = cinfo.jpeg_color_space == JCS_CMYK || cinfo.jpeg_color_space == JCS_YCCK;
   cinfo.out_color_space = *cmyk ? JCS_CMYK : JCS_RGB;
   jpeg_start_decompress(&cinfo);
@@ -101,10 +113,24 @@ bool Decode(std::span<const uint8_t> bytes, cv::Mat* rgb, bool* cmyk, ErrorManag
 }  // namespace
 
 absl::Status DecodeJpegRgb(std::span<const uint8_t> bytes, int width, int height, cv::Mat* rgb) {
+  // Some cameras and encoders end the file without the end-of-image marker (FF D9):
+  // decoded as is, libjpeg's source reports the end of data, which reads as truncation.
+  // With the marker put back, a file cut inside its scan still hits the marker early and
+  // is refused, while a complete one decodes clean.
+  std::vector<uint8_t> with_eoi;
+  const bool eoi_missing =
+      bytes.size() < 2 || bytes[bytes.size() - 2] != 0xFF || bytes.back() != 0xD9;
+  if (eoi_missing) {
+    with_eoi.reserve(bytes.size() + 2);
+    with_eoi.assign(bytes.begin(), bytes.end());
+    with_eoi.push_back(0xFF);
+    with_eoi.push_back(0xD9);
+    bytes = with_eoi;
+  }
   cv::Mat out(height, width, CV_8UC3);
   ErrorManager err;
   bool cmyk = false;
-  if (!Decode(bytes, &out, &cmyk, &err)) {
+  if (!Decode(bytes, eoi_missing, &out, &cmyk, &err)) {
     return absl::InvalidArgumentError(absl::StrCat("image: corrupt JPEG data: ", err.message));
   }
   if (cmyk) {

@@ -136,9 +136,39 @@ TEST(JpegDecode, BytesAfterTheEndAreIgnored) {
   cv::Mat rgb;
   ASSERT_TRUE(Decode(trailing, &rgb).ok());
   EXPECT_EQ(cv::norm(rgb, want, cv::NORM_INF), 0);
-  // A file that lacks only that marker is cut short all the same.
+}
+
+TEST(JpegDecode, ASingleScanFileWithoutItsEndMarkerDecodes) {
+  // Some cameras write no end-of-image marker: the image is all there.
+  const std::vector<uint8_t> good = Encode(Scene(40, 60, 5));
   const std::vector<uint8_t> no_eoi(good.begin(), good.end() - 2);
-  EXPECT_EQ(Decode(no_eoi, &rgb).code(), absl::StatusCode::kInvalidArgument);
+  cv::Mat rgb;
+  ASSERT_TRUE(Decode(no_eoi, &rgb).ok());
+  EXPECT_EQ(cv::norm(rgb, OpenCvRgb(good), cv::NORM_INF), 0);
+  // Cut a byte or more further, into the scan, it is truncated.
+  for (size_t lost = 1; lost <= 64; ++lost) {
+    const std::vector<uint8_t> cut(good.begin(), good.end() - 2 - lost);
+    EXPECT_EQ(Decode(cut, &rgb).code(), absl::StatusCode::kInvalidArgument) << lost;
+  }
+}
+
+TEST(JpegDecode, AProgressiveFileWithoutItsEndMarkerIsCorrupt) {
+  // Cut at a scan's end, a progressive file is a valid coarser image: without the end
+  // marker nothing tells a lost scan from a missing marker, so both are refused.
+  const std::vector<uint8_t> good = Encode(Scene(48, 64, 6), {cv::IMWRITE_JPEG_PROGRESSIVE, 1});
+  size_t last_scan = 0;
+  for (size_t i = 0; i + 1 < good.size(); ++i) {
+    if (good[i] == 0xFF && good[i + 1] == 0xDA) last_scan = i;
+  }
+  ASSERT_GT(last_scan, 0u);
+  cv::Mat rgb;
+  for (const std::vector<uint8_t>& cut :
+       {std::vector<uint8_t>(good.begin(), good.end() - 2),
+        std::vector<uint8_t>(good.begin(), good.begin() + last_scan)}) {
+    const absl::Status s = Decode(cut, &rgb);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << cut.size();
+    EXPECT_NE(s.message().find("progressive"), std::string::npos) << s;
+  }
 }
 
 }  // namespace
