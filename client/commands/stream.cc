@@ -1,9 +1,12 @@
 // `potamoi-client stream`: sends frames over GroundStream at --fps and prints, per frame,
 // the latency (from the frame's send time) and whether it was dropped; optional overlays.
+// A stream the server ends UNAVAILABLE (a drain, a lost connection) before every frame
+// was sent is reopened on the next target, up to --reopen times, with the frames not sent.
 #include <condition_variable>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -61,6 +64,12 @@ class StreamCommand : public Command {
         ->check(kFiniteNumber)
         ->check(CLI::Range(0.1, 3600.0))
         ->capture_default_str();
+    cmd->add_option("--reopen", reopen_,
+                    "when the server ends the stream UNAVAILABLE (a drain) before the last "
+                    "frame, open a new one on the next --target this many times at most, "
+                    "after the --backoff-ms backoff; frames it left unanswered stay unanswered")
+        ->check(CLI::Range(0, 1000))
+        ->capture_default_str();
     cmd->add_option("--overlay-dir", overlay_dir_, "write each answered frame drawn as PNG here");
     cmd->add_option("--json", json_, "write per-frame records and the summary as JSON");
     cmd->add_flag("--quiet,-q", quiet_, "summary only, no per-frame lines");
@@ -82,56 +91,27 @@ class StreamCommand : public Command {
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(std::unique_ptr<rpc::Connection> conn, Connect(global, 0));
     const size_t total = count_ > 0 ? static_cast<size_t>(count_) : inputs.size();
     records_.assign(total, FrameRecord{});
-
-    grpc::ClientContext ctx;
-    conn->ConfigureContext(&ctx, std::chrono::system_clock::time_point::max());
-    auto rw = conn->NextStub()->GroundStream(&ctx);
-    v1::StreamRequest first;
-    *first.mutable_config() = Config(inputs.front());
     if (!quiet_) PrintHeader(total);
     const Clock::time_point start = Clock::now();
-    std::thread watchdog([&] { Watch(ctx); });
-    std::thread writer([&] {
-      Write(*rw, inputs, total, start);
-      Progress([&] { writer_done_ = true; });
-    });
-    Progress([&] { writing_ = true; });
-    const bool config_ok = rw->Write(first);
-    Progress([&] {
-      writing_ = false;
-      config_sent_ = true;
-      ready_ = config_ok;
-    });
-    v1::StreamResponse resp;
     size_t answered = 0;
     // Overlays are drawn after the stream: drawing between reads would delay the next
     // answers and add to their measured latency.
     std::vector<std::pair<const FrameRecord*, v1::GroundResponse>> to_draw;
-    while (answered < total && rw->Read(&resp)) {
-      const Clock::time_point done = Clock::now();
-      FrameRecord* r = Record(resp, done);
-      if (r == nullptr) continue;  // not a frame sent, or one answered already
-      ++answered;
-      if (!quiet_) PrintFrame(*r, inputs[r->input]);
-      if (!overlay_dir_.empty() && r->status_code == 0 && !r->dropped) {
-        to_draw.emplace_back(r, std::move(*resp.mutable_result()));
-      }
+    StreamEnd end = OneStream(*conn, inputs, total, start, &answered, &to_draw);
+    while (end.status.error_code() == grpc::StatusCode::UNAVAILABLE && stalled_ == Stall::kNone &&
+           next_frame_ < total && reopened_ < reopen_) {
+      ++reopened_;
+      const auto delay = rpc::BackoffDelay(global.connection.retry, reopened_, UnitRandom());
+      std::cerr << "stream: the server ended the stream (UNAVAILABLE: "
+                << end.status.error_message() << ") at frame " << next_frame_ << " of " << total
+                << "; reopening (" << reopened_ << " of " << reopen_ << ") in " << delay.count()
+                << " ms\n";
+      std::this_thread::sleep_for(delay);
+      lost_ = Sent() - answered;  // sent on the streams that ended: never answered now
+      end = OneStream(*conn, inputs, total, start, &answered, &to_draw);
     }
-    Progress([&] { stop_ = true; });
-    writer.join();
-    // No cancel of our own: reading stops when every frame is answered (the writer has
-    // sent WritesDone, so the server finishes) or when the stream is already over, and
-    // then Finish returns the server's own status (a cancel here turned a server's
-    // INVALID_ARGUMENT or UNAUTHENTICATED into CANCELLED). The watchdog still cancels a
-    // server that holds the stream open.
-    Progress([&] { closing_ = true; });
-    // Finish waits for the status behind the last message: drop whatever the server still
-    // sends (a repeated answer, say).
-    bool more = answered == total;
-    while (more) more = rw->Read(&resp);
-    const grpc::Status st = rw->Finish();
-    Progress([&] { watch_stop_ = true; });
-    watchdog.join();
+    const grpc::Status& st = end.status;
+    const bool config_ok = end.config_ok;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     for (const auto& [r, result] : to_draw) {
       const std::string name = absl::StrCat(r->sequence, "_", inputs[r->input].id, ".png");
@@ -141,29 +121,32 @@ class StreamCommand : public Command {
     }
     PrintSummary(seconds);
     POTAMOI_CLIENT_RETURN_IF_ERROR(WriteJson(inputs, seconds));
+    // The frames a reopen left behind (sent on a stream that ended) are in the summary;
+    // the checks below are about the last stream.
+    const size_t due = total - lost_;
     if (stalled_ == Stall::kWrite) {
       return absl::DeadlineExceededError(
           absl::StrCat("GroundStream: the server took no frame for --drain-s ", drain_s_, " s (",
                        answered, " of ", total, " frames answered); the stream was cancelled"));
     }
-    if (stalled_ == Stall::kAnswers && answered < total) {
+    if (stalled_ == Stall::kAnswers && answered < due) {
       return absl::DeadlineExceededError(absl::StrCat(
-          "GroundStream: ", total - answered, " of ", total, " frames unanswered --drain-s ",
+          "GroundStream: ", due - answered, " of ", total, " frames unanswered --drain-s ",
           drain_s_, " s after the last was sent; the stream was cancelled"));
     }
-    if (stalled_ == Stall::kClose && answered == total) {
+    if (stalled_ == Stall::kClose && answered == due) {
       return absl::DeadlineExceededError(absl::StrCat(
           "GroundStream: every frame was answered, but the server did not end the stream "
           "within --drain-s ",
           drain_s_, " s; the stream was cancelled"));
     }
-    if (!st.ok() && answered < total) return FromGrpc(st, "GroundStream");
+    if (!st.ok() && answered < due) return FromGrpc(st, "GroundStream");
     if (!config_ok)
       return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
-    if (answered < total) {
+    if (answered < due) {
       return absl::InternalError(
           absl::StrCat("GroundStream: the server ended the stream with OK but left ",
-                       total - answered, " of ", total, " frames unanswered"));
+                       due - answered, " of ", total, " frames unanswered"));
     }
     return NoFrameGroundedStatus();
   }
@@ -186,6 +169,83 @@ class StreamCommand : public Command {
   }
 
  private:
+  struct StreamEnd {
+    grpc::Status status;
+    bool config_ok = false;
+  };
+
+  // One GroundStream from frame next_frame_ on: a writer thread sends the frames on
+  // schedule, this one reads the answers, a watchdog cancels a stalled server. Adds the
+  // answers to *answered and the frames to draw to *to_draw.
+  StreamEnd OneStream(rpc::Connection& conn, const std::vector<rpc::FrameInput>& inputs,
+                      size_t total, Clock::time_point start, size_t* answered,
+                      std::vector<std::pair<const FrameRecord*, v1::GroundResponse>>* to_draw) {
+    Progress([&] {
+      config_sent_ = ready_ = stop_ = false;
+      writing_ = writer_done_ = closing_ = watch_stop_ = false;
+    });
+    grpc::ClientContext ctx;
+    conn.ConfigureContext(&ctx, std::chrono::system_clock::time_point::max());
+    auto rw = conn.NextStub()->GroundStream(&ctx);
+    const size_t first_frame = next_frame_;
+    v1::StreamRequest first;
+    *first.mutable_config() = Config(inputs[first_frame % inputs.size()]);
+    std::thread watchdog([&] { Watch(ctx); });
+    std::thread writer([&] {
+      Write(*rw, inputs, first_frame, total, start);
+      Progress([&] { writer_done_ = true; });
+    });
+    Progress([&] { writing_ = true; });
+    StreamEnd end;
+    end.config_ok = rw->Write(first);
+    Progress([&] {
+      writing_ = false;
+      config_sent_ = true;
+      ready_ = end.config_ok;
+    });
+    v1::StreamResponse resp;
+    const size_t due = total - lost_;
+    while (*answered < due && rw->Read(&resp)) {
+      const Clock::time_point done = Clock::now();
+      FrameRecord* r = Record(resp, done);
+      if (r == nullptr) continue;  // not a frame sent, or one answered already
+      ++*answered;
+      if (!quiet_) PrintFrame(*r, inputs[r->input]);
+      if (!overlay_dir_.empty() && r->status_code == 0 && !r->dropped) {
+        to_draw->emplace_back(r, std::move(*resp.mutable_result()));
+      }
+    }
+    Progress([&] { stop_ = true; });
+    writer.join();
+    // No cancel of our own: reading stops when every frame is answered (the writer has
+    // sent WritesDone, so the server finishes) or when the stream is already over, and
+    // then Finish returns the server's own status (a cancel here turned a server's
+    // INVALID_ARGUMENT or UNAUTHENTICATED into CANCELLED). The watchdog still cancels a
+    // server that holds the stream open.
+    Progress([&] { closing_ = true; });
+    // Finish waits for the status behind the last message: drop whatever the server still
+    // sends (a repeated answer, say).
+    bool more = *answered == due;
+    while (more) more = rw->Read(&resp);
+    end.status = rw->Finish();
+    Progress([&] { watch_stop_ = true; });
+    watchdog.join();
+    return end;
+  }
+
+  // Frames sent so far, on every stream.
+  size_t Sent() {
+    std::lock_guard<std::mutex> lock(mu_);
+    size_t sent = 0;
+    for (const FrameRecord& r : records_) sent += r.sequence != 0;
+    return sent;
+  }
+
+  static double UnitRandom() {
+    static thread_local std::mt19937_64 rng(std::random_device{}());
+    return std::uniform_real_distribution<double>(0, 1)(rng);
+  }
+
   v1::StreamConfig Config(const rpc::FrameInput& first) const {
     v1::StreamConfig c;
     c.set_prompt(first.prompt);
@@ -198,17 +258,19 @@ class StreamCommand : public Command {
     return c;
   }
 
-  // Sends frame i at start + i / fps; a frame whose prompt differs from the previous one
-  // carries it (Frame.prompt replaces the stream's prompt from that frame on).
+  // Sends frame i (from first_frame on) at start + i / fps (late after a reopen: at once);
+  // a frame whose prompt differs from the previous one carries it (Frame.prompt replaces
+  // the stream's prompt from that frame on).
   void Write(grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>& rw,
-             const std::vector<rpc::FrameInput>& inputs, size_t total, Clock::time_point start) {
+             const std::vector<rpc::FrameInput>& inputs, size_t first_frame, size_t total,
+             Clock::time_point start) {
     {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait(lock, [&] { return config_sent_ || stop_; });
       if (!ready_) return;
     }
-    std::string prompt = inputs.front().prompt;
-    for (size_t i = 0; i < total; ++i) {
+    std::string prompt = inputs[first_frame % inputs.size()].prompt;
+    for (size_t i = first_frame; i < total; ++i) {
       const auto at = start + std::chrono::duration_cast<Clock::duration>(
                                   std::chrono::duration<double>(i / fps_));
       {
@@ -236,6 +298,7 @@ class StreamCommand : public Command {
         // counted as sent and unanswered. (The record is set before the write because the
         // answer can arrive before Write returns.)
         if (!written && !records_[i].answered) records_[i].sequence = 0;
+        if (written) next_frame_ = i + 1;
       });
       if (!written) return;
     }
@@ -350,6 +413,10 @@ class StreamCommand : public Command {
               output::FormatFixed(summary_.p50, 1), output::FormatFixed(summary_.p90, 1),
               output::FormatFixed(summary_.p99, 1), output::FormatFixed(summary_.max, 1)});
     std::cout << "\n" << t.ToMarkdown();
+    if (reopened_ > 0) {
+      std::cout << "reopened " << reopened_ << " time(s); " << lost_
+                << " frame(s) sent on the streams that ended went unanswered\n";
+    }
   }
 
   absl::Status WriteJson(const std::vector<rpc::FrameInput>& inputs, double seconds) const {
@@ -379,6 +446,7 @@ class StreamCommand : public Command {
                                 {"errors", counts_.errors},
                                 {"unanswered", counts_.unanswered},
                                 {"fps_out", counts_.fps_out},
+                                {"reopened", reopened_},
                                 {"latency_ms",
                                  {{"p50", summary_.p50},
                                   {"p90", summary_.p90},
@@ -399,7 +467,7 @@ class StreamCommand : public Command {
   Counts counts_;
   std::string drop_policy_ = "latest", overlay_dir_, json_, inputs_description_;
   unsigned max_queued_ = 0;
-  int count_ = 0;
+  int count_ = 0, reopen_ = 3;
   bool quiet_ = false;
   InputFlags inputs_;
   GroundOptionFlags flags_;
@@ -413,6 +481,10 @@ class StreamCommand : public Command {
   bool writing_ = false, writer_done_ = false, closing_ = false, watch_stop_ = false;
   Clock::time_point last_progress_;
   Stall stalled_ = Stall::kNone;
+  // Across streams: the first frame not yet sent, the reopens, and the frames sent on the
+  // streams that ended and left unanswered.
+  size_t next_frame_ = 0, lost_ = 0;
+  int reopened_ = 0;
   std::vector<FrameRecord> records_;
   bench::Percentiles summary_;
 };

@@ -577,6 +577,39 @@ TEST_F(ClientE2E, StreamGivesUpOnAServerThatStopsReading) {
   EXPECT_NE(r.err.find("the server took no frame for --drain-s"), std::string::npos) << r.err;
 }
 
+// A server that ends the stream UNAVAILABLE (as a drain does) with frames still to send:
+// `stream` reopens it on the next target and sends the rest there; the frames the first
+// server took and left unanswered count unanswered, and the command succeeds. With
+// --reopen 0 it fails UNAVAILABLE as before.
+TEST_F(ClientE2E, StreamReopensOnTheNextTargetWhenTheServerEndsIt) {
+  using Server = potamoi::client::testing::MisbehavingStreamServer;
+  Server breaking(Server::Behaviour::kBreakWithFramesPending, /*break_after=*/3);
+  Server good(Server::Behaviour::kAnswer);
+  const fs::path json = dir_ / "stream_reopen.json";
+  Result r =
+      StreamAgainst(breaking.target() + " --target " + good.target() + " --backoff-ms 10",
+                    "--count 10 --fps 20 --drain-s 5 --quiet --json " + Quote(json.string()));
+  ASSERT_EQ(r.rc, 0) << r.out << r.err;
+  EXPECT_NE(r.err.find("reopening (1 of 3)"), std::string::npos) << r.err;
+  const Json j = Json::parse(ReadFile(json));
+  EXPECT_EQ(j["reopened"], 1);
+  EXPECT_EQ(j["frames_sent"], 10);
+  // The first server read three frames; a fourth may have been on its way as the stream
+  // ended (sent, never read): those are the unanswered ones, and the good server got and
+  // answered the rest.
+  EXPECT_EQ(breaking.frames(), 3);
+  EXPECT_GE(good.frames(), 6);
+  EXPECT_EQ(j["answered"].get<int>(), good.frames());
+  EXPECT_EQ(j["unanswered"].get<int>(), 10 - good.frames());
+  EXPECT_EQ(good.streams(), 1);
+
+  Server breaking_again(Server::Behaviour::kBreakWithFramesPending, /*break_after=*/2);
+  r = StreamAgainst(breaking_again.target(), "--count 6 --fps 20 --reopen 0 --quiet");
+  EXPECT_EQ(r.rc, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("UNAVAILABLE"), std::string::npos) << r.err;
+  EXPECT_EQ(breaking_again.streams(), 1);
+}
+
 // A stream carries one calibration (its config's): frames with another are refused up
 // front instead of having their radar projected with the first frame's.
 TEST_F(ClientE2E, StreamRefusesFramesWithDifferentCalibrations) {

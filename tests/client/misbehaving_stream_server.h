@@ -14,7 +14,9 @@
 //                            ends the stream with OK after the half-close;
 //   kStrayBeforeAnswer       sends an INTERNAL message for sequence 0 (no frame's) before
 //                            each answer, and one more after the half-close, then ends the
-//                            stream with OK.
+//                            stream with OK;
+//   kAnswer                  behaves: answers every frame, ends the stream with OK after
+//                            the half-close (the target a reopened stream moves on to).
 #pragma once
 
 #include <atomic>
@@ -37,7 +39,8 @@ class MisbehavingStreamServer {
     kAnswerTwice,
     kStopReading,
     kAnswerWithErrors,
-    kStrayBeforeAnswer
+    kStrayBeforeAnswer,
+    kAnswer
   };
 
   explicit MisbehavingStreamServer(Behaviour behaviour, int break_after = 0)
@@ -53,6 +56,7 @@ class MisbehavingStreamServer {
   }
   std::string target() const { return "127.0.0.1:" + std::to_string(port_); }
   int streams() const { return service_.streams.load(); }
+  int frames() const { return service_.frames.load(); }
 
  private:
   struct Service final : v1::Grounding::Service {
@@ -67,10 +71,12 @@ class MisbehavingStreamServer {
         if (behaviour == Behaviour::kStopReading) break;
         if (!request.has_frame()) continue;
         ++frames;
+        ++this->frames;
         if (behaviour == Behaviour::kBreakWithFramesPending && frames == break_after) {
           return grpc::Status(grpc::StatusCode::UNAVAILABLE, "breaking the stream on purpose");
         }
-        if (behaviour == Behaviour::kAnswerButNeverClose || behaviour == Behaviour::kAnswerTwice) {
+        if (behaviour == Behaviour::kAnswerButNeverClose || behaviour == Behaviour::kAnswerTwice ||
+            behaviour == Behaviour::kAnswer) {
           v1::StreamResponse answer;
           answer.set_sequence(request.frame().sequence());
           rw->Write(answer);
@@ -94,7 +100,8 @@ class MisbehavingStreamServer {
         rw->Write(Stray());
         return grpc::Status::OK;
       }
-      if (behaviour == Behaviour::kAnswerTwice || behaviour == Behaviour::kAnswerWithErrors) {
+      if (behaviour == Behaviour::kAnswerTwice || behaviour == Behaviour::kAnswerWithErrors ||
+          behaviour == Behaviour::kAnswer) {
         return grpc::Status::OK;
       }
       while (!ctx->IsCancelled() && !stopping.load()) {
@@ -110,7 +117,7 @@ class MisbehavingStreamServer {
     }
     const Behaviour behaviour;
     const int break_after;
-    std::atomic<int> streams{0};
+    std::atomic<int> streams{0}, frames{0};
     std::atomic<bool> stopping{false};
   };
 
