@@ -298,7 +298,8 @@ class StreamCommand : public Command {
         // counted as sent and unanswered. (The record is set before the write because the
         // answer can arrive before Write returns.)
         if (!written && !records_[i].answered) records_[i].sequence = 0;
-        if (written) next_frame_ = i + 1;
+        // A frame answered before its write reported the stream's end is not sent again.
+        if (written || records_[i].answered) next_frame_ = i + 1;
       });
       if (!written) return;
     }

@@ -3,7 +3,6 @@
 #include <csetjmp>
 #include <cstdio>
 #include <string>
-#include <vector>
 
 // jpeglib.h needs size_t and FILE declared first.
 #include <jerror.h>
@@ -26,7 +25,62 @@ struct ErrorManager {
   char message[JMSG_LENGTH_MAX];
 };
 
-bool IsDamage(int code) {
+// The file, whole in memory. At its end the source hands libjpeg an end-of-image marker,
+// as jpeg_mem_src does, but without the warning "Premature end of JPEG file", and notes
+// that it did: some cameras write no end marker, and a single-scan Huffman file cut
+// inside its scan still hits this marker while it needs bits (JWRN_HIT_MARKER), so
+// whether the rest was complete is decided after the decode (Decode).
+struct Source {
+  jpeg_source_mgr base;
+  bool ran_out;
+};
+
+const JOCTET kEndOfImage[2] = {0xFF, JPEG_EOI};
+
+void InitSource(j_decompress_ptr) {}
+void TermSource(j_decompress_ptr) {}
+
+boolean FillInput(j_decompress_ptr cinfo) {
+  auto* src = reinterpret_cast<Source*>(cinfo->src);
+  src->ran_out = true;
+  src->base.next_input_byte = kEndOfImage;
+  src->base.bytes_in_buffer = sizeof(kEndOfImage);
+  return TRUE;
+}
+
+void SkipInput(j_decompress_ptr cinfo, long count) {
+  if (count <= 0) return;
+  auto* src = reinterpret_cast<Source*>(cinfo->src);
+  if (static_cast<unsigned long>(count) >= src->base.bytes_in_buffer) {
+    FillInput(cinfo);  // a segment longer than the file: the file ends here
+    return;
+  }
+  src->base.next_input_byte += count;
+  src->base.bytes_in_buffer -= static_cast<size_t>(count);
+}
+
+void UseSource(j_decompress_ptr cinfo, Source* src, std::span<const uint8_t> bytes) {
+  src->base.next_input_byte = bytes.data();
+  src->base.bytes_in_buffer = bytes.size();
+  src->base.init_source = InitSource;
+  src->base.fill_input_buffer = FillInput;
+  src->base.skip_input_data = SkipInput;
+  src->base.resync_to_restart = jpeg_resync_to_restart;
+  src->base.term_source = TermSource;
+  src->ran_out = false;
+  cinfo->src = &src->base;
+}
+
+bool RanOut(j_common_ptr cinfo) {
+  const auto* d = reinterpret_cast<j_decompress_ptr>(cinfo);
+  return d->src != nullptr && reinterpret_cast<const Source*>(d->src)->ran_out;
+}
+
+bool IsDamage(int code, bool ran_out) {
+  // Bytes skipped before the marker the source made up: the file was cut and padded
+  // (zeros decode as valid Huffman codes, so only the padding left over shows). Before a
+  // real marker they are harmless padding some encoders write.
+  if (code == JWRN_EXTRANEOUS_DATA) return ran_out;
   switch (code) {
     case JWRN_JPEG_EOF:        // the file ends before the image does
     case JWRN_HIT_MARKER:      // a scan cut short by a marker
@@ -49,7 +103,7 @@ bool IsDamage(int code) {
 void OnMessage(j_common_ptr cinfo, int level) {
   if (level >= 0) return;  // trace
   auto* err = reinterpret_cast<ErrorManager*>(cinfo->err);
-  if (!IsDamage(err->base.msg_code)) return;
+  if (!IsDamage(err->base.msg_code, RanOut(cinfo))) return;
   err->base.format_message(cinfo, err->message);
   std::longjmp(err->jump, 1);
 }
@@ -58,12 +112,10 @@ void OnOutput(j_common_ptr) {}
 
 // The libjpeg part, free of objects with destructors: a longjmp out of it skips none.
 // Returns false with err->message set on damage; *cmyk set (and nothing decoded) for a
-// CMYK or YCCK file. `eoi_added`: the caller appended the end-of-image marker the file
-// lacked, which only a single-scan file can do without: its one scan decoded without a
-// warning is the whole image, where a progressive or multi-scan file may have lost scans.
-bool Decode(std::span<const uint8_t> bytes, bool eoi_added, cv::Mat* rgb, bool* cmyk,
-            ErrorManager* err) {
+// CMYK or YCCK file.
+bool Decode(std::span<const uint8_t> bytes, cv::Mat* rgb, bool* cmyk, ErrorManager* err) {
   jpeg_decompress_struct cinfo;
+  Source source;
   cinfo.err = jpeg_std_error(&err->base);
   err->base.error_exit = OnError;
   err->base.emit_message = OnMessage;
@@ -73,16 +125,9 @@ bool Decode(std::span<const uint8_t> bytes, bool eoi_added, cv::Mat* rgb, bool* 
     return false;
   }
   jpeg_create_decompress(&cinfo);
-  jpeg_mem_src(&cinfo, bytes.data(), static_cast<unsigned long>(bytes.size()));
+  UseSource(&cinfo, &source, bytes);
   jpeg_read_header(&cinfo, TRUE);
-  if (eoi_added && (cinfo.progressive_mode || cinfo.comps_in_scan < cinfo.num_components)) {
-    std::snprintf(err->message, sizeof(err->message),
-                  "the file ends without its end-of-image marker, and a %s file may have lost "
-                  "scans",
-                  cinfo.progressive_mode ? "progressive" : "multi-scan");
-    jpeg_destroy_decompress(&cinfo);
-    return false;
-  }
+  const bool multi_scan = jpeg_has_multiple_scans(&cinfo);
   *cmyk = cinfo.jpeg_color_space == JCS_CMYK || cinfo.jpeg_color_space == JCS_YCCK;
   cinfo.out_color_space = *cmyk ? JCS_CMYK : JCS_RGB;
   jpeg_start_decompress(&cinfo);
@@ -106,31 +151,29 @@ bool Decode(std::span<const uint8_t> bytes, bool eoi_added, cv::Mat* rgb, bool* 
     }
   }
   jpeg_finish_decompress(&cinfo);
+  // Without its end marker only a single-scan Huffman file is known whole: a progressive
+  // or multi-scan one cut between scans is a valid coarser image, and arithmetic decoding
+  // reads a marker in the data as zeros without a warning.
+  const bool known_whole = !source.ran_out || !(multi_scan || cinfo.arith_code);
+  if (!known_whole) {
+    std::snprintf(err->message, sizeof(err->message),
+                  "the file ends without its end-of-image marker, which a %s file cut short "
+                  "also does",
+                  cinfo.progressive_mode ? "progressive"
+                  : multi_scan           ? "multi-scan"
+                                         : "arithmetic-coded");
+  }
   jpeg_destroy_decompress(&cinfo);
-  return true;
+  return known_whole;
 }
 
 }  // namespace
 
 absl::Status DecodeJpegRgb(std::span<const uint8_t> bytes, int width, int height, cv::Mat* rgb) {
-  // Some cameras and encoders end the file without the end-of-image marker (FF D9):
-  // decoded as is, libjpeg's source reports the end of data, which reads as truncation.
-  // With the marker put back, a file cut inside its scan still hits the marker early and
-  // is refused, while a complete one decodes clean.
-  std::vector<uint8_t> with_eoi;
-  const bool eoi_missing =
-      bytes.size() < 2 || bytes[bytes.size() - 2] != 0xFF || bytes.back() != 0xD9;
-  if (eoi_missing) {
-    with_eoi.reserve(bytes.size() + 2);
-    with_eoi.assign(bytes.begin(), bytes.end());
-    with_eoi.push_back(0xFF);
-    with_eoi.push_back(0xD9);
-    bytes = with_eoi;
-  }
   cv::Mat out(height, width, CV_8UC3);
   ErrorManager err;
   bool cmyk = false;
-  if (!Decode(bytes, eoi_missing, &out, &cmyk, &err)) {
+  if (!Decode(bytes, &out, &cmyk, &err)) {
     return absl::InvalidArgumentError(absl::StrCat("image: corrupt JPEG data: ", err.message));
   }
   if (cmyk) {

@@ -9,9 +9,10 @@
 //
 // The pixels are OpenCV's for the same file (same library, same defaults: islow IDCT,
 // fancy upsampling); tests compare them. Harmless warnings (an unknown JFIF revision,
-// padding bytes before a marker) pass, and so does a single-scan file that lacks only its
-// end-of-image marker (some cameras write none); a progressive one without it is refused,
-// since it could have lost whole scans and still decode clean. CMYK and YCCK files, rare, are
+// padding bytes before a marker) pass, and so does a single-scan Huffman file that lacks
+// only its end-of-image marker (some cameras write none); a progressive, multi-scan or
+// arithmetic-coded one without it is refused, since it could have lost data and still
+// decode without a warning. CMYK and YCCK files, rare, are
 // checked here and decoded by OpenCV. Thread-safe: no shared state.
 #pragma once
 

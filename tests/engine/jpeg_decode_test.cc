@@ -42,8 +42,10 @@ cv::Mat OpenCvRgb(const std::vector<uint8_t>& bytes) {
   return rgb;
 }
 
-// A CMYK JPEG (Adobe's kind, which OpenCV cannot write), through libjpeg.
-std::vector<uint8_t> EncodeCmyk(int h, int w) {
+// What OpenCV cannot write, through libjpeg: a CMYK JPEG (Adobe's kind; `components` 4,
+// JCS_CMYK) or an arithmetic-coded one.
+std::vector<uint8_t> EncodeLibjpeg(int h, int w, int components, J_COLOR_SPACE space,
+                                   bool arithmetic) {
   jpeg_compress_struct c;
   jpeg_error_mgr err;
   c.err = jpeg_std_error(&err);
@@ -53,15 +55,16 @@ std::vector<uint8_t> EncodeCmyk(int h, int w) {
   jpeg_mem_dest(&c, &buf, &size);
   c.image_width = w;
   c.image_height = h;
-  c.input_components = 4;
-  c.in_color_space = JCS_CMYK;
+  c.input_components = components;
+  c.in_color_space = space;
   jpeg_set_defaults(&c);
+  c.arith_code = arithmetic ? TRUE : FALSE;
   jpeg_start_compress(&c, TRUE);
-  std::vector<uint8_t> row(static_cast<size_t>(w) * 4);
+  std::vector<uint8_t> row(static_cast<size_t>(w) * components);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      for (int k = 0; k < 4; ++k)
-        row[x * 4 + k] = static_cast<uint8_t>((x * 7 + y * 3 + k * 60) % 256);
+      for (int k = 0; k < components; ++k)
+        row[x * components + k] = static_cast<uint8_t>((x * 7 + y * 3 + k * 60) % 256);
     }
     JSAMPROW p = row.data();
     jpeg_write_scanlines(&c, &p, 1);
@@ -85,7 +88,8 @@ TEST(JpegDecode, PixelsAreOpenCvs) {
       Encode(wide, {cv::IMWRITE_JPEG_OPTIMIZE, 1}),
       Encode(wide, {cv::IMWRITE_JPEG_RST_INTERVAL, 2}),
       Encode(gray),
-      EncodeCmyk(24, 40),
+      EncodeLibjpeg(24, 40, 4, JCS_CMYK, false),
+      EncodeLibjpeg(32, 48, 3, JCS_RGB, true),
   };
   for (size_t i = 0; i < files.size(); ++i) {
     cv::Mat rgb;
@@ -152,6 +156,30 @@ TEST(JpegDecode, ASingleScanFileWithoutItsEndMarkerDecodes) {
   }
 }
 
+TEST(JpegDecode, ACutFilePaddedWithZerosIsCorrupt) {
+  // Zeros decode as valid Huffman codes: the padding left over after the last block
+  // gives the cut away (before a real marker such bytes are harmless).
+  const std::vector<uint8_t> good = Encode(Scene(120, 200, 7));
+  std::vector<uint8_t> padded(good.begin(), good.begin() + good.size() / 2);
+  padded.resize(good.size() + 4096, 0);
+  ASSERT_FALSE(OpenCvRgb(padded).empty()) << "OpenCV decodes it, or this test proves nothing";
+  cv::Mat rgb;
+  EXPECT_EQ(Decode(padded, &rgb).code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(JpegDecode, AnArithmeticCodedFileWithoutItsEndMarkerIsCorrupt) {
+  // Arithmetic decoding reads a marker met in the data as zeros, without a warning.
+  const std::vector<uint8_t> good = EncodeLibjpeg(64, 96, 3, JCS_RGB, true);
+  cv::Mat rgb;
+  ASSERT_TRUE(Decode(good, &rgb).ok());
+  for (size_t lost : {size_t{0}, size_t{1}, good.size() / 3}) {
+    const std::vector<uint8_t> cut(good.begin(), good.end() - 2 - lost);
+    const absl::Status s = Decode(cut, &rgb);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << lost;
+    EXPECT_NE(s.message().find("arithmetic-coded"), std::string::npos) << s;
+  }
+}
+
 TEST(JpegDecode, AProgressiveFileWithoutItsEndMarkerIsCorrupt) {
   // Cut at a scan's end, a progressive file is a valid coarser image: without the end
   // marker nothing tells a lost scan from a missing marker, so both are refused.
@@ -169,6 +197,11 @@ TEST(JpegDecode, AProgressiveFileWithoutItsEndMarkerIsCorrupt) {
     EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << cut.size();
     EXPECT_NE(s.message().find("progressive"), std::string::npos) << s;
   }
+  // With its end marker and bytes after it, it decodes.
+  std::vector<uint8_t> trailing = good;
+  trailing.insert(trailing.end(), 64, 0);
+  ASSERT_TRUE(Decode(trailing, &rgb).ok());
+  EXPECT_EQ(cv::norm(rgb, OpenCvRgb(good), cv::NORM_INF), 0);
 }
 
 }  // namespace
