@@ -6,7 +6,6 @@
 #include <iostream>
 #include <map>
 #include <mutex>
-#include <random>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -101,7 +100,7 @@ class StreamCommand : public Command {
     while (end.status.error_code() == grpc::StatusCode::UNAVAILABLE && stalled_ == Stall::kNone &&
            next_frame_ < total && reopened_ < reopen_) {
       ++reopened_;
-      const auto delay = rpc::BackoffDelay(global.connection.retry, reopened_, UnitRandom());
+      const auto delay = rpc::RandomBackoffDelay(global.connection.retry, reopened_);
       std::cerr << "stream: the server ended the stream (UNAVAILABLE: "
                 << end.status.error_message() << ") at frame " << next_frame_ << " of " << total
                 << "; reopening (" << reopened_ << " of " << reopen_ << ") in " << delay.count()
@@ -239,11 +238,6 @@ class StreamCommand : public Command {
     size_t sent = 0;
     for (const FrameRecord& r : records_) sent += r.sequence != 0;
     return sent;
-  }
-
-  static double UnitRandom() {
-    static thread_local std::mt19937_64 rng(std::random_device{}());
-    return std::uniform_real_distribution<double>(0, 1)(rng);
   }
 
   v1::StreamConfig Config(const rpc::FrameInput& first) const {

@@ -56,8 +56,6 @@ grpc::Status WithRetries(Connection& c, int* attempts_out, Call call) {
   const int max_attempts = std::max(1, o.retry.max_attempts);
   const bool has_deadline = o.deadline_ms > 0;
   const auto deadline = std::chrono::system_clock::now() + std::chrono::milliseconds(o.deadline_ms);
-  thread_local std::mt19937_64 rng(std::random_device{}());
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   grpc::Status status;
   int attempt = 0;
   // One pick of the shared round-robin per call, then the next targets in turn: other
@@ -74,7 +72,7 @@ grpc::Status WithRetries(Connection& c, int* attempts_out, Call call) {
     }
     status = call(c.stub((first + attempt - 1) % c.num_targets()), &ctx);
     if (status.error_code() != grpc::StatusCode::UNAVAILABLE || attempt >= max_attempts) break;
-    const auto delay = BackoffDelay(o.retry, attempt, unit(rng));
+    const auto delay = RandomBackoffDelay(o.retry, attempt);
     if (has_deadline && std::chrono::system_clock::now() + delay >= deadline) break;
     std::this_thread::sleep_for(delay);
   }
@@ -89,6 +87,11 @@ std::chrono::milliseconds BackoffDelay(const RetryOptions& o, int retry, double 
   ms = std::min(ms, static_cast<double>(o.max_backoff_ms));
   ms *= 1.0 + o.jitter * (2.0 * unit_random - 1.0);
   return std::chrono::milliseconds(static_cast<int64_t>(std::max(0.0, std::round(ms))));
+}
+
+std::chrono::milliseconds RandomBackoffDelay(const RetryOptions& o, int retry) {
+  thread_local std::mt19937_64 rng(std::random_device{}());
+  return BackoffDelay(o, retry, std::uniform_real_distribution<double>(0.0, 1.0)(rng));
 }
 
 absl::StatusOr<std::unique_ptr<Connection>> Connection::Create(const ConnectionOptions& options) {

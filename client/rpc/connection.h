@@ -60,6 +60,10 @@ struct ConnectionOptions {
 // max_backoff_ms, then jittered with `unit_random` in [0, 1). Pure; for tests and callers.
 std::chrono::milliseconds BackoffDelay(const RetryOptions& o, int retry, double unit_random);
 
+// BackoffDelay with unit_random drawn from a per-thread generator: what callers that retry
+// (the unary calls here, a reopened stream) wait.
+std::chrono::milliseconds RandomBackoffDelay(const RetryOptions& o, int retry);
+
 class Connection {
  public:
   // InvalidArgument for no targets or an unreadable TLS file.
