@@ -92,6 +92,7 @@ class StreamCommand : public Command {
     records_.assign(total, FrameRecord{});
     if (!quiet_) PrintHeader(total);
     const Clock::time_point start = Clock::now();
+    start_ = start;
     size_t answered = 0;
     // Overlays are drawn after the stream: drawing between reads would delay the next
     // answers and add to their measured latency.
@@ -191,7 +192,7 @@ class StreamCommand : public Command {
     *first.mutable_config() = Config(inputs[first_frame % inputs.size()]);
     std::thread watchdog([&] { Watch(ctx); });
     std::thread writer([&] {
-      Write(*rw, inputs, first_frame, total, start);
+      Write(*rw, inputs, first_frame, total, PacedFrom(start, first_frame));
       Progress([&] { writer_done_ = true; });
     });
     Progress([&] { writing_ = true; });
@@ -252,7 +253,17 @@ class StreamCommand : public Command {
     return c;
   }
 
-  // Sends frame i (from first_frame on) at start + i / fps (late after a reopen: at once);
+  // The time frame 0 would have gone out at for the frames from first_frame on to keep to
+  // --fps: `start` on the first stream; after a reopen, shifted by the time lost, so the
+  // frames left resume at the frame rate instead of all at once (a burst that a LATEST_ONLY
+  // stream would only drop and a QUEUE one refuse past --max-queued).
+  Clock::time_point PacedFrom(Clock::time_point start, size_t first_frame) const {
+    const auto first_due = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(first_frame / fps_));
+    return std::max(start, Clock::now() - first_due);
+  }
+
+  // Sends frame i (from first_frame on) at start + i / fps;
   // a frame whose prompt differs from the previous one carries it (Frame.prompt replaces
   // the stream's prompt from that frame on).
   void Write(grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>& rw,
@@ -419,17 +430,19 @@ class StreamCommand : public Command {
     nlohmann::ordered_json frames = nlohmann::ordered_json::array();
     for (const FrameRecord& r : records_) {
       if (r.sequence == 0) continue;
-      frames.push_back({{"sequence", r.sequence},
-                        {"frame", inputs[r.input].id},
-                        {"answered", r.answered},
-                        {"status", bench::StatusCodeName(r.status_code)},
-                        {"status_message", r.status_message},
-                        {"dropped", r.dropped},
-                        {"superseded_by", r.superseded_by},
-                        {"latency_ms", r.latency_ms},
-                        {"targets", r.targets},
-                        {"queue_ms", r.queue_ms},
-                        {"server_total_ms", r.server_total_ms}});
+      frames.push_back(
+          {{"sequence", r.sequence},
+           {"frame", inputs[r.input].id},
+           {"sent_ms", std::chrono::duration<double, std::milli>(r.sent - start_).count()},
+           {"answered", r.answered},
+           {"status", bench::StatusCodeName(r.status_code)},
+           {"status_message", r.status_message},
+           {"dropped", r.dropped},
+           {"superseded_by", r.superseded_by},
+           {"latency_ms", r.latency_ms},
+           {"targets", r.targets},
+           {"queue_ms", r.queue_ms},
+           {"server_total_ms", r.server_total_ms}});
     }
     nlohmann::ordered_json j = {{"fps", fps_},
                                 {"drop_policy", drop_policy_},
@@ -479,6 +492,7 @@ class StreamCommand : public Command {
   // Across streams: the first frame not yet sent, the reopens, and the frames sent on the
   // streams that ended and left unanswered.
   size_t next_frame_ = 0, lost_ = 0;
+  Clock::time_point start_;  // when the first stream opened: the JSON's sent_ms count from it
   int reopened_ = 0;
   std::vector<FrameRecord> records_;
   bench::Percentiles summary_;

@@ -604,6 +604,31 @@ TEST_F(ClientE2E, StreamReopensOnTheNextTargetWhenTheServerEndsIt) {
   EXPECT_EQ(j["unanswered"].get<int>(), 10 - good.frames());
   EXPECT_EQ(good.streams(), 1);
 
+  // The frames left after a reopen keep to --fps from then on, instead of going out in one
+  // burst because the 600 ms backoff made them all late: 50 ms a frame at 20 fps between the
+  // good server's first frame and its last (half that asserted: a lower bound only).
+  Server breaking_early(Server::Behaviour::kBreakWithFramesPending, /*break_after=*/3);
+  Server paced(Server::Behaviour::kAnswer);
+  const fs::path paced_json = dir_ / "stream_reopen_paced.json";
+  r = StreamAgainst(breaking_early.target() + " --target " + paced.target() + " --backoff-ms 600",
+                    "--count 10 --fps 20 --drain-s 5 --quiet --json " + Quote(paced_json.string()));
+  ASSERT_EQ(r.rc, 0) << r.out << r.err;
+  double first_ms = -1, last_ms = -1;
+  uint64_t first_seq = 0, last_seq = 0;
+  const Json paced_summary = Json::parse(ReadFile(paced_json));
+  for (const Json& f : paced_summary["frames"]) {
+    if (!f["answered"].get<bool>()) continue;
+    if (first_ms < 0) {
+      first_ms = f["sent_ms"].get<double>();
+      first_seq = f["sequence"].get<uint64_t>();
+    }
+    last_ms = f["sent_ms"].get<double>();
+    last_seq = f["sequence"].get<uint64_t>();
+  }
+  ASSERT_GE(last_seq, first_seq + 4) << ReadFile(paced_json);
+  EXPECT_GE(last_ms - first_ms, 0.5 * 50.0 * static_cast<double>(last_seq - first_seq))
+      << ReadFile(paced_json);
+
   Server breaking_again(Server::Behaviour::kBreakWithFramesPending, /*break_after=*/2);
   r = StreamAgainst(breaking_again.target(), "--count 6 --fps 20 --reopen 0 --quiet");
   EXPECT_EQ(r.rc, 1) << r.out << r.err;
