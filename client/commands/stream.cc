@@ -253,8 +253,8 @@ class StreamCommand : public Command {
     return c;
   }
 
-  // The time frame 0 would have gone out at for the frames from first_frame on to keep to
-  // --fps: `start` on the first stream; after a reopen, shifted by the time lost, so the
+  // The schedule's origin (frame i goes out at origin + i / fps) for a stream that starts at
+  // first_frame: `start` while on time; after a reopen, shifted by the time lost, so the
   // frames left resume at the frame rate instead of all at once (a burst that a LATEST_ONLY
   // stream would only drop and a QUEUE one refuse past --max-queued).
   Clock::time_point PacedFrom(Clock::time_point start, size_t first_frame) const {
