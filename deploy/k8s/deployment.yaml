@@ -64,15 +64,16 @@ spec:
               containerPort: 9464
               protocol: TCP
           resources:
-            # Memory: the model and runtime (~0.5 Gi) plus every request the queues can hold
-            # at --max-receive-message-bytes each (configmap.yaml: (64 + 64 + 2 x 8) x 8 MiB
-            # = 1.1 Gi); change them together.
+            # Memory: the model and runtime (~1.1 Gi at peak: two instances running batches of
+            # 8 at the shipped 512 x 896 input; docs/deploy.md) plus every request the queues
+            # can hold at --max-receive-message-bytes each (configmap.yaml: (64 + 64 + 2 x 8)
+            # x 8 MiB = 1.1 Gi), with headroom; change them together.
             requests:
               cpu: "4"
-              memory: 2Gi
+              memory: 3Gi
             limits:
               cpu: "4"
-              memory: 2Gi
+              memory: 3Gi
           # Model load + warm-up: up to 5 min before liveness takes over.
           startupProbe:
             grpc:
