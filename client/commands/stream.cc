@@ -91,13 +91,12 @@ class StreamCommand : public Command {
     const size_t total = count_ > 0 ? static_cast<size_t>(count_) : inputs.size();
     records_.assign(total, FrameRecord{});
     if (!quiet_) PrintHeader(total);
-    const Clock::time_point start = Clock::now();
-    start_ = start;
+    start_ = Clock::now();
     size_t answered = 0;
     // Overlays are drawn after the stream: drawing between reads would delay the next
     // answers and add to their measured latency.
     std::vector<std::pair<const FrameRecord*, v1::GroundResponse>> to_draw;
-    StreamEnd end = OneStream(*conn, inputs, total, start, &answered, &to_draw);
+    StreamEnd end = OneStream(*conn, inputs, total, &answered, &to_draw);
     while (end.status.error_code() == grpc::StatusCode::UNAVAILABLE && stalled_ == Stall::kNone &&
            next_frame_ < total && reopened_ < reopen_) {
       ++reopened_;
@@ -108,11 +107,11 @@ class StreamCommand : public Command {
                 << " ms\n";
       std::this_thread::sleep_for(delay);
       lost_ = Sent() - answered;  // sent on the streams that ended: never answered now
-      end = OneStream(*conn, inputs, total, start, &answered, &to_draw);
+      end = OneStream(*conn, inputs, total, &answered, &to_draw);
     }
     const grpc::Status& st = end.status;
     const bool config_ok = end.config_ok;
-    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    const double seconds = std::chrono::duration<double>(Clock::now() - start_).count();
     for (const auto& [r, result] : to_draw) {
       const std::string name = absl::StrCat(r->sequence, "_", inputs[r->input].id, ".png");
       absl::Status s =
@@ -178,7 +177,7 @@ class StreamCommand : public Command {
   // schedule, this one reads the answers, a watchdog cancels a stalled server. Adds the
   // answers to *answered and the frames to draw to *to_draw.
   StreamEnd OneStream(rpc::Connection& conn, const std::vector<rpc::FrameInput>& inputs,
-                      size_t total, Clock::time_point start, size_t* answered,
+                      size_t total, size_t* answered,
                       std::vector<std::pair<const FrameRecord*, v1::GroundResponse>>* to_draw) {
     Progress([&] {
       config_sent_ = ready_ = stop_ = false;
@@ -192,7 +191,7 @@ class StreamCommand : public Command {
     *first.mutable_config() = Config(inputs[first_frame % inputs.size()]);
     std::thread watchdog([&] { Watch(ctx); });
     std::thread writer([&] {
-      Write(*rw, inputs, first_frame, total, PacedFrom(start, first_frame));
+      Write(*rw, inputs, first_frame, total, PacedFrom(first_frame));
       Progress([&] { writer_done_ = true; });
     });
     Progress([&] { writing_ = true; });
@@ -254,21 +253,21 @@ class StreamCommand : public Command {
   }
 
   // The schedule's origin (frame i goes out at origin + i / fps) for a stream that starts at
-  // first_frame: `start` while on time; after a reopen, shifted by the time lost, so the
+  // first_frame: start_ while on time; after a reopen, shifted by the time lost, so the
   // frames left resume at the frame rate instead of all at once (a burst that a LATEST_ONLY
   // stream would only drop and a QUEUE one refuse past --max-queued).
-  Clock::time_point PacedFrom(Clock::time_point start, size_t first_frame) const {
+  Clock::time_point PacedFrom(size_t first_frame) const {
     const auto first_due = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(first_frame / fps_));
-    return std::max(start, Clock::now() - first_due);
+    return std::max(start_, Clock::now() - first_due);
   }
 
-  // Sends frame i (from first_frame on) at start + i / fps;
+  // Sends frame i (from first_frame on) at origin + i / fps;
   // a frame whose prompt differs from the previous one carries it (Frame.prompt replaces
   // the stream's prompt from that frame on).
   void Write(grpc::ClientReaderWriter<v1::StreamRequest, v1::StreamResponse>& rw,
              const std::vector<rpc::FrameInput>& inputs, size_t first_frame, size_t total,
-             Clock::time_point start) {
+             Clock::time_point origin) {
     {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait(lock, [&] { return config_sent_ || stop_; });
@@ -276,8 +275,8 @@ class StreamCommand : public Command {
     }
     std::string prompt = inputs[first_frame % inputs.size()].prompt;
     for (size_t i = first_frame; i < total; ++i) {
-      const auto at = start + std::chrono::duration_cast<Clock::duration>(
-                                  std::chrono::duration<double>(i / fps_));
+      const auto at = origin + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double>(i / fps_));
       {
         std::unique_lock<std::mutex> lock(mu_);
         if (cv_.wait_until(lock, at, [&] { return stop_; })) return;
@@ -492,7 +491,7 @@ class StreamCommand : public Command {
   // Across streams: the first frame not yet sent, the reopens, and the frames sent on the
   // streams that ended and left unanswered.
   size_t next_frame_ = 0, lost_ = 0;
-  Clock::time_point start_;  // when the first stream opened: the JSON's sent_ms count from it
+  Clock::time_point start_;  // when the first stream opened: the schedule's and sent_ms's zero
   int reopened_ = 0;
   std::vector<FrameRecord> records_;
   bench::Percentiles summary_;
