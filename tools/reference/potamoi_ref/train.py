@@ -3,7 +3,9 @@
 SGD (momentum 0.937, Nesterov), weight decay 5e-4 on conv/linear weights only, per-iteration
 cosine learning rate from --lr to --lr-min with linear warm-up over the first 3 epochs,
 joint loss with uncertainty weighting (losses.py), a checkpoint after every epoch
-(`last.pt`; `best.pt` when the validation fitness improves), exact resume, fine-tuning
+(`last.pt`; `best.pt` when the validation fitness improves; `--checkpoint-every N` also
+every N iterations), a stop at the end of the iteration on SIGTERM/SIGINT/SIGHUP with
+`last.pt` written, exact resume from any of these, fine-tuning
 from another run's checkpoint (`--init`, also at another input size), and a final
 validation evaluation with the best weights.
 
@@ -25,7 +27,9 @@ import math
 import os
 import random
 import shutil
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -96,6 +100,10 @@ def build_parser():
     p.add_argument("--snapshot-every", type=int, default=0, metavar="N",
                    help="also save the weights every N iterations to OUT/snapshots/itNNNNNN.pt "
                         "(no optimizer state), to average later (average_checkpoints.py; 0 = off)")
+    p.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                   help="also write the resumable OUT/last.pt every N iterations within an epoch, "
+                        "so that a run killed without warning (SIGKILL, power) loses at most N "
+                        "iterations (0 = only at epoch ends and stops)")
     p.add_argument("--no-final-eval", action="store_true")
     p.add_argument("--tokenizer", help="SentencePiece model to use instead of training one "
                    "(e.g. ALBERT's spiece.model, with --text-init)")
@@ -336,6 +344,35 @@ def save_snapshot(out_dir, model, loss_fn, tok, args, form, it):
     return path
 
 
+class StopOnSignal:
+    """SIGTERM, SIGINT and SIGHUP ask the loop to stop after the iteration in progress (which
+    then writes last.pt), instead of killing it with up to an epoch of work unsaved. A second
+    signal of the same kind acts as before. Handlers only exist in the main thread, so a
+    train() called from another thread runs without them."""
+
+    SIGNALS = ("SIGTERM", "SIGINT", "SIGHUP")
+
+    def __init__(self):
+        self.received = None
+        self._previous = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for name in self.SIGNALS:
+                sig = getattr(signal, name, None)
+                if sig is not None:
+                    self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, sig, _frame):
+        self.received = signal.Signals(sig).name
+        signal.signal(sig, self._previous[sig])
+
+    def __exit__(self, *_):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
 def _fmt_time(s):
     s = int(max(s, 0))
     return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
@@ -420,9 +457,9 @@ def train(args, log=print):
             f"input {'x'.join(map(str, init['config']['input_size']))}, {form} form)")
     if args.zero_init and not ck:
         log(f"--zero-init {', '.join(args.zero_init)}: {zero_init_(model, args.zero_init)} tensors set to 0")
-    if args.snapshot_every < 0:
-        raise ValueError(f"--snapshot-every must be 0 (off) or a positive number of iterations, "
-                         f"got {args.snapshot_every}")
+    for flag, n in (("--snapshot-every", args.snapshot_every), ("--checkpoint-every", args.checkpoint_every)):
+        if n < 0:
+            raise ValueError(f"{flag} must be 0 (off) or a positive number of iterations, got {n}")
     if not (math.isfinite(args.rec_boost) and args.rec_boost > 0):
         raise ValueError(f"--rec-boost must be a positive number, got {args.rec_boost}")
     fixed_task_weights = args.rec_boost != 1.0
@@ -471,87 +508,101 @@ def train(args, log=print):
         log(f"--rec-boost {args.rec_boost:g}: task weights fixed at s_rec {s_rec:+.3f} s_res {s_res:+.3f}")
     del init
 
-    stopped = False
-    t_start, it_start = time.time(), it
-    epoch = start_epoch
-    for epoch in range(start_epoch, args.epochs):
-        model.train()
-        for m in frozen_modules:
-            m.eval()
-        loss_fn.train()
-        batches = epoch_batches(len(train_ds), args.batch, args.seed, epoch)
-        skip = start_iter if epoch == start_epoch else 0
-        loader = torch.utils.data.DataLoader(train_ds, batch_sampler=batches[skip:], collate_fn=D.collate,
-                                             num_workers=args.workers)
-        ei = skip
-        run_loss, run_n = 0.0, 0
-        history_item = None
-        for batch in loader:
-            lr = lr_at(it, total, warmup, args.lr, args.lr_min)
-            for g in opt.param_groups:
-                g["lr"] = lr
-            out = model(*model_inputs(batch, "cpu"))
-            loss, parts = joint_loss(loss_fn, out, batch, input_hw, strides)
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"non-finite loss at iteration {it}: {parts}")
-            opt.zero_grad(set_to_none=True)
-            (loss * args.loss_gain).backward()
-            grad_norm = float("nan")
-            if args.clip_grad > 0:
-                grad_norm = float(torch.nn.utils.clip_grad_norm_(
-                    [p for g in opt.param_groups for p in g["params"]], args.clip_grad))
-            opt.step()
-            it += 1
-            ei += 1
-            run_loss += parts["loss"]
-            run_n += 1
-            history_item = {"iteration": it, "epoch": epoch, "lr": lr, **{k: parts[k] for k in
-                            ("loss", "rec", "res", "box", "dfl", "cls", "s1", "s2")}}
-            if it % max(1, args.log_every) == 0 or ei == len(batches) or it == total_run:
-                el = time.time() - t_start
-                rate = (it - it_start) / max(el, 1e-9)
-                eta = (total_run - it) / max(rate, 1e-9)
-                log(f"epoch {epoch + 1}/{args.epochs} iter {ei}/{len(batches)} (total {it}/{total_run}) "
-                    f"loss {parts['loss']:.4f} rec {parts['rec']:.4f} (box {parts['box']:.3f} dfl {parts['dfl']:.3f} "
-                    f"cls {parts['cls']:.3f}) res {parts['res']:.4f} s {parts['s1']:+.3f}/{parts['s2']:+.3f} "
-                    f"grad {grad_norm:.2f} lr {lr:.2e} {rate:.2f} it/s ETA {_fmt_time(eta)}")
-            if args.snapshot_every and it % args.snapshot_every == 0:
-                log(f"snapshot {save_snapshot(args.out, model, loss_fn, tok, args, form, it)}")
-            if args.max_iters and it >= args.max_iters:
-                stopped = True
+    with StopOnSignal() as stop:
+        stopped = False
+        t_start, it_start = time.time(), it
+        epoch = start_epoch
+        for epoch in range(start_epoch, args.epochs):
+            model.train()
+            for m in frozen_modules:
+                m.eval()
+            loss_fn.train()
+            batches = epoch_batches(len(train_ds), args.batch, args.seed, epoch)
+            skip = start_iter if epoch == start_epoch else 0
+            loader = torch.utils.data.DataLoader(train_ds, batch_sampler=batches[skip:], collate_fn=D.collate,
+                                                 num_workers=args.workers)
+            ei = skip
+            run_loss, run_n = 0.0, 0
+            history_item = None
+            for batch in loader:
+                lr = lr_at(it, total, warmup, args.lr, args.lr_min)
+                for g in opt.param_groups:
+                    g["lr"] = lr
+                out = model(*model_inputs(batch, "cpu"))
+                loss, parts = joint_loss(loss_fn, out, batch, input_hw, strides)
+                if not torch.isfinite(loss):
+                    raise FloatingPointError(f"non-finite loss at iteration {it}: {parts}")
+                opt.zero_grad(set_to_none=True)
+                (loss * args.loss_gain).backward()
+                grad_norm = float("nan")
+                if args.clip_grad > 0:
+                    grad_norm = float(torch.nn.utils.clip_grad_norm_(
+                        [p for g in opt.param_groups for p in g["params"]], args.clip_grad))
+                opt.step()
+                it += 1
+                ei += 1
+                run_loss += parts["loss"]
+                run_n += 1
+                history_item = {"iteration": it, "epoch": epoch, "lr": lr, **{k: parts[k] for k in
+                                ("loss", "rec", "res", "box", "dfl", "cls", "s1", "s2")}}
+                if it % max(1, args.log_every) == 0 or ei == len(batches) or it == total_run:
+                    el = time.time() - t_start
+                    rate = (it - it_start) / max(el, 1e-9)
+                    eta = (total_run - it) / max(rate, 1e-9)
+                    log(f"epoch {epoch + 1}/{args.epochs} iter {ei}/{len(batches)} (total {it}/{total_run}) "
+                        f"loss {parts['loss']:.4f} rec {parts['rec']:.4f} "
+                        f"(box {parts['box']:.3f} dfl {parts['dfl']:.3f} "
+                        f"cls {parts['cls']:.3f}) res {parts['res']:.4f} s {parts['s1']:+.3f}/{parts['s2']:+.3f} "
+                        f"grad {grad_norm:.2f} lr {lr:.2e} {rate:.2f} it/s ETA {_fmt_time(eta)}")
+                if args.snapshot_every and it % args.snapshot_every == 0:
+                    log(f"snapshot {save_snapshot(args.out, model, loss_fn, tok, args, form, it)}")
+                if stop.received:
+                    log(f"{stop.received}: stopping after iteration {it}")
+                    stopped = True
+                    break
+                if args.max_iters and it >= args.max_iters:
+                    stopped = True
+                    break
+                if args.checkpoint_every and it % args.checkpoint_every == 0 and ei < len(batches):
+                    save_training_checkpoint(last_path, model, loss_fn, opt, tok, args, form=form, epoch=epoch,
+                                             epoch_iter=ei, iteration=it, best_fitness=best, history=history,
+                                             version=run_version(cfg, args.out, it))
+                    log(f"checkpoint {last_path} (iteration {it})")
+            done_epoch = ei >= len(batches)
+            if history_item is not None:
+                history.append(dict(history_item, mean_loss=run_loss / max(run_n, 1)))
+            state = {"form": form, "epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
+                     "iteration": it, "best_fitness": best, "history": history,
+                     "version": run_version(cfg, args.out, it)}
+            val_now = val_ds is not None and done_epoch and args.val_every > 0 and (epoch + 1) % args.val_every == 0
+            if val_now:
+                metrics = evaluate_model(model, val_ds, batch_size=args.batch)["metrics"]
+                f = fitness(metrics)
+                o = metrics["overall"]
+                pct = {k: ("n/a" if o[k] is None else f"{100 * o[k]:.2f}")
+                       for k in ("ap50", "ap50_95", "ar50_95", "miou")}
+                log(f"val epoch {epoch + 1}: AP50 {pct['ap50']} AP50-95 {pct['ap50_95']} "
+                    f"AR50-95 {pct['ar50_95']} mIoU {pct['miou']} fitness {f:.4f}")
+                if history:
+                    history[-1]["val"] = {k: o[k] for k in ("ap50", "ap50_95", "ar50_95", "miou")}
+                if f > best:
+                    best = state["best_fitness"] = f
+                    state["val_metrics"] = metrics["overall"]
+                    save_training_checkpoint(best_path, model, loss_fn, opt, tok, args, **state)
+            save_training_checkpoint(last_path, model, loss_fn, opt, tok, args, **state)
+            log(f"saved {last_path}")
+            if stopped:
                 break
-        done_epoch = ei >= len(batches)
-        if history_item is not None:
-            history.append(dict(history_item, mean_loss=run_loss / max(run_n, 1)))
-        state = {"form": form, "epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
-                 "iteration": it, "best_fitness": best, "history": history,
-                 "version": run_version(cfg, args.out, it)}
-        val_now = val_ds is not None and done_epoch and args.val_every > 0 and (epoch + 1) % args.val_every == 0
-        if val_now:
-            metrics = evaluate_model(model, val_ds, batch_size=args.batch)["metrics"]
-            f = fitness(metrics)
-            o = metrics["overall"]
-            pct = {k: ("n/a" if o[k] is None else f"{100 * o[k]:.2f}") for k in ("ap50", "ap50_95", "ar50_95", "miou")}
-            log(f"val epoch {epoch + 1}: AP50 {pct['ap50']} AP50-95 {pct['ap50_95']} "
-                f"AR50-95 {pct['ar50_95']} mIoU {pct['miou']} fitness {f:.4f}")
-            if history:
-                history[-1]["val"] = {k: o[k] for k in ("ap50", "ap50_95", "ar50_95", "miou")}
-            if f > best:
-                best = state["best_fitness"] = f
-                state["val_metrics"] = metrics["overall"]
-                save_training_checkpoint(best_path, model, loss_fn, opt, tok, args, **state)
-        save_training_checkpoint(last_path, model, loss_fn, opt, tok, args, **state)
-        log(f"saved {last_path}")
-        if stopped:
-            break
     summary = {"iterations": it, "epoch": epoch, "last": last_path, "stopped_early": stopped,
                "final_loss": history[-1]["loss"] if history else None}
+    if stop.received:
+        summary["signal"] = stop.received
     # No validation ever picked a best (best_fitness < 0): best.pt is the latest weights,
     # also after a --resume that continued a run whose best.pt was the earlier last.pt.
     if best < 0 and os.path.exists(last_path):
         shutil.copyfile(last_path, best_path)
     summary["best"] = best_path
-    if val_ds is not None and not args.no_final_eval:
+    if val_ds is not None and not args.no_final_eval and not stop.received:
         from .checkpoint import load_checkpoint
         bm, _ = load_checkpoint(best_path)
         res = evaluate_model(bm, val_ds, batch_size=args.batch,
@@ -569,8 +620,10 @@ def train(args, log=print):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
-        train(args, log=lambda s: print(s, flush=True))
+        summary = train(args, log=lambda s: print(s, flush=True))
     except (D.DatasetError, ValueError, FileNotFoundError, FloatingPointError) as e:
         print(f"train: error: {e}", file=sys.stderr)
         return 1
-    return 0
+    # A run stopped by a signal did not finish: the shell's status for that signal, so
+    # that a calling script sees it as killed (and --resume continues it).
+    return 128 + signal.Signals[summary["signal"]].value if "signal" in summary else 0

@@ -3,6 +3,8 @@ export of the trained checkpoint, evaluation files; optimizer groups and LR sche
 import json
 import math
 import os
+import shutil
+import signal
 import sys
 import tempfile
 import unittest
@@ -136,6 +138,57 @@ class SmokeTrainTest(unittest.TestCase):
         im, meta, tok = load_inference(path)
         self.assertEqual(tok, a["tokenizer"])
         self.assertEqual(json.loads(meta["config"])["input_size"], [64, 64])
+
+    def test_a_signal_or_a_periodic_checkpoint_leaves_a_resumable_last_pt(self):
+        plain = ("--val-every", "0", "--no-final-eval", "--log-every", "1")
+        full = os.path.join(self.tmp.name, "uninterrupted")
+        T.train(args_for(self.data, full, "--max-iters", "3", *plain), log=quiet)
+        expected = torch.load(os.path.join(full, "last.pt"))["model"]
+
+        def assert_same_weights(out):
+            got = torch.load(os.path.join(out, "last.pt"))
+            self.assertEqual(got["iteration"], 3)
+            for k, v in expected.items():
+                torch.testing.assert_close(got["model"][k], v, rtol=1e-5, atol=1e-6, msg=k)
+
+        # SIGTERM in the middle of the first epoch: the iteration in progress ends, last.pt is
+        # written, the handler in place before the run is back, and --resume goes on from there.
+        signalled = os.path.join(self.tmp.name, "signalled")
+        before = signal.getsignal(signal.SIGTERM)
+
+        def terminate_after_the_first_iteration(line):
+            if line.startswith("epoch 1/2 iter 1/2 "):
+                os.kill(os.getpid(), signal.SIGTERM)
+
+        s = T.train(args_for(self.data, signalled, "--max-iters", "3", *plain),
+                    log=terminate_after_the_first_iteration)
+        self.assertEqual((s["signal"], s["iterations"], s["stopped_early"]), ("SIGTERM", 1, True))
+        self.assertIs(signal.getsignal(signal.SIGTERM), before)
+        ck = torch.load(os.path.join(signalled, "last.pt"))
+        self.assertEqual((ck["epoch"], ck["epoch_iter"], ck["iteration"]), (0, 1, 1))
+        T.train(args_for(self.data, signalled, "--max-iters", "3", "--resume", *plain), log=quiet)
+        assert_same_weights(signalled)
+
+        # --checkpoint-every 1: the last.pt of the first iteration (mid-epoch), taken while
+        # the run goes on as a kill would leave it, resumes to the same weights.
+        periodic = os.path.join(self.tmp.name, "periodic")
+        killed = os.path.join(self.tmp.name, "killed")
+        os.makedirs(killed)
+
+        def keep_the_first_checkpoint(line):
+            if line.endswith("(iteration 1)"):
+                shutil.copyfile(os.path.join(periodic, "last.pt"), os.path.join(killed, "last.pt"))
+
+        T.train(args_for(self.data, periodic, "--max-iters", "3", "--checkpoint-every", "1", *plain),
+                log=keep_the_first_checkpoint)
+        assert_same_weights(periodic)
+        ck = torch.load(os.path.join(killed, "last.pt"))
+        self.assertEqual((ck["epoch"], ck["epoch_iter"], ck["iteration"]), (0, 1, 1))
+        T.train(args_for(self.data, killed, "--max-iters", "3", "--resume", *plain), log=quiet)
+        assert_same_weights(killed)
+        with self.assertRaisesRegex(ValueError, "--checkpoint-every"):
+            T.train(args_for(self.data, os.path.join(self.tmp.name, "every-bad"), "--checkpoint-every", "-1",
+                             *plain), log=quiet)
 
     def test_loss_gain_scales_the_step_like_the_learning_rate(self):
         # Without weight decay and clipping, SGD's first step is linear in lr * gradient, so
