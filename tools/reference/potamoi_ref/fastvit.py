@@ -198,12 +198,7 @@ class Stage(nn.Module):
             blocks = [AttentionBlock(c, hidden, ie["attn_head_dim"], ls) for _ in range(ie["layers"][s])]
         self.blocks = nn.Sequential(*blocks)
 
-    def forward(self, x):
-        if self.down is not None:
-            x = self.down(x)
-        if self.cpe is not None:
-            x = self.cpe(x)
-        return self.blocks(x)
+    forward = infer.IStage.forward
 
 
 class FastViT(nn.Module):
