@@ -14,6 +14,10 @@ Groups:
   position         an image region (left / centre / right) or the left/rightmost
                    superlative: what the position check reads
   color            a colour filter: what the colour check reads
+  size             a size word (small / medium-sized / large): no check reads it; the
+                   generator's size class is the object's length within its category's
+                   range, which a box and a range tell apart only roughly (the boat's
+                   heading sets its width in the image)
 Metrics as metrics.score_predictions (AP on the group's pooled detections, mIoU on its own
 confusion matrix), in percent, and size_recall.py's per-target tests: located (some box at
 IoU >= 0.5, any score), top_k (one of the prompt's k best boxes), and selected = top_k /
@@ -34,7 +38,7 @@ from potamoi_ref.compare_cli import parse_comparison_args, write_json_if_asked  
 from potamoi_ref import metrics as M  # noqa: E402
 from size_recall import target_hits  # noqa: E402
 
-GROUPS = ("distance", "motion", "radar_dependent", "camera_only", "position", "color")
+GROUPS = ("distance", "motion", "radar_dependent", "camera_only", "position", "color", "size")
 
 
 def query_flags(q):
@@ -45,7 +49,7 @@ def query_flags(q):
     return {"distance": dist, "motion": motion, "radar_dependent": dist or motion,
             "camera_only": not (dist or motion),
             "position": "image_region" in q or sup in ("leftmost", "rightmost"),
-            "color": "color" in q}
+            "color": "color" in q, "size": "size" in q}
 
 
 def group_ids(root, split):

@@ -1,4 +1,4 @@
-"""query_groups: the radar-dependent / camera-only / colour split of the queries and the per-group
+"""query_groups: the radar-dependent / camera-only / colour / size split of the queries and the per-group
 located, top_k and selected shares."""
 import json
 import os
@@ -29,7 +29,7 @@ class QueryGroupsTest(unittest.TestCase):
                 # Odd samples filter by distance and get their right boxes ranked below
                 # misses: located but not selected. Even ones are camera-only and right,
                 # and name a colour ("the red boat on the left").
-                ann["query"] = ({"category": "boat", "max_distance_m": 30} if k % 2
+                ann["query"] = ({"category": "boat", "max_distance_m": 30, "size": "large"} if k % 2
                                 else {"category": "boat", "color": "red"})
                 with open(path, "w") as f:
                     json.dump(ann, f)
@@ -51,6 +51,8 @@ class QueryGroupsTest(unittest.TestCase):
             self.assertEqual(res["camera_only"]["samples"], len(ids[::2]))
             self.assertEqual(res["color"]["samples"], len(ids[::2]))
             self.assertEqual(res["color"]["selected"], 1.0)
+            self.assertEqual(res["size"]["samples"], len(ids[1::2]))
+            self.assertEqual(res["size"]["selected"], 0.0)
             self.assertEqual(res["radar_dependent"]["located"], 1.0)
             self.assertEqual(res["radar_dependent"]["top_k"], 0.0)
             self.assertEqual(res["radar_dependent"]["selected"], 0.0)
