@@ -508,6 +508,12 @@ def train(args, log=print):
         log(f"--rec-boost {args.rec_boost:g}: task weights fixed at s_rec {s_rec:+.3f} s_res {s_res:+.3f}")
     del init
 
+    def progress(epoch, ei, done_epoch):
+        """Where the run is, as a checkpoint records it for --resume."""
+        return {"form": form, "epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
+                "iteration": it, "best_fitness": best, "history": history,
+                "version": run_version(cfg, args.out, it)}
+
     with StopOnSignal() as stop:
         stopped = False
         t_start, it_start = time.time(), it
@@ -564,16 +570,13 @@ def train(args, log=print):
                     stopped = True
                     break
                 if args.checkpoint_every and it % args.checkpoint_every == 0 and ei < len(batches):
-                    save_training_checkpoint(last_path, model, loss_fn, opt, tok, args, form=form, epoch=epoch,
-                                             epoch_iter=ei, iteration=it, best_fitness=best, history=history,
-                                             version=run_version(cfg, args.out, it))
+                    save_training_checkpoint(last_path, model, loss_fn, opt, tok, args,
+                                             **progress(epoch, ei, done_epoch=False))
                     log(f"checkpoint {last_path} (iteration {it})")
             done_epoch = ei >= len(batches)
             if history_item is not None:
                 history.append(dict(history_item, mean_loss=run_loss / max(run_n, 1)))
-            state = {"form": form, "epoch": epoch + 1 if done_epoch else epoch, "epoch_iter": 0 if done_epoch else ei,
-                     "iteration": it, "best_fitness": best, "history": history,
-                     "version": run_version(cfg, args.out, it)}
+            state = progress(epoch, ei, done_epoch)
             val_now = val_ds is not None and done_epoch and args.val_every > 0 and (epoch + 1) % args.val_every == 0
             if val_now:
                 metrics = evaluate_model(model, val_ds, batch_size=args.batch)["metrics"]
