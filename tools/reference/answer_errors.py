@@ -77,15 +77,13 @@ def classify_sample(ann, pred_targets):
     target_ids = {t.get("instance") for t in targets}
     others = [o for o in ann.get("objects", []) if o.get("instance") not in target_ids]
     boxes = [a["box"] for a in answers]
+    # The mAP protocol's one-to-one matching, as size_recall.py's top_k: the same boxes right.
+    right = M.evaluate_sample(boxes, [a["score"] for a in answers], gt, iou_thrs=(MATCH_IOU,))["matched"][0]
     iou_t = M.box_iou_matrix(boxes, gt)
     iou_o = M.box_iou_matrix(boxes, np.asarray([o["box"] for o in others], np.float64).reshape(-1, 4))
-    matched = np.zeros(k, bool)
     kinds = []
     for i in range(len(answers)):
-        free = np.where(matched, -1.0, iou_t[i])
-        j = int(np.argmax(free))
-        if free[j] >= MATCH_IOU:
-            matched[j] = True
+        if right[i]:
             kinds.append("right")
             continue
         if iou_t[i].max() >= MATCH_IOU:
