@@ -80,7 +80,7 @@ def classify_sample(ann, pred_targets):
     # The mAP protocol's one-to-one matching, as size_recall.py's top_k: the same boxes right.
     right = M.evaluate_sample(boxes, [a["score"] for a in answers], gt, iou_thrs=(MATCH_IOU,))["matched"][0]
     iou_t = M.box_iou_matrix(boxes, gt)
-    iou_o = M.box_iou_matrix(boxes, np.asarray([o["box"] for o in others], np.float64).reshape(-1, 4))
+    iou_o = M.box_iou_matrix(boxes, [o["box"] for o in others])  # [n, 0] when there are none
     kinds = []
     for i in range(len(answers)):
         if right[i]:
