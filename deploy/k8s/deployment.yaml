@@ -64,8 +64,8 @@ spec:
               containerPort: 9464
               protocol: TCP
           resources:
-            # Memory: the model and runtime (~1.1 Gi at peak: two instances running batches of
-            # 8 at the shipped 512 x 896 input; docs/deploy.md) plus every request the queues
+            # Memory: the model and runtime (~1.3 Gi at peak: two instances running batches of
+            # 8 at the shipped 576 x 1024 input; docs/deploy.md) plus every request the queues
             # can hold at --max-receive-message-bytes each (configmap.yaml: (64 + 64 + 2 x 8)
             # x 8 MiB = 1.1 Gi), with headroom; change them together.
             requests:
