@@ -20,7 +20,9 @@ eval_set() {
   esac
   if [[ ! -d $dir ]]; then
     mkdir -p "$DATA/eval"
-    "$SYNTH" generate --out "$dir" "${args[@]}" --threads "$(nproc)" >/dev/null || return
+    # A half-written set would pass the check above next time: remove it on failure.
+    "$SYNTH" generate --out "$dir" "${args[@]}" --threads "$(nproc)" >/dev/null ||
+      { rm -rf "$dir"; return 1; }
   fi
   echo "$dir"
 }
