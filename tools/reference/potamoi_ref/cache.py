@@ -118,6 +118,12 @@ def merge(root, cache_dir, input_hw, resize, nparts):
             cnt[i] = off[j + 1] - off[j]
             meta[i] = m[j]
         del rvp_idx, rvp_val
+        # Each part goes once it is in the memmaps, so the disk holds the parts and the
+        # merged arrays together only one part's worth at a time (27 GB each at 640 x 1152).
+        # A merge cut short leaves no index.json, and the cache is built again.
+        imgs.flush()
+        masks.flush()
+        os.remove(os.path.join(cache_dir, f"part{k}.npz"))
     if any(x is None for x in meta):
         raise ValueError("cache merge: some samples are missing from the parts")
     imgs.flush()
@@ -130,7 +136,6 @@ def merge(root, cache_dir, input_hw, resize, nparts):
         json.dump({"version": VERSION, "root": os.path.abspath(root), "dataset": info,
                    "input_size": [h, w], "resize": resize, "samples": meta}, f)
     for k in range(nparts):
-        os.remove(os.path.join(cache_dir, f"part{k}.npz"))
         os.remove(os.path.join(cache_dir, f"part{k}.json"))
 
 

@@ -209,6 +209,28 @@ class TinyDatasetTest(unittest.TestCase):
                 with open(info_path, "w") as f:
                     f.write(info_text)
 
+    def test_cache_merged_from_parts_gives_the_same_items(self):
+        # Built in two parts (samples interleaved) and merged: every split's items are the
+        # uncached dataset's, bit for bit, and the parts are gone.
+        from potamoi_ref import cache as C
+        cfg = dict(self.cfg, rvp_norm={"mode": "none", "mean": [0, 0, 0], "std": [1, 1, 1]})
+        with tempfile.TemporaryDirectory() as d:
+            cdir = os.path.join(d, "cache")
+            for part in range(2):
+                C.build_part(self.root, cdir, (64, 64), cfg["resize"], part, 2, log=lambda *_: None)
+            C.merge(self.root, cdir, (64, 64), cfg["resize"], 2)
+            self.assertEqual(sorted(f for f in os.listdir(cdir) if f.startswith("part")), [])
+            cache = C.Cache(cdir)
+            for split in ("train", "val", "test"):
+                plain = D.WaterVGDataset(self.root, split, cfg, self.tok)
+                cached = C.CachedWaterVGDataset(self.root, split, cfg, self.tok, cache=cache)
+                self.assertEqual(len(cached), len(plain))
+                for i in range(len(plain)):
+                    want, got = plain[i], cached[i]
+                    self.assertEqual(got["id"], want["id"])
+                    for key in ("image", "rvp", "mask", "boxes", "input_ids"):
+                        self.assertTrue(bool((got[key] == want[key]).all()), (split, i, key))
+
     def test_item(self):
         ds = D.WaterVGDataset(self.root, "train", self.cfg, self.tok)
         self.assertEqual(len(ds), 4)
