@@ -10,6 +10,28 @@ class ConfigTest(unittest.TestCase):
         for n in config_names():
             self.assertEqual(load_config(n)["name"], n)
 
+    def test_training_configs_are_valid_nano(self):
+        # scripts/train-default's --config files: each must validate (input size a multiple
+        # of 64 included) and differ from the named `nano` only in input size and ARW mode,
+        # so a stage's --init can carry the weights from one to the next.
+        import os
+        folder = os.path.join(os.path.dirname(__file__), "..", "train-configs")
+        names = sorted(f for f in os.listdir(folder) if f.endswith(".json"))
+        self.assertIn("nano-576x1024.json", names)
+        nano = load_config("nano")
+        for name in names:
+            cfg = load_config(os.path.join(folder, name))
+            h, w = cfg["input_size"]
+            self.assertEqual(name.split("-")[1].removesuffix(".json"), f"{h}x{w}", name)
+            for key in ("image_encoder", "text_encoder", "mhsca", "pan", "rec_head", "res_head"):
+                want, got = dict(nano[key]), dict(cfg[key])
+                if key == "rec_head":  # calibrated per stage, not architecture
+                    for k in ("score_threshold", "nms_iou_threshold"):
+                        want.pop(k, None), got.pop(k, None)
+                if key == "res_head":
+                    want.pop("mask_threshold", None), got.pop("mask_threshold", None)
+                self.assertEqual(got, want, (name, key))
+
     def test_sa24_values(self):
         c = load_config("sa24")
         ie, te = c["image_encoder"], c["text_encoder"]
