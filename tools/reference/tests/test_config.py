@@ -19,17 +19,15 @@ class ConfigTest(unittest.TestCase):
         names = sorted(f for f in os.listdir(folder) if f.endswith(".json"))
         self.assertIn("nano-576x1024.json", names)
         nano = load_config("nano")
+        calibrated = {"rec_head": ("score_threshold", "nms_iou_threshold"), "res_head": ("mask_threshold",)}
         for name in names:
             cfg = load_config(os.path.join(folder, name))
             h, w = cfg["input_size"]
             self.assertEqual(name.split("-")[1].removesuffix(".json"), f"{h}x{w}", name)
             for key in ("image_encoder", "text_encoder", "mhsca", "pan", "rec_head", "res_head"):
-                want, got = dict(nano[key]), dict(cfg[key])
-                if key == "rec_head":  # calibrated per stage, not architecture
-                    for k in ("score_threshold", "nms_iou_threshold"):
-                        want.pop(k, None), got.pop(k, None)
-                if key == "res_head":
-                    want.pop("mask_threshold", None), got.pop("mask_threshold", None)
+                skip = calibrated.get(key, ())  # thresholds are calibrated per stage
+                want = {k: v for k, v in nano[key].items() if k not in skip}
+                got = {k: v for k, v in cfg[key].items() if k not in skip}
                 self.assertEqual(got, want, (name, key))
 
     def test_sa24_values(self):
