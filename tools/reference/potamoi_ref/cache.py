@@ -118,16 +118,14 @@ def merge(root, cache_dir, input_hw, resize, nparts):
             cnt[i] = off[j + 1] - off[j]
             meta[i] = m[j]
         del rvp_idx, rvp_val
-        # Each part goes once it is in the memmaps, so the disk holds the parts and the
-        # merged arrays together only one part's worth at a time (27 GB each at 640 x 1152).
-        # A merge cut short leaves no index.json, and the cache is built again.
+        # Each part goes once it is in the memmaps (flushed): the disk peak is the cache plus
+        # one part, not twice the cache (27 GB at 640 x 1152). A merge cut short leaves no
+        # index.json, so the cache is built again.
         imgs.flush()
         masks.flush()
         os.remove(os.path.join(cache_dir, f"part{k}.npz"))
     if any(x is None for x in meta):
         raise ValueError("cache merge: some samples are missing from the parts")
-    imgs.flush()
-    masks.flush()
     np.save(os.path.join(cache_dir, "rvp_idx.npy"), np.concatenate(idx_parts))
     np.save(os.path.join(cache_dir, "rvp_val.npy"), np.concatenate(val_parts))
     np.save(os.path.join(cache_dir, "rvp_off.npy"), np.concatenate([[0], np.cumsum(cnt)]).astype(np.int64))
