@@ -20,9 +20,12 @@ eval_set() {
   esac
   if [[ ! -d $dir ]]; then
     mkdir -p "$DATA/eval"
-    # A half-written set would pass the check above next time: remove it on failure.
-    "$SYNTH" generate --out "$dir" "${args[@]}" --threads "$(nproc)" >/dev/null ||
-      { rm -rf "$dir"; return 1; }
+    # Written beside and renamed when complete: a run killed midway (even by SIGKILL) leaves
+    # no half set that the check above would take for a whole one next time.
+    rm -rf "$dir.partial"
+    "$SYNTH" generate --out "$dir.partial" "${args[@]}" --threads "$(nproc)" >/dev/null ||
+      { rm -rf "$dir.partial"; return 1; }
+    mv "$dir.partial" "$dir"
   fi
   echo "$dir"
 }
