@@ -7,6 +7,7 @@
 #include <pthread.h>
 #include <signal.h>
 
+#include <cstdlib>
 #include <memory>
 #include <thread>
 
@@ -29,7 +30,9 @@ namespace potamoi::server {
 namespace {
 
 // Blocks SIGTERM/SIGINT in this and every later thread and waits for them on one
-// thread of their own, so no handler runs at an arbitrary point.
+// thread of their own, so no handler runs at an arbitrary point. The first starts the
+// drain; a second (an operator's repeated Ctrl-C) ends the process at once, as the
+// signal's default action would, rather than staying pending through a long drain.
 void WatchTerminationSignals(absl::Notification* stop) {
   sigset_t set;
   sigemptyset(&set);
@@ -38,10 +41,14 @@ void WatchTerminationSignals(absl::Notification* stop) {
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
   std::thread([set, stop] {
     int signal = 0;
-    if (sigwait(&set, &signal) == 0) {
-      spdlog::info("received {}; shutting down", signal == SIGTERM ? "SIGTERM" : "SIGINT");
-      stop->Notify();
-    }
+    const auto name = [&] { return signal == SIGTERM ? "SIGTERM" : "SIGINT"; };
+    if (sigwait(&set, &signal) != 0) return;
+    spdlog::info("received {}; shutting down (again to exit without the drain)", name());
+    stop->Notify();
+    if (sigwait(&set, &signal) != 0) return;
+    spdlog::warn("received {} during the drain; exiting now", name());
+    spdlog::shutdown();
+    std::_Exit(128 + signal);
   }).detach();
 }
 

@@ -82,13 +82,14 @@ bool DynamicBatcher::Cancel(uint64_t id, const absl::Status& status) {
   return true;
 }
 
-void DynamicBatcher::OnBatchDone(int instance, absl::Duration execution_time) {
+void DynamicBatcher::OnBatchDone(int instance, absl::Duration execution_time, int executed) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (instance < 0 || instance >= policy_.n_instances) return;
     // Not run (InfiniteDuration): nothing to learn about the latency.
     if (execution_time != absl::InfiniteDuration()) {
-      latency_.Observe(static_cast<int>(std::max<size_t>(executing_[instance], 1)), execution_time);
+      const size_t size = executed >= 0 ? static_cast<size_t>(executed) : executing_[instance];
+      latency_.Observe(static_cast<int>(std::max<size_t>(size, 1)), execution_time);
     }
     busy_[instance] = false;
     executing_[instance] = 0;

@@ -92,9 +92,10 @@ class DynamicBatcher {
 
   // The executor's report that `instance` finished its batch after `execution_time`
   // (feeds the latency estimate; absl::InfiniteDuration(): the batch did not run, as when
-  // all its requests ended before it started, and the estimate stays). Wakes the batcher
-  // thread.
-  void OnBatchDone(int instance, absl::Duration execution_time);
+  // all its requests ended before it started, and the estimate stays). `executed`: how many
+  // of its requests ran (-1: all; the executor drops those that ended while it waited),
+  // the size the time is learnt for. Wakes the batcher thread.
+  void OnBatchDone(int instance, absl::Duration execution_time, int executed = -1);
 
   // Rejects every queued request with Unavailable, joins the batcher thread; later
   // Enqueues fail with Unavailable. Batches already handed out are not waited for.

@@ -1,5 +1,6 @@
 #include "server/config/server_config.h"
 
+#include <cmath>
 #include <iostream>
 #include <vector>
 
@@ -84,7 +85,9 @@ void AddFlags(CLI::App& app, ServerConfig& c) {
       ->check(CLI::NonNegativeNumber);
   Flag(app, "stream-max-queued-frames", c.stream_max_queued_frames,
        "Upper bound on a stream's max_queued_frames (DROP_POLICY_QUEUE)", batch)
-      ->check(CLI::Range(1, 100'000));
+      // A stream stops reading at 256 frames unanswered or unwritten (its backpressure):
+      // a larger bound could never answer RESOURCE_EXHAUSTED.
+      ->check(CLI::Range(1, 255));
 
   Flag(app, "max-receive-message-bytes", c.max_receive_message_bytes,
        "Largest request message (gRPC's default is 4 MiB)", limits)
@@ -172,7 +175,9 @@ ParseResult ParseServerConfig(int argc, const char* const* argv,
   AddFlags(app, config);
   app.footer(
       "Precedence: flags > POTAMOI_* environment > --config file > defaults.\n"
-      "Signals: SIGTERM/SIGINT drain in-flight RPCs for --shutdown-grace-ms, then exit 0.");
+      "Signals: SIGTERM/SIGINT drain in-flight RPCs for --shutdown-grace-ms, then exit 0; a "
+      "second\n"
+      "one during the drain exits at once (128 + the signal).");
 
   // Environment values go in as flags placed before the real ones: TakeLast lets the
   // command line win, and CLI11 fills from the config file only what is still unset.
@@ -239,6 +244,15 @@ absl::Status Validate(const ServerConfig& c) {
     return absl::InvalidArgumentError(
         absl::StrCat("--keepalive-min-ping-interval-ms (", c.keepalive_min_ping_interval_ms,
                      ") should not exceed --keepalive-time-ms (", c.keepalive_time_ms, ")"));
+  }
+  // CLI11's range checks let NaN through (every comparison with it is false), and a NaN
+  // here would make every answer's energy NaN.
+  for (const auto& [flag, watts] : {std::pair{"--power-watts-per-core", c.power_watts_per_core},
+                                    std::pair{"--power-idle-watts", c.power_idle_watts}}) {
+    if (!std::isfinite(watts) || watts < 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(flag, ": expected a finite number >= 0, got ", watts));
+    }
   }
   if (c.max_queue_size < c.max_batch_size) {
     return absl::InvalidArgumentError(absl::StrCat("--max-queue-size (", c.max_queue_size,

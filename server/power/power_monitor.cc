@@ -1,6 +1,7 @@
 #include "server/power/power_monitor.h"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -28,8 +29,9 @@ absl::StatusOr<std::unique_ptr<PowerMonitor>> PowerMonitor::Create(
     return absl::InvalidArgumentError(
         absl::StrCat("power source must be auto, rapl or cpu_model; got '", options.mode, "'"));
   }
-  if (options.watts_per_busy_core < 0 || options.idle_watts < 0) {
-    return absl::InvalidArgumentError("power model watts must be >= 0");
+  if (!std::isfinite(options.watts_per_busy_core) || !std::isfinite(options.idle_watts) ||
+      options.watts_per_busy_core < 0 || options.idle_watts < 0) {
+    return absl::InvalidArgumentError("power model watts must be finite and >= 0");
   }
   if (options.poll_interval <= absl::ZeroDuration()) {
     return absl::InvalidArgumentError("power poll interval must be > 0");

@@ -104,20 +104,28 @@ class GroundReactor final : public grpc::ServerUnaryReactor {
 
   // The single place this call is answered.
   void Complete(absl::StatusOr<JobResult> result) {
-    const double total_ms = absl::ToDoubleMilliseconds(service_->clock().Now() - arrival_);
+    const absl::Time now = service_->clock().Now();
+    const double total_ms = absl::ToDoubleMilliseconds(now - arrival_);
     absl::Status status = result.status();
     {
       // A job already running when the client cancelled still finishes, but the client
-      // got the cancellation, and that is what is counted.
+      // got the cancellation, and that is what is counted. gRPC's OnCancel runs on its
+      // executor, after the cut itself (a busy machine delays it): a call gRPC has marked
+      // cancelled, or one answered after the drain (all of whose calls gRPC cuts), is a
+      // cancelled one already.
       absl::MutexLock lock(&mu_);
+      const bool drain_over = service_->drain_over(now);
+      if (!cancelled_.has_value() && (drain_over || context_->IsCancelled())) {
+        cancelled_ = CancelStatus(arrival_, deadline_, now, "cancelled by the client", drain_over);
+      }
       if (cancelled_.has_value()) status = *cancelled_;
     }
     if (status.ok()) {  // a cancelled call's response is never sent: no masks to encode
       ResponseTimings t{
           result->queue_ms, result->preprocess_ms, result->inference_ms, result->postprocess_ms,
           total_ms,         result->batch_size};
-      FillResponse(result->output, t, result->energy_joules, service_->model_version(), request_id_,
-                   response_);
+      status = FillResponse(result->output, t, result->energy_joules, service_->model_version(),
+                            request_id_, response_);
     }
     const int code = static_cast<int>(status.code());
     metrics::Metrics& m = service_->metrics();

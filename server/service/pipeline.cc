@@ -293,6 +293,8 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     batcher_->OnBatchDone(batch.instance, absl::InfiniteDuration());
     return;
   }
+  // The engine's time alone: the answers and hooks above are not the batch's cost.
+  const absl::Time run_start = clock_->Now();
   power::PowerMonitor::BatchToken token;
   if (power_ != nullptr) token = power_->BeginBatch();
   absl::StatusOr<std::vector<engine::GroundOutput>> outputs;
@@ -305,7 +307,7 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
   }
   const absl::Time end = clock_->Now();
   const double joules = power_ != nullptr ? power_->EndBatch(token) : 0.0;
-  batcher_->OnBatchDone(batch.instance, end - start);
+  batcher_->OnBatchDone(batch.instance, end - run_start, n);
 
   metrics_->batch_size().Observe(n);
   switch (batch.reason) {
@@ -330,7 +332,7 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
   if (!outputs.ok()) {
     spdlog::error("batch of {} on instance {} failed: {}", n, batch.instance,
                   outputs.status().ToString());
-    metrics_->inference_duration().Observe(Seconds(Ms(end - start)));
+    metrics_->inference_duration().Observe(Seconds(Ms(end - run_start)));
     for (Job* job : jobs) {
       metrics_->queue_duration().Observe(Seconds(queue_ms(job)));
       job->Finish(outputs.status());
@@ -338,7 +340,7 @@ void InferencePipeline::RunBatch(batcher::Batch batch) {
     return;
   }
   // The engine's own split when it reports one; else the whole batch counts as inference.
-  const double wall_ms = Ms(end - start);
+  const double wall_ms = Ms(end - run_start);
   double inference_ms = (*outputs)[0].inference_ms > 0 ? (*outputs)[0].inference_ms : wall_ms;
   metrics_->inference_duration().Observe(Seconds(inference_ms));
   for (int i = 0; i < n; ++i) {

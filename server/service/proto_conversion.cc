@@ -213,17 +213,18 @@ absl::Status CheckClientId(const std::string& id, const std::string& field) {
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out,
-                           const std::string& prompt_field) {
+                           const std::string& prompt_field, const std::string& calibration_field) {
   if (absl::Status s = ToImage(image, limits, &out->input.image); !s.ok()) return s;
   if (absl::Status s = ToPoints(radar, limits.max_radar_points, &out->points); !s.ok()) return s;
   if (Given(calibration)) {
-    if (absl::Status s = ToCalibration(calibration, "calibration", &out->input.calibration);
+    if (absl::Status s = ToCalibration(calibration, calibration_field, &out->input.calibration);
         !s.ok())
       return s;
   } else if (!out->points.empty()) {
     return absl::InvalidArgumentError(
-        "calibration: required when radar points are given (intrinsics: 9 values, "
-        "radar_to_camera: 16 values)");
+        absl::StrFormat("%s: required when radar points are given (intrinsics: 9 or 12 values, "
+                        "radar_to_camera: 16 values)",
+                        calibration_field));
   }
   if (absl::Status s = CheckPrompt(prompt, prompt_field, limits); !s.ok()) return s;
   out->input.points = out->points;
@@ -251,8 +252,12 @@ absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& o) {
   r.mask_threshold = o.mask_threshold();
   r.score_threshold = o.score_threshold();
   r.nms_iou_threshold = o.nms_iou_threshold();
-  if (o.max_targets() > 0)
-    r.max_targets = static_cast<int>(std::min<uint32_t>(o.max_targets(), 10000));
+  if (o.max_targets() > kMaxTargetsPerAnswer) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("options.max_targets: expected 0 (100) or at most %d, got %d",
+                        kMaxTargetsPerAnswer, o.max_targets()));
+  }
+  if (o.max_targets() > 0) r.max_targets = static_cast<int>(o.max_targets());
   switch (o.mask_output()) {
     case v1::MASK_OUTPUT_NONE:
       r.mask_mode = engine::MaskMode::kNone;
@@ -316,11 +321,9 @@ void FillRle(const data::RleMask& m, v1::RleMask* out) {
   out->set_counts(data::CompressCounts(m.counts));
 }
 
-}  // namespace
-
-void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
-                  double energy_joules, const std::string& model_version,
-                  const std::string& request_id, v1::GroundResponse* response) {
+void FillResponseOrThrow(const engine::GroundOutput& output, const ResponseTimings& t,
+                         double energy_joules, const std::string& model_version,
+                         const std::string& request_id, v1::GroundResponse* response) {
   for (const engine::GroundedTarget& g : output.targets) {
     v1::Target* target = response->add_targets();
     v1::Box* box = target->mutable_box();
@@ -356,6 +359,22 @@ void FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
   response->set_model_version(model_version);
   response->set_radar_points_dropped(static_cast<uint32_t>(output.points_dropped));
   response->set_request_id(request_id);
+}
+
+}  // namespace
+
+absl::Status FillResponse(const engine::GroundOutput& output, const ResponseTimings& t,
+                          double energy_joules, const std::string& model_version,
+                          const std::string& request_id, v1::GroundResponse* response) {
+  // Called where the call is answered: an exception here (out of memory for a large
+  // answer) must become the answer, not skip it and leave the call open.
+  try {
+    FillResponseOrThrow(output, t, energy_joules, model_version, request_id, response);
+  } catch (const std::exception& e) {
+    response->Clear();
+    return absl::InternalError(absl::StrCat("building the answer failed: ", e.what()));
+  }
+  return absl::OkStatus();
 }
 
 void FillModelInfo(const engine::ModelInfo& info, int max_batch_size, v1::ModelInfo* out) {

@@ -35,11 +35,13 @@ struct EngineInput {
 // zero or mismatched size or unspecified format, more pixels than allowed (for encoded
 // bytes, as their header declares), radar floats not a multiple of 5 (6 with has_range),
 // non-finite calibration, calibration of the wrong size when radar points are given, an
-// empty or over-long prompt (named `prompt_field` in the message: where the caller sets it).
+// empty or over-long prompt. Messages name the prompt and calibration as the caller's
+// message spells them (`prompt_field`, `calibration_field`: a stream's are in its config).
 absl::Status ToEngineInput(const v1::Image& image, const v1::RadarPoints& radar,
                            const v1::Calibration& calibration, const std::string& prompt,
                            const InputLimits& limits, EngineInput* out,
-                           const std::string& prompt_field = "prompt");
+                           const std::string& prompt_field = "prompt",
+                           const std::string& calibration_field = "calibration");
 
 // A prompt with some text left after the model's text normalisation (not only spaces,
 // control or combining characters) and at most max_prompt_chars characters.
@@ -56,9 +58,14 @@ absl::Status CheckClientId(const std::string& id, const std::string& field);
 // radar_to_camera values. InvalidArgument naming `field` (e.g. "calibration") otherwise.
 absl::Status CheckCalibration(const v1::Calibration& calibration, const std::string& field);
 
+// The most targets one answer may ask for: the engine's pool of checked candidates (as
+// detectors' max_det). More would let one request keep every anchor's box through NMS and
+// encode a mask for each, seconds and gigabytes that the input limits exist to prevent.
+inline constexpr uint32_t kMaxTargetsPerAnswer = 300;
+
 // Defaults for zero fields (the model's score, NMS IoU and mask thresholds, 100 targets,
 // union mask).
-// InvalidArgument for thresholds outside [0, 1].
+// InvalidArgument for thresholds outside [0, 1] and max_targets over kMaxTargetsPerAnswer.
 absl::StatusOr<engine::RunOptions> ToRunOptions(const v1::GroundOptions& options);
 
 // Number of UTF-8 code points (invalid bytes count one each).
@@ -69,9 +76,10 @@ struct ResponseTimings {
   int batch_size = 0;
 };
 
-void FillResponse(const engine::GroundOutput& output, const ResponseTimings& timings,
-                  double energy_joules, const std::string& model_version,
-                  const std::string& request_id, v1::GroundResponse* response);
+// InternalError (and `response` cleared) when building it throws, e.g. out of memory.
+absl::Status FillResponse(const engine::GroundOutput& output, const ResponseTimings& timings,
+                          double energy_joules, const std::string& model_version,
+                          const std::string& request_id, v1::GroundResponse* response);
 
 void FillModelInfo(const engine::ModelInfo& info, int max_batch_size, v1::ModelInfo* out);
 

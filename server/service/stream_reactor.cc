@@ -210,7 +210,7 @@ void StreamReactor::HandleFrame(std::unique_ptr<v1::Frame> frame) {
       if (valid.ok()) {
         valid = ToEngineInput(slot->frame->image(), slot->frame->radar(), calibration_, prompt_,
                               service_->options().limits, slot->input.get(),
-                              "config.prompt (or frame.prompt)");
+                              "config.prompt (or frame.prompt)", "config.calibration");
       }
       const auto waiting = [&] {
         return std::count_if(slots_.begin(), slots_.end(),
@@ -318,21 +318,25 @@ void StreamReactor::OnFrameDone(Slot* slot, absl::StatusOr<JobResult> result) {
   Actions actions;
   {
     absl::MutexLock lock(&mu_);
-    if (result.ok()) {
+    absl::Status status = result.status();
+    if (status.ok()) {
       v1::StreamResponse& a = slot->answer;
-      a.set_sequence(slot->sequence);
-      a.set_capture_time_us(slot->capture_time_us);
-      a.set_status_code(0);
       ResponseTimings t{
           result->queue_ms, result->preprocess_ms, result->inference_ms, result->postprocess_ms,
           total_ms,         result->batch_size};
-      FillResponse(result->output, t, result->energy_joules, service_->model_version(),
-                   absl::StrCat(stream_id_, "/", slot->sequence), a.mutable_result());
-      slot->state = Slot::State::kReady;
-      CountFrameLocked(a);
-    } else {
-      AnswerLocked(slot, result.status());
+      status = FillResponse(result->output, t, result->energy_joules, service_->model_version(),
+                            absl::StrCat(stream_id_, "/", slot->sequence), a.mutable_result());
+      if (status.ok()) {
+        a.set_sequence(slot->sequence);
+        a.set_capture_time_us(slot->capture_time_us);
+        a.set_status_code(0);
+        slot->state = Slot::State::kReady;
+        CountFrameLocked(a);
+      } else {
+        a.clear_result();
+      }
     }
+    if (!status.ok()) AnswerLocked(slot, status);
     // A frame that never ran (superseded, refused, cancelled in a queue) has no latency.
     if (slot->ran) {
       service_->metrics().request_duration(Method::kGroundStream).Observe(total_ms * 1e-3);
@@ -352,7 +356,8 @@ void StreamReactor::AnswerLocked(Slot* slot, const absl::Status& status) {
   if (slot->superseded && status.code() == absl::StatusCode::kCancelled) {
     a.set_dropped(true);
     a.set_superseded_by(slot->superseded_by);
-    service_->metrics().stream_frames_dropped_superseded().Increment();
+    // As CountFrameLocked: a frame left behind by a finished call is no answer.
+    if (!finished_) service_->metrics().stream_frames_dropped_superseded().Increment();
   }
   a.set_status_code(static_cast<int32_t>(status.code()));
   a.set_status_message(std::string(status.message()));

@@ -146,6 +146,10 @@ TEST(ServerE2E, BadInputsAnswerInvalidArgumentWithMessage) {
        "options.score_threshold"},
       {"bad mask threshold", [](auto& r) { r.mutable_options()->set_mask_threshold(1); },
        "options.mask_threshold"},
+      // Bounds the work one answer can cause (every anchor's box and a mask for each).
+      {"more targets than an answer may have",
+       [](auto& r) { r.mutable_options()->set_max_targets(301); },
+       "options.max_targets: expected 0 (100) or at most 300, got 301"},
       {"unknown pixel format",
        [](auto& r) {
          r.mutable_image()->mutable_raw()->set_format(static_cast<v1::PixelFormat>(7));
@@ -867,6 +871,23 @@ TEST(ServerE2E, StreamFrameWithoutAnyPromptNamesBothPlaces) {
   EXPECT_EQ(answers[0].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
   EXPECT_THAT(answers[0].status_message(),
               HasSubstr("config.prompt (or frame.prompt): must contain some text"));
+}
+
+// A stream's calibration is in its config: the message says where to put it.
+TEST(ServerE2E, StreamFrameWithRadarButNoCalibrationNamesTheConfig) {
+  InProcessServer s;
+  StreamClient c(s.stub());
+  ASSERT_TRUE(c.Config(v1::DROP_POLICY_QUEUE, 8));
+  v1::Frame frame = RawFrame(1);
+  for (int i = 0; i < 5; ++i) frame.mutable_radar()->add_packed(1);
+  ASSERT_TRUE(c.Send(frame));
+  auto answers = c.CloseAndReadAll();
+  ASSERT_TRUE(c.status().ok()) << c.status().error_message();
+  ASSERT_EQ(answers.size(), 1u);
+  EXPECT_EQ(answers[0].status_code(), static_cast<int>(Code::INVALID_ARGUMENT));
+  EXPECT_THAT(answers[0].status_message(),
+              HasSubstr("config.calibration: required when radar points are given "
+                        "(intrinsics: 9 or 12 values"));
 }
 
 TEST(ServerE2E, StreamConfigWithABlankPromptIsRefused) {

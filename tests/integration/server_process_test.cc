@@ -191,6 +191,33 @@ TEST(ServerProcess, HealthServingThenSigtermDrainsAndExitsZero) {
   EXPECT_THAT(d.process->log(), ::testing::HasSubstr("shut down cleanly"));
 }
 
+// A second signal during a long drain ends the daemon at once (128 + the signal, as if it
+// had not been caught), instead of staying pending until the drain is over.
+TEST(ServerProcess, SecondSignalDuringTheDrainExitsAtOnce) {
+  const std::string dir = TempDir("process-second-signal");
+  Daemon d = StartDaemon(Env("POTAMOI_SERVER_FAKE"), "fake:batch_ms=60000",
+                         {"--shutdown-grace-ms", "60000"}, dir);
+  ASSERT_GT(d.grpc_port, 0) << d.process->log();
+  ASSERT_TRUE(WaitFor([&] { return HealthStatus(Channel(d.grpc_port)) == 1; }));
+  auto stub = v1::Grounding::NewStub(Channel(d.grpc_port));
+  AsyncGround held;  // keeps the drain waiting for a minute
+  held.request = RawRequest();
+  held.Start(*stub);
+  ASSERT_TRUE(WaitFor([&] {
+    auto r = HttpGet(d.metrics_port, "/metrics");
+    return r.ok() && MetricValue(r->body, "potamoi_requests_in_flight{method=\"Ground\"}") == 1;
+  }));
+  d.process->Signal(SIGTERM);
+  ASSERT_TRUE(WaitFor([&] { return d.process->log().find("shutting down") != std::string::npos; }))
+      << d.process->log();
+  EXPECT_FALSE(d.process->Wait(absl::Milliseconds(300)).has_value()) << "drains on the first";
+  d.process->Signal(SIGINT);
+  EXPECT_EQ(d.process->Wait(absl::Seconds(10)), 128 + SIGINT) << d.process->log();
+  EXPECT_THAT(d.process->log(), ::testing::HasSubstr("received SIGINT during the drain"));
+  EXPECT_TRUE(held.Wait());
+  EXPECT_FALSE(held.status.ok());
+}
+
 // A SIGTERM while the model loads: the daemon finishes the load, skips warm-up, never
 // says SERVING and exits 0 through the normal drain.
 TEST(ServerProcess, SigtermDuringTheModelLoadExitsZeroWithoutServing) {

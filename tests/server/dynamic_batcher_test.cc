@@ -258,6 +258,20 @@ TEST_F(DynamicBatcherTest, ShedsRequestThatCannotFinishInTime) {
   EXPECT_TRUE(Add(5, Priority::kBulk, clock_.Now() + absl::Milliseconds(31)).ok());
 }
 
+// A batch the executor ran short (requests cancelled or expired while it waited) teaches
+// the time of the size that ran, not of the size it closed with.
+TEST_F(DynamicBatcherTest, LearnsTheLatencyOfTheRequestsThatRan) {
+  Make(Policy(2, absl::Milliseconds(1)));
+  ASSERT_TRUE(Add(1).ok());
+  ASSERT_TRUE(Add(2).ok());
+  ASSERT_EQ(batcher_->Pump().batches, 1);
+  Batch closed = std::move(executor_.Take().at(0));
+  ASSERT_EQ(closed.requests.size(), 2u);
+  batcher_->OnBatchDone(closed.instance, absl::Milliseconds(10), /*executed=*/1);
+  EXPECT_EQ(batcher_->latency_estimate(1), absl::Milliseconds(10));
+  EXPECT_EQ(batcher_->latency_estimate(), absl::Milliseconds(20)) << "scaled to a full batch";
+}
+
 // A request that finds every instance busy waits for the soonest running batch's expected
 // rest before its own.
 TEST_F(DynamicBatcherTest, ShedsByTheRunningBatchesRestToo) {

@@ -93,6 +93,10 @@ TEST(ServerConfig, RejectsBadValues) {
   EXPECT_EQ(Parse({"--shutdown-grace-ms", "0"}).exit_code, 0);
   EXPECT_NE(Parse({"--tls-cert", "a.pem"}).exit_code, 0) << "cert without key";
   EXPECT_NE(Parse({"--max-queue-size", "2", "--max-batch-size", "4"}).exit_code, 0);
+  // CLI11's NonNegativeNumber lets NaN through; every answer's energy would be NaN.
+  EXPECT_NE(Parse({"--power-watts-per-core", "nan"}).exit_code, 0);
+  EXPECT_NE(Parse({"--power-idle-watts", "inf"}).exit_code, 0);
+  EXPECT_EQ(Parse({"--power-idle-watts", "3.5"}).exit_code, 0);
   EXPECT_FALSE(Parse({"--max-batch-size", "0"}).config.has_value());
 }
 
