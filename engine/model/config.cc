@@ -98,7 +98,13 @@ class ObjectReader {
           absl::StrCat("config key '", Path(key), "': expected ", N, " entries, got ", v->size()));
     for (size_t i = 0; i < N; ++i) {
       if (!(*v)[i].is_number()) return TypeError(key, "list[float]", *v);
-      (*out)[i] = (*v)[i].get<float>();
+      // Converting a double beyond float's range is undefined; such a value is no float.
+      const double d = (*v)[i].get<double>();
+      if (!std::isfinite(d) || std::abs(d) > std::numeric_limits<float>::max()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("config key '", Path(key), "[", i, "]': not a finite float: ", d));
+      }
+      (*out)[i] = static_cast<float>(d);
     }
     return absl::OkStatus();
   }

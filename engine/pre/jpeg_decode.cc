@@ -4,9 +4,12 @@
 #include <cstdio>
 #include <string>
 
-// jpeglib.h needs size_t and FILE declared first.
-#include <jerror.h>
+// jpeglib.h needs size_t and FILE declared first; jerror.h needs jpeglib.h's jconfig.h
+// first (it names the arithmetic-coding codes only where that is supported).
+// clang-format off
 #include <jpeglib.h>
+#include <jerror.h>
+// clang-format on
 
 #include "absl/strings/str_cat.h"
 #include "data/image_read.h"
@@ -86,6 +89,7 @@ bool IsDamage(int code, bool ran_out) {
     case JWRN_HIT_MARKER:      // a scan cut short by a marker
     case JWRN_MUST_RESYNC:     // restart markers lost
     case JWRN_HUFF_BAD_CODE:   // entropy-coded data that decodes to nothing
+    case JWRN_ARITH_BAD_CODE:  // the same in arithmetic coding (the rest of the scan is grey)
     case JWRN_NOT_SEQUENTIAL:  // progressive scans out of order or missing
     case JWRN_BOGUS_PROGRESSION:
       return true;
@@ -110,12 +114,30 @@ void OnMessage(j_common_ptr cinfo, int level) {
 
 void OnOutput(j_common_ptr) {}
 
+// Each progressive scan is a pass over the whole coefficient buffer: a small file of
+// thousands of (valid) refinement scans costs seconds of a worker that no deadline
+// interrupts. Encoders write about 10; libjpeg-turbo's own limit for untrusted files
+// (djpeg -maxscans, TJFLAG_LIMITSCANS) is 500.
+constexpr int kMaxScans = 500;
+
+void OnProgress(j_common_ptr cinfo) {
+  if (cinfo->is_decompressor == 0) return;
+  const auto* d = reinterpret_cast<j_decompress_ptr>(cinfo);
+  if (d->input_scan_number <= kMaxScans) return;
+  auto* err = reinterpret_cast<ErrorManager*>(cinfo->err);
+  std::snprintf(err->message, sizeof(err->message),
+                "more than %d scans, the limit for untrusted files", kMaxScans);
+  std::longjmp(err->jump, 1);
+}
+
 // The libjpeg part, free of objects with destructors: a longjmp out of it skips none.
 // Returns false with err->message set on damage; *cmyk set (and nothing decoded) for a
 // CMYK or YCCK file.
 bool Decode(std::span<const uint8_t> bytes, cv::Mat* rgb, bool* cmyk, ErrorManager* err) {
   jpeg_decompress_struct cinfo;
   Source source;
+  jpeg_progress_mgr progress{};
+  progress.progress_monitor = OnProgress;
   cinfo.err = jpeg_std_error(&err->base);
   err->base.error_exit = OnError;
   err->base.emit_message = OnMessage;
@@ -125,6 +147,7 @@ bool Decode(std::span<const uint8_t> bytes, cv::Mat* rgb, bool* cmyk, ErrorManag
     return false;
   }
   jpeg_create_decompress(&cinfo);
+  cinfo.progress = &progress;
   UseSource(&cinfo, &source, bytes);
   jpeg_read_header(&cinfo, TRUE);
   const bool multi_scan = jpeg_has_multiple_scans(&cinfo);

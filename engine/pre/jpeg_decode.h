@@ -12,8 +12,10 @@
 // padding bytes before a marker) pass, and so does a single-scan Huffman file that lacks
 // only its end-of-image marker (some cameras write none); a progressive, multi-scan or
 // arithmetic-coded one without it is refused, since it could have lost data and still
-// decode without a warning. CMYK and YCCK files, rare, are
-// checked here and decoded by OpenCV. Thread-safe: no shared state.
+// decode without a warning. A file of more than 500 scans is refused too (each costs a
+// pass over the image: thousands of valid refinement scans in a small file take seconds).
+// CMYK and YCCK files, rare, are checked here and decoded by OpenCV. Thread-safe: no
+// shared state.
 #pragma once
 
 #include <cstdint>

@@ -10,6 +10,8 @@
 namespace potamoi::engine::pre {
 namespace {
 
+constexpr double kMinStd = 1e-6, kMaxNorm = 1e6;
+
 absl::Status Triple(const nlohmann::json& j, const std::string& key, bool positive,
                     std::array<double, 3>* out) {
   if (!j.is_array() || j.size() != 3) {
@@ -21,11 +23,14 @@ absl::Status Triple(const nlohmann::json& j, const std::string& key, bool positi
       return absl::InvalidArgumentError(
           absl::StrCat("config key '", key, "[", i, "]': expected a number"));
     }
+    // Used as floats on pixels and radar values: a std that rounds to 0 or a mean near
+    // float's limit would make every input inf or NaN, and every answer empty.
     const double v = j[i].get<double>();
-    if (!std::isfinite(v) || (positive && !(v > 0))) {
-      return absl::InvalidArgumentError(absl::StrCat("config key '", key, "[", i, "]': expected ",
-                                                     positive ? "a positive" : "a finite",
-                                                     " number, got ", v));
+    const bool in_range = positive ? v >= kMinStd && v <= kMaxNorm : std::abs(v) <= kMaxNorm;
+    if (!std::isfinite(v) || !in_range) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("config key '", key, "[", i, "]': expected a number in ",
+                       positive ? "[1e-06, 1e+06]" : "[-1e+06, 1e+06]", ", got ", v));
     }
     (*out)[i] = v;
   }

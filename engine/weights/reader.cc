@@ -97,6 +97,9 @@ absl::Status WeightFile::Parse(const std::string& label) {
     if (!dtype.ok()) return bad(dtype.status().message());
     e.dtype = *dtype;
     if (!sh->is_array()) return bad("shape is not a list");
+    // Before the loop: a header of one huge shape list must not fill dims first.
+    if (sh->size() > static_cast<size_t>(Shape::kMaxRank))
+      return bad("rank ", sh->size(), " > ", Shape::kMaxRank);
     uint64_t numel = 1;
     for (const auto& d : *sh) {
       if (!d.is_number_unsigned() && !(d.is_number_integer() && d.get<int64_t>() >= 0))
@@ -107,8 +110,6 @@ absl::Status WeightFile::Parse(const std::string& label) {
       numel *= dim;
       e.dims.push_back(static_cast<int64_t>(dim));
     }
-    if (e.dims.size() > static_cast<size_t>(Shape::kMaxRank))
-      return bad("rank ", e.dims.size(), " > ", Shape::kMaxRank);
     if (!off->is_array() || off->size() != 2 || !(*off)[0].is_number_unsigned() ||
         !(*off)[1].is_number_unsigned())
       return bad("data_offsets must be [begin, end] with non-negative integers, got ",

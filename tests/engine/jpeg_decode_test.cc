@@ -1,12 +1,17 @@
 // The engine's own JPEG decoding (engine/pre/jpeg_decode.h, through DecodeImage): OpenCV's
 // pixels for good files, InvalidArgument for damaged ones that OpenCV answers with grey.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
 
-// jpeglib.h needs size_t and FILE declared first.
+// jpeglib.h needs size_t and FILE declared first; jerror.h needs jpeglib.h's jconfig.h
+// first (it names the arithmetic-coding codes only where that is supported).
+// clang-format off
 #include <jpeglib.h>
+#include <jerror.h>
+// clang-format on
 
 #include "engine/pre/image_decode.h"
 #include "gtest/gtest.h"
@@ -178,6 +183,117 @@ TEST(JpegDecode, AnArithmeticCodedFileWithoutItsEndMarkerIsCorrupt) {
     EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << lost;
     EXPECT_NE(s.message().find("arithmetic-coded"), std::string::npos) << s;
   }
+}
+
+// The warning codes plain libjpeg emits for `bytes` (what a decoder that only counts
+// warnings, as OpenCV's, would see); empty when there are none. Fatal errors end it.
+std::vector<int> LibjpegWarnings(const std::vector<uint8_t>& bytes) {
+  struct Collect {
+    jpeg_error_mgr base;
+    std::vector<int> codes;
+  } err;
+  jpeg_decompress_struct d;
+  d.err = jpeg_std_error(&err.base);
+  err.base.emit_message = [](j_common_ptr c, int level) {
+    if (level < 0) reinterpret_cast<Collect*>(c->err)->codes.push_back(c->err->msg_code);
+  };
+  err.base.error_exit = [](j_common_ptr c) { throw reinterpret_cast<Collect*>(c->err)->codes; };
+  jpeg_create_decompress(&d);
+  try {
+    jpeg_mem_src(&d, bytes.data(), bytes.size());
+    jpeg_read_header(&d, TRUE);
+    d.out_color_space = JCS_RGB;
+    jpeg_start_decompress(&d);
+    std::vector<uint8_t> row(static_cast<size_t>(d.output_width) * 3);
+    while (d.output_scanline < d.output_height) {
+      JSAMPROW p = row.data();
+      jpeg_read_scanlines(&d, &p, 1);
+    }
+    jpeg_finish_decompress(&d);
+  } catch (const std::vector<int>&) {
+    err.codes.push_back(-1);
+  }
+  jpeg_destroy_decompress(&d);
+  return err.codes;
+}
+
+// Bad arithmetic codes make libjpeg skip the rest of the scan (grey blocks) with only a
+// warning; a review found such files decoded as good frames.
+TEST(JpegDecode, ABadArithmeticCodeIsCorrupt) {
+  const std::vector<uint8_t> good = EncodeLibjpeg(64, 96, 3, JCS_RGB, true);
+  size_t scan = 0;
+  for (size_t i = 0; i + 1 < good.size(); ++i) {
+    if (good[i] == 0xFF && good[i + 1] == 0xDA) scan = i;
+  }
+  ASSERT_GT(scan, 0u);
+  int found = 0;
+  for (size_t at = scan + 16; at + 2 < good.size() && found < 3; ++at) {
+    std::vector<uint8_t> bad = good;
+    bad[at] ^= 0x5A;
+    if (bad[at] == 0xFF || bad[at - 1] == 0xFF) continue;  // not a marker
+    // Only warnings the decoder lets pass but this one (extraneous bytes before the real
+    // end marker: the arithmetic decoder stopped short of the scan's end).
+    const std::vector<int> codes = LibjpegWarnings(bad);
+    const bool bad_code = std::count(codes.begin(), codes.end(), JWRN_ARITH_BAD_CODE) > 0;
+    const bool others_pass = std::all_of(codes.begin(), codes.end(), [](int c) {
+      return c == JWRN_ARITH_BAD_CODE || c == JWRN_EXTRANEOUS_DATA;
+    });
+    if (!bad_code || !others_pass) continue;
+    ++found;
+    cv::Mat rgb;
+    EXPECT_EQ(Decode(bad, &rgb).code(), absl::StatusCode::kInvalidArgument) << at;
+  }
+  EXPECT_GT(found, 0) << "no byte flip gave only a bad arithmetic code: the test proves nothing";
+}
+
+// A grey progressive file with `refinements` successive-approximation scans for each AC
+// coefficient (1 + 63 * (refinements + 1) scans in all), valid JPEG.
+std::vector<uint8_t> ManyScanFile(int refinements) {
+  jpeg_compress_struct c;
+  jpeg_error_mgr err;
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  unsigned char* buf = nullptr;
+  unsigned long size = 0;
+  jpeg_mem_dest(&c, &buf, &size);
+  c.image_width = 32;
+  c.image_height = 32;
+  c.input_components = 1;
+  c.in_color_space = JCS_GRAYSCALE;
+  jpeg_set_defaults(&c);
+  std::vector<jpeg_scan_info> scans;
+  scans.push_back({1, {0}, 0, 0, 0, 0});
+  for (int k = 1; k < 64; ++k) {
+    scans.push_back({1, {0}, k, k, 0, refinements});
+    for (int al = refinements; al > 0; --al) scans.push_back({1, {0}, k, k, al, al - 1});
+  }
+  c.scan_info = scans.data();
+  c.num_scans = static_cast<int>(scans.size());
+  jpeg_start_compress(&c, TRUE);
+  std::vector<uint8_t> row(32);
+  for (int y = 0; y < 32; ++y) {
+    for (int x = 0; x < 32; ++x) row[x] = static_cast<uint8_t>((x * 7 + y * 13) % 256);
+    JSAMPROW p = row.data();
+    jpeg_write_scanlines(&c, &p, 1);
+  }
+  jpeg_finish_compress(&c);
+  jpeg_destroy_compress(&c);
+  std::vector<uint8_t> out(buf, buf + size);
+  std::free(buf);
+  return out;
+}
+
+// Thousands of valid scans cost a pass each: more than 500 are refused; a few decode.
+TEST(JpegDecode, AFileOfTooManyScansIsRefused) {
+  cv::Mat rgb;
+  const std::vector<uint8_t> few = ManyScanFile(1);  // 127 scans
+  ASSERT_TRUE(LibjpegWarnings(few).empty());
+  EXPECT_TRUE(Decode(few, &rgb).ok());
+  const std::vector<uint8_t> many = ManyScanFile(8);  // 568 scans
+  ASSERT_TRUE(LibjpegWarnings(many).empty()) << "a valid file, or this test proves nothing";
+  const absl::Status s = Decode(many, &rgb);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("more than 500 scans"), std::string::npos) << s;
 }
 
 TEST(JpegDecode, AProgressiveFileWithoutItsEndMarkerIsCorrupt) {

@@ -154,6 +154,8 @@ TEST(ModelConfig, RejectsValuesOutOfRange) {
               HasSubstr("layer_norm_eps' must be positive"));
   EXPECT_THAT(message([](J& j) { j["image_encoder"]["mlp_ratio"] = 1e300; }),
               HasSubstr("'image_encoder.mlp_ratio': 1e+300 is not a finite float"));
+  EXPECT_THAT(message([](J& j) { j["rvp_norm"]["mean"][2] = 1e300; }),
+              HasSubstr("'rvp_norm.mean[2]': not a finite float: 1e+300"));
   EXPECT_THAT(message([](J& j) {
                 j["name"] = J::parse(std::string(100'000, '[') + std::string(100'000, ']'));
               }),

@@ -29,6 +29,25 @@ PreprocessConfig ConfigNamed(const std::string& name) {
   return *c;
 }
 
+// Means and stds are applied as floats: one that rounds to 0 or inf there would make
+// every input NaN and every answer silently empty, so loading refuses it.
+TEST(PreprocessConfig, RefusesNormalisationOutsideFloatsSafeRange) {
+  nlohmann::json j =
+      nlohmann::json::parse(ReadFile(SourceDir() + "/tools/reference/configs/tiny.json"));
+  ASSERT_TRUE(PreprocessConfigFromJson(j).ok());
+  for (const auto& [key, value] : std::vector<std::pair<std::string, double>>{
+           {"image_std", 1e-50}, {"image_std", 0}, {"image_mean", 1e300}, {"image_mean", -2e6}}) {
+    nlohmann::json bad = j;
+    bad[key][1] = value;
+    const auto c = PreprocessConfigFromJson(bad);
+    EXPECT_EQ(c.status().code(), absl::StatusCode::kInvalidArgument) << key << " " << value;
+    EXPECT_NE(c.status().message().find(key + "[1]"), std::string::npos) << c.status();
+  }
+  nlohmann::json standardize = j;
+  standardize["rvp_norm"] = {{"mode", "nonempty_standardize"}, {"std", {1, 1e-40, 1}}};
+  EXPECT_FALSE(PreprocessConfigFromJson(standardize).ok());
+}
+
 std::span<const uint8_t> Bytes(const std::string& s) {
   return {reinterpret_cast<const uint8_t*>(s.data()), s.size()};
 }

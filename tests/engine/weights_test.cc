@@ -169,6 +169,10 @@ INSTANTIATE_TEST_SUITE_P(
         CorruptCase{"negative_dim",
                     "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[-1],\"data_offsets\":[0,4]}}",
                     8, 0, "non-negative integers"},
+        CorruptCase{
+            "rank_too_high",
+            "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[1,1,1,1,1],\"data_offsets\":[0,4]}}", 8,
+            0, "rank 5 > 4"},
         CorruptCase{"out_of_range",
                     "{" + M + ",\"x\":{\"dtype\":\"F32\",\"shape\":[4],\"data_offsets\":[0,16]}}",
                     8, 0, "out of range: data blob has 8 bytes"},

@@ -283,6 +283,15 @@ def fitness(metrics):
     return 0.5 * (o["ap50_95"] or 0.0) + 0.5 * (o["miou"] or 0.0)
 
 
+def load_state_dict_file(path):
+    """A downloaded state dict (--text-init): Hugging Face's model.safetensors, or a PyTorch
+    pickle (pytorch_model.bin) read with weights_only, so that the file can run no code."""
+    if path.endswith(".safetensors"):
+        from .safetensors_io import load_safetensors
+        return load_safetensors(path)[0]
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
 def load_init_source(path):
     """--init: {"model", "loss" (None for an export), "tokenizer", "config", "origin", "form"}
     from a training checkpoint or an exported potamoi-1 .safetensors file."""
@@ -426,7 +435,7 @@ def train(args, log=print):
     model = model_for_form(cfg, form)
     if args.text_init and not ck:
         from .checkpoint import load_hf_albert
-        loaded = load_hf_albert(model.txt, torch.load(args.text_init, map_location="cpu"))
+        loaded = load_hf_albert(model.txt, load_state_dict_file(args.text_init))
         log(f"text encoder initialised from {args.text_init} ({len(loaded)} tensors)")
     if not (math.isfinite(args.small_gt_growth) and 0 <= args.small_gt_growth <= 4):
         raise ValueError(f"--small-gt-growth must be in [0, 4], got {args.small_gt_growth}")

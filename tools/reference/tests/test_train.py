@@ -1,5 +1,6 @@
 """Smoke training on a 4-sample tiny dataset: finite loss, checkpoints, exact resume,
 export of the trained checkpoint, evaluation files; optimizer groups and LR schedule."""
+import collections
 import json
 import math
 import os
@@ -464,6 +465,21 @@ class SmokeTrainTest(unittest.TestCase):
             T.train(args_for(self.data, os.path.join(self.tmp.name, "none"), "--resume"), log=quiet)
         with self.assertRaises(ValueError):
             T.train(args_for(self.data, out, "--batch", "1"), log=quiet)
+
+    def test_downloaded_state_dicts_load_as_tensors_only(self):
+        from potamoi_ref.safetensors_io import save_safetensors
+        sd = {"a.weight": torch.arange(6, dtype=torch.float32).reshape(2, 3)}
+        pt = os.path.join(self.tmp.name, "sd.bin")
+        st = os.path.join(self.tmp.name, "model.safetensors")
+        torch.save(sd, pt)
+        save_safetensors(st, sd)
+        for path in (pt, st):
+            self.assertTrue(torch.equal(T.load_state_dict_file(path)["a.weight"], sd["a.weight"]))
+        # A pickle that would build an arbitrary object (here a harmless one) is refused.
+        evil = os.path.join(self.tmp.name, "evil.bin")
+        torch.save({"a.weight": collections.Counter("ab")}, evil)
+        with self.assertRaises(Exception):
+            T.load_state_dict_file(evil)
 
     def test_text_init_from_hugging_face_names_and_given_tokenizer(self):
         from test_albert import hf_state_dict
