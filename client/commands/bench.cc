@@ -2,6 +2,7 @@
 // rates, unary or stream; warm-up, measurement windows until stable, bounded by time and
 // request count; a table on stdout and optional CSV / JSON / PNG plot files.
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include "absl/strings/str_cat.h"
@@ -131,7 +132,7 @@ class BenchCommand : public Command {
       absl::StatusOr<std::vector<double>> cs = bench::ParseSweep(concurrency_, 1);
       if (!cs.ok()) return UsageError(absl::StrCat("--concurrency: ", cs.status().message()));
       for (double c : *cs) {
-        if (c != static_cast<int>(c) || c > 1024) {
+        if (c > 1024 || c != std::floor(c)) {  // range first: the cast of 1e10 is undefined
           return UsageError(absl::StrCat("--concurrency must be integers in [1, 1024], got ", c));
         }
         levels.push_back(bench::LevelSpec::Closed(static_cast<int>(c)));
@@ -206,11 +207,19 @@ class BenchCommand : public Command {
     return absl::OkStatus();
   }
 
+  // Every file is attempted: one that cannot be written does not cost the others (the
+  // sweep behind them is minutes); the first failure is returned.
   absl::Status WriteFiles(const std::vector<bench::LevelResult>& results) const {
-    if (!csv_.empty()) {
-      POTAMOI_CLIENT_RETURN_IF_ERROR(
-          data::WriteFileAtomically(csv_, bench::FullTable(results).ToCsv()));
-    }
+    absl::Status first;
+    const auto note = [&first](absl::Status s) {
+      if (s.ok()) return;
+      if (first.ok()) {
+        first = std::move(s);  // printed by main
+      } else {
+        std::cerr << "bench: " << s.message() << "\n";
+      }
+    };
+    if (!csv_.empty()) note(data::WriteFileAtomically(csv_, bench::FullTable(results).ToCsv()));
     if (!json_.empty()) {
       nlohmann::ordered_json config = {{"model", model_},
                                        {"mode", mode_},
@@ -223,17 +232,17 @@ class BenchCommand : public Command {
                                        {"max_duration_s", load_.max_duration_s},
                                        {"max_requests", load_.max_requests},
                                        {"slo_ms", load_.slo_ms}};
-      POTAMOI_CLIENT_RETURN_IF_ERROR(data::WriteFileAtomically(
+      note(data::WriteFileAtomically(
           json_, bench::ResultsToJson(results, config)
                          .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
                      "\n"));
     }
     if (!plot_.empty()) {
-      POTAMOI_CLIENT_RETURN_IF_ERROR(output::WritePng(
-          plot_, bench::LatencyThroughputPlot(
-                     results, absl::StrCat("potamoi bench: ", model_, ", ", mode_))));
+      note(output::WritePng(plot_,
+                            bench::LatencyThroughputPlot(
+                                results, absl::StrCat("potamoi bench: ", model_, ", ", mode_))));
     }
-    return absl::OkStatus();
+    return first;
   }
 
   std::string concurrency_ = "1", rate_, mode_ = "unary", drop_policy_ = "latest";

@@ -74,9 +74,15 @@ CLI::Validator NumberCheck(bool (*accepts)(double), const char* refusal, const c
 }
 
 // The server takes 0 (the model's threshold) or a score below 1: a box scored 1 is no box
-// a sigmoid gives, so 1 would only ever return nothing.
-const CLI::Validator kScoreThreshold =
-    NumberCheck([](double v) { return v >= 0 && v < 1; }, "not in [0, 1)", "[0, 1)");
+// a sigmoid gives, so 1 would only ever return nothing. Checked as the float it is sent
+// as: 0.99999999 rounds to 1 (refused by the server), 1e-50 to 0 (the model's threshold).
+const CLI::Validator kScoreThreshold = NumberCheck(
+    [](double v) {
+      if (!(v >= 0 && v < 1)) return false;
+      const float sent = static_cast<float>(v);
+      return sent < 1 && (v == 0 || sent > 0);
+    },
+    "not in [0, 1) as a float", "[0, 1)");
 
 }  // namespace
 
@@ -90,7 +96,8 @@ void AddGroundOptionFlags(CLI::App* app, GroundOptionFlags* flags) {
       ->check(kScoreThreshold)
       ->capture_default_str();
   app->add_option("--max-targets", flags->max_targets,
-                  "at most this many targets; 0 = server default")
+                  "at most this many targets (up to 300); 0 = server default")
+      ->check(CLI::Range(0u, 300u))
       ->capture_default_str();
   app->add_option("--mask-output", flags->mask_output, "masks to return")
       ->check(CLI::IsMember({"none", "union", "per-target"}));

@@ -2,6 +2,7 @@
 // predictions file) and reports AP50, AP50-95, AR50-95 and mIoU, overall and per sentence
 // pattern and query type.
 #include <atomic>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -58,6 +59,14 @@ class EvalCommand : public Command {
   }
 
   absl::Status Run(const GlobalOptions& global) override {
+    // Before the requests: a long eval must not end in an output it cannot write.
+    for (const std::string& path : {predictions_out_, json_out_}) {
+      if (path.empty()) continue;
+      const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+      if (!dir.empty() && !std::filesystem::is_directory(dir)) {
+        return UsageError(absl::StrCat(path, ": its directory ", dir.string(), " does not exist"));
+      }
+    }
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(data::DatasetReader reader,
                                     data::DatasetReader::Open(dataset_));
     const data::Split split = *data::Parse<data::Split>(split_);
@@ -73,6 +82,7 @@ class EvalCommand : public Command {
     }
     std::vector<eval::Prediction> predictions;
     absl::Status request_errors;
+    absl::Status write_error;
     std::unique_ptr<rpc::Connection> conn;
     if (predictions_in_.empty() || radar_min_score_ == 0) {
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(conn, Connect(global, 0));
@@ -87,8 +97,9 @@ class EvalCommand : public Command {
       POTAMOI_CLIENT_ASSIGN_OR_RETURN(predictions, eval::ReadPredictions(predictions_in_));
     } else {
       request_errors = Predict(*conn, reader, ids, &predictions);
+      // A write that fails anyway (a full disk) still leaves the report below.
       if (!predictions_out_.empty()) {
-        POTAMOI_CLIENT_RETURN_IF_ERROR(eval::WritePredictions(predictions_out_, predictions));
+        write_error = eval::WritePredictions(predictions_out_, predictions);
       }
     }
     POTAMOI_CLIENT_ASSIGN_OR_RETURN(
@@ -106,7 +117,7 @@ class EvalCommand : public Command {
       POTAMOI_CLIENT_RETURN_IF_ERROR(data::WriteFileAtomically(
           json_out_, j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n"));
     }
-    return request_errors;
+    return write_error.ok() ? request_errors : write_error;
   }
 
  private:

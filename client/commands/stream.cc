@@ -143,9 +143,12 @@ class StreamCommand : public Command {
     if (!config_ok)
       return absl::UnavailableError("GroundStream: the stream closed before the config was sent");
     if (answered < due) {
+      // Counted as the summary counts: frames never sent are not unanswered ones.
+      const size_t sent = Sent();
+      const size_t unanswered = sent >= lost_ + answered ? sent - lost_ - answered : 0;
       return absl::InternalError(
-          absl::StrCat("GroundStream: the server ended the stream with OK but left ",
-                       due - answered, " of ", total, " frames unanswered"));
+          absl::StrCat("GroundStream: the server ended the stream with OK after ", sent, " of ",
+                       total, " frames were sent, ", unanswered, " of them unanswered"));
     }
     return NoFrameGroundedStatus();
   }

@@ -696,6 +696,12 @@ TEST_F(ClientE2E, FloatOptionsRefuseNanZeroWindowsAndOutOfRangeScores) {
             " --score-threshold nan",
         "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
             " --score-threshold 1",
+        // Checked as the float sent: rounds to 1 (the server refuses it) or to 0 (the model's).
+        "ground --dataset " + Quote(dataset().string()) + " --sample " + FirstSample() +
+            " --score-threshold 0.99999999",
+        "eval --dataset " + Quote(dataset().string()) + " --score-threshold 1e-50",
+        // The server's limit, refused before any request.
+        "bench --dataset " + Quote(dataset().string()) + " --max-targets 301",
         "eval --dataset " + Quote(dataset().string()) + " --radar-min-score nan",
         "eval --dataset " + Quote(dataset().string()) + " --limit -1",
         "bench --dataset " + Quote(dataset().string()) + " --limit -2"}) {
@@ -723,6 +729,10 @@ TEST_F(ClientE2E, FlagCombinationsAreUsageErrors) {
            {"stream --dataset " + ds + " --synthetic 2", "give exactly one input source"},
            {"bench --frames-dir " + ds, "--frames-dir needs --prompt"},
            {"bench --dataset " + ds + " -c 1,2.5", "--concurrency must be integers"},
+           {"bench --dataset " + ds + " -c 1e10", "--concurrency must be integers"},
+           {"eval --dataset " + ds + " --predictions " +
+                Quote((dir_ / "no-such-dir/p.jsonl").string()),
+            "no-such-dir does not exist"},
            {"bench --dataset " + ds + " -c 4:1", "--concurrency: "},
            {"bench --dataset " + ds + " --rate 0", "--rate: "},
            {"bench --synthetic 2 --synth-width 8", "--synth-width/--synth-height"},
