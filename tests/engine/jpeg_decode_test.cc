@@ -48,9 +48,10 @@ cv::Mat OpenCvRgb(const std::vector<uint8_t>& bytes) {
 }
 
 // What OpenCV cannot write, through libjpeg: a CMYK JPEG (Adobe's kind; `components` 4,
-// JCS_CMYK) or an arithmetic-coded one.
+// JCS_CMYK), an arithmetic-coded one, or one with its own progressive scan script.
 std::vector<uint8_t> EncodeLibjpeg(int h, int w, int components, J_COLOR_SPACE space,
-                                   bool arithmetic) {
+                                   bool arithmetic,
+                                   const std::vector<jpeg_scan_info>* scans = nullptr) {
   jpeg_compress_struct c;
   jpeg_error_mgr err;
   c.err = jpeg_std_error(&err);
@@ -64,6 +65,10 @@ std::vector<uint8_t> EncodeLibjpeg(int h, int w, int components, J_COLOR_SPACE s
   c.in_color_space = space;
   jpeg_set_defaults(&c);
   c.arith_code = arithmetic ? TRUE : FALSE;
+  if (scans != nullptr) {
+    c.scan_info = scans->data();
+    c.num_scans = static_cast<int>(scans->size());
+  }
   jpeg_start_compress(&c, TRUE);
   std::vector<uint8_t> row(static_cast<size_t>(w) * components);
   for (int y = 0; y < h; ++y) {
@@ -249,38 +254,13 @@ TEST(JpegDecode, ABadArithmeticCodeIsCorrupt) {
 // A grey progressive file with `refinements` successive-approximation scans for each AC
 // coefficient (1 + 63 * (refinements + 1) scans in all), valid JPEG.
 std::vector<uint8_t> ManyScanFile(int refinements) {
-  jpeg_compress_struct c;
-  jpeg_error_mgr err;
-  c.err = jpeg_std_error(&err);
-  jpeg_create_compress(&c);
-  unsigned char* buf = nullptr;
-  unsigned long size = 0;
-  jpeg_mem_dest(&c, &buf, &size);
-  c.image_width = 32;
-  c.image_height = 32;
-  c.input_components = 1;
-  c.in_color_space = JCS_GRAYSCALE;
-  jpeg_set_defaults(&c);
   std::vector<jpeg_scan_info> scans;
   scans.push_back({1, {0}, 0, 0, 0, 0});
   for (int k = 1; k < 64; ++k) {
     scans.push_back({1, {0}, k, k, 0, refinements});
     for (int al = refinements; al > 0; --al) scans.push_back({1, {0}, k, k, al, al - 1});
   }
-  c.scan_info = scans.data();
-  c.num_scans = static_cast<int>(scans.size());
-  jpeg_start_compress(&c, TRUE);
-  std::vector<uint8_t> row(32);
-  for (int y = 0; y < 32; ++y) {
-    for (int x = 0; x < 32; ++x) row[x] = static_cast<uint8_t>((x * 7 + y * 13) % 256);
-    JSAMPROW p = row.data();
-    jpeg_write_scanlines(&c, &p, 1);
-  }
-  jpeg_finish_compress(&c);
-  jpeg_destroy_compress(&c);
-  std::vector<uint8_t> out(buf, buf + size);
-  std::free(buf);
-  return out;
+  return EncodeLibjpeg(32, 32, 1, JCS_GRAYSCALE, false, &scans);
 }
 
 // Thousands of valid scans cost a pass each: more than 500 are refused; a few decode.
