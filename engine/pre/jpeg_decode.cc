@@ -79,11 +79,12 @@ bool RanOut(j_common_ptr cinfo) {
   return d->src != nullptr && reinterpret_cast<const Source*>(d->src)->ran_out;
 }
 
-bool IsDamage(int code, bool ran_out) {
+bool IsDamage(int code, bool ran_out, bool arithmetic) {
   // Bytes skipped before the marker the source made up: the file was cut and padded
   // (zeros decode as valid Huffman codes, so only the padding left over shows). Before a
-  // real marker they are harmless padding some encoders write.
-  if (code == JWRN_EXTRANEOUS_DATA) return ran_out;
+  // real marker they are harmless padding some Huffman encoders write; in an
+  // arithmetic-coded scan they mean its decoder finished early on corrupt data.
+  if (code == JWRN_EXTRANEOUS_DATA) return ran_out || arithmetic;
   switch (code) {
     case JWRN_JPEG_EOF:        // the file ends before the image does
     case JWRN_HIT_MARKER:      // a scan cut short by a marker
@@ -107,7 +108,9 @@ bool IsDamage(int code, bool ran_out) {
 void OnMessage(j_common_ptr cinfo, int level) {
   if (level >= 0) return;  // trace
   auto* err = reinterpret_cast<ErrorManager*>(cinfo->err);
-  if (!IsDamage(err->base.msg_code, RanOut(cinfo))) return;
+  const bool arithmetic =
+      cinfo->is_decompressor != 0 && reinterpret_cast<j_decompress_ptr>(cinfo)->arith_code != 0;
+  if (!IsDamage(err->base.msg_code, RanOut(cinfo), arithmetic)) return;
   err->base.format_message(cinfo, err->message);
   std::longjmp(err->jump, 1);
 }

@@ -9,7 +9,7 @@
 //
 // The pixels are OpenCV's for the same file (same library, same defaults: islow IDCT,
 // fancy upsampling); tests compare them. Harmless warnings (an unknown JFIF revision,
-// padding bytes before a marker) pass, and so does a single-scan Huffman file that lacks
+// padding bytes before a marker in a Huffman file) pass, and so does a single-scan Huffman file that lacks
 // only its end-of-image marker (some cameras write none); a progressive, multi-scan or
 // arithmetic-coded one without it is refused, since it could have lost data and still
 // decode without a warning. A file of more than 500 scans is refused too (each costs a

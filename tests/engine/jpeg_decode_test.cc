@@ -222,8 +222,21 @@ std::vector<int> LibjpegWarnings(const std::vector<uint8_t>& bytes) {
   return err.codes;
 }
 
-// Bad arithmetic codes make libjpeg skip the rest of the scan (grey blocks) with only a
-// warning; a review found such files decoded as good frames.
+// In a Huffman file, bytes before the end marker are padding some encoders write: the
+// image is whole, and decodes as OpenCV decodes it.
+TEST(JpegDecode, HuffmanPaddingBeforeAMarkerIsNotDamage) {
+  const std::vector<uint8_t> good = Encode(Scene(40, 56, 8));
+  std::vector<uint8_t> padded(good.begin(), good.end() - 2);
+  padded.insert(padded.end(), {0x12, 0x34, 0x56, 0xFF, 0xD9});
+  ASSERT_EQ(LibjpegWarnings(padded), std::vector<int>{JWRN_EXTRANEOUS_DATA});
+  cv::Mat rgb;
+  ASSERT_TRUE(Decode(padded, &rgb).ok());
+  EXPECT_EQ(cv::norm(rgb, OpenCvRgb(good), cv::NORM_INF), 0);
+}
+
+// Corrupt arithmetic-coded data makes libjpeg skip the rest of the scan (grey blocks) with
+// a bad-code warning, or finish the scan early and skip what is left before the end
+// marker; a review found both decoded as good frames.
 TEST(JpegDecode, ABadArithmeticCodeIsCorrupt) {
   const std::vector<uint8_t> good = EncodeLibjpeg(64, 96, 3, JCS_RGB, true);
   size_t scan = 0;
@@ -232,23 +245,22 @@ TEST(JpegDecode, ABadArithmeticCodeIsCorrupt) {
   }
   ASSERT_GT(scan, 0u);
   int found = 0;
-  for (size_t at = scan + 16; at + 2 < good.size() && found < 3; ++at) {
+  for (size_t at = scan + 16; at + 2 < good.size() && found < 20; ++at) {
     std::vector<uint8_t> bad = good;
     bad[at] ^= 0x5A;
     if (bad[at] == 0xFF || bad[at - 1] == 0xFF) continue;  // not a marker
     // Only warnings the decoder lets pass but this one (extraneous bytes before the real
     // end marker: the arithmetic decoder stopped short of the scan's end).
     const std::vector<int> codes = LibjpegWarnings(bad);
-    const bool bad_code = std::count(codes.begin(), codes.end(), JWRN_ARITH_BAD_CODE) > 0;
-    const bool others_pass = std::all_of(codes.begin(), codes.end(), [](int c) {
+    const bool only_these = !codes.empty() && std::all_of(codes.begin(), codes.end(), [](int c) {
       return c == JWRN_ARITH_BAD_CODE || c == JWRN_EXTRANEOUS_DATA;
     });
-    if (!bad_code || !others_pass) continue;
+    if (!only_these) continue;
     ++found;
     cv::Mat rgb;
     EXPECT_EQ(Decode(bad, &rgb).code(), absl::StatusCode::kInvalidArgument) << at;
   }
-  EXPECT_GT(found, 0) << "no byte flip gave only a bad arithmetic code: the test proves nothing";
+  EXPECT_EQ(found, 20) << "too few byte flips gave only these warnings: the test proves little";
 }
 
 // A grey progressive file with `refinements` successive-approximation scans for each AC
